@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Idempotent set-up on a fresh machine: a venv in .venv with the pinned dependencies, the project's
+# ament_python packages installed in it (editable) and built by colcon into ros2_ws/install
+# (so that lib/<pkg>/<exe> exists exactly as `ros2 run` expects it). A second run is fast.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+py=${PYTHON:-python3}
+[ -x .venv/bin/python ] || "$py" -m venv .venv
+stamp=.venv/.dr-ugv-installed
+want=$(cat requirements.txt src/*/setup.py src/*/setup.cfg src/*/package.xml | sha1sum | cut -d' ' -f1)
+if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+  log=.venv/pip-install.log
+  { .venv/bin/python -m pip install --upgrade pip &&
+    .venv/bin/python -m pip install -r requirements.txt &&
+    .venv/bin/python -m pip install --no-deps $(printf -- '-e src/%s ' dr_ugv_control dr_ugv_sim dr_ugv_pursuit dr_ugv_bringup)
+  } >"$log" 2>&1 || { tail -20 "$log" >&2; echo "setup: pip install failed (full log: $log)" >&2; exit 1; }
+  echo "$want" > "$stamp"
+fi
+# colcon is quick (a few seconds) and keeps ros2_ws/install in step with the sources.
+(cd ros2_ws && COLCON_DEFAULTS_FILE="$PWD/colcon_defaults.yaml" ../.venv/bin/colcon --log-base log build >/dev/null) \
+  || { echo "setup: colcon build failed; see ros2_ws/log/latest_build" >&2; exit 1; }

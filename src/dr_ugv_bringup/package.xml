@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>dr_ugv_bringup</name>
+  <version>0.1.0</version>
+  <description>Bring-up for dr-ugv: scenario runner, MCAP recorder, bag analysis and the dr-ugv command line.</description>
+  <maintainer email="dev@dr-ugv.invalid">dr-ugv developers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>dr_ugv_control</exec_depend>
+  <exec_depend>dr_ugv_sim</exec_depend>
+  <exec_depend>dr_ugv_pursuit</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

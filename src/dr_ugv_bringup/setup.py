@@ -1,0 +1,23 @@
+from setuptools import find_packages, setup
+
+PACKAGE = 'dr_ugv_bringup'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    description='Bring-up for dr-ugv: scenario runner, MCAP recorder, bag analysis and the dr-ugv command line.',
+    license='BSD-3-Clause',
+    entry_points={
+        'console_scripts': [
+            'dr-ugv = dr_ugv_bringup.cli:main',
+            'recorder = dr_ugv_bringup.nodes.recorder:main',
+        ],
+    },
+)

@@ -1,0 +1,22 @@
+from setuptools import find_packages, setup
+
+PACKAGE = 'dr_ugv_control'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    description='Dual-rate wheel-speed control core (fast PI, inferential, MBDR), lifting, dual-rate frequency response and QFT; wheel controller node.',
+    license='BSD-3-Clause',
+    entry_points={
+        'console_scripts': [
+            'wheel_controller = dr_ugv_control.nodes.wheel_controller:main',
+        ],
+    },
+)

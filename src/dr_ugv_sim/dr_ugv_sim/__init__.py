@@ -1,0 +1,1 @@
+"""Differential-drive servo simulator with dead zone and saturation, and the slow position-sensor gate."""
