@@ -12,7 +12,7 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='Bring-up for dr-ugv: scenario runner, MCAP recorder, bag analysis and the dr-ugv command line.',
+    description='dr-ugv bring-up: scenario runner, MCAP recorder, bag analysis, the dr-ugv CLI.',
     license='BSD-3-Clause',
     entry_points={
         'console_scripts': [

@@ -12,7 +12,7 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='Dual-rate wheel-speed control core (fast PI, inferential, MBDR), lifting, dual-rate frequency response and QFT; wheel controller node.',
+    description='Dual-rate wheel-speed control (fast PI, IC, MBDR), lifting, DR frequency response, QFT.',
     license='BSD-3-Clause',
     entry_points={
         'console_scripts': [

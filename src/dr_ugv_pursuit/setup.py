@@ -12,7 +12,7 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='Pure-pursuit path tracking for a differential-drive robot, with a forward-only progress index.',
+    description='Pure-pursuit path tracking for a differential-drive robot.',
     license='BSD-3-Clause',
     entry_points={
         'console_scripts': [

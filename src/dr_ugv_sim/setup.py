@@ -12,7 +12,7 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='Differential-drive servo simulator with dead zone and saturation, and the slow position-sensor gate.',
+    description='Diff-drive servo simulator (dead zone, saturation) and the slow position-sensor gate.',
     license='BSD-3-Clause',
     entry_points={
         'console_scripts': [

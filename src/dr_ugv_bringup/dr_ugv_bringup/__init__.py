@@ -1,1 +1,1 @@
-"""Bring-up for dr-ugv: scenario runner, MCAP recorder, bag analysis and the dr-ugv command line."""
+"""dr-ugv bring-up: scenario runner, MCAP recorder, bag analysis, the dr-ugv CLI."""

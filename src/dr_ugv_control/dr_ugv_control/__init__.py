@@ -1,1 +1,1 @@
-"""Dual-rate wheel-speed control core (fast PI, inferential, MBDR), lifting, dual-rate frequency response and QFT; wheel controller node."""
+"""Dual-rate wheel-speed control (fast PI, IC, MBDR), lifting, DR frequency response, QFT."""

@@ -1,1 +1,1 @@
-"""Pure-pursuit path tracking for a differential-drive robot, with a forward-only progress index."""
+"""Pure-pursuit path tracking for a differential-drive robot."""

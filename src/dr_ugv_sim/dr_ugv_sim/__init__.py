@@ -1,1 +1,1 @@
-"""Differential-drive servo simulator with dead zone and saturation, and the slow position-sensor gate."""
+"""Diff-drive servo simulator (dead zone, saturation) and the slow position-sensor gate."""
