@@ -1,0 +1,40 @@
+"""The ``dr-ugv`` command line: one entry point, one subcommand per job."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from dr_ugv_control import commands as control_commands
+from dr_ugv_control.commands import CORE_ERRORS
+
+DESCRIPTION = """\
+Dual-rate wheel-speed control for a differential-drive UGV whose output (wheel speed and
+position) is measured only every N fast periods T (Salt et al., "Multirate control strategies
+for avoiding sample losses"). Strategies: fast (single-rate PI at T, every sample measured),
+ic (dual-rate inferential control: a model fills the N-1 missing samples) and mbdr
+(model-based dual-rate control: slow G1 at N*T, hold, fast G2 at T).
+"""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='dr-ugv', description=DESCRIPTION,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+    control_commands.add_subcommands(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except argparse.ArgumentTypeError as exc:
+        parser.exit(2, f'dr-ugv {args.command}: error: {exc}\n')
+    except CORE_ERRORS as exc:
+        print(f'dr-ugv {args.command}: {exc}', file=sys.stderr)
+        return 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

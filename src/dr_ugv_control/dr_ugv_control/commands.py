@@ -1,0 +1,118 @@
+"""``dr-ugv design`` and ``dr-ugv simulate``: the control core from the command line."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import control as ct
+import numpy as np
+
+from .loopfile import LoopFileError, load_loop
+from .simulate import simulate
+from .strategies import STRATEGIES
+from .synthesis import SynthesisError, design
+
+__all__ = ['add_subcommands', 'tf_json']
+
+CORE_ERRORS = (LoopFileError, SynthesisError)
+
+
+def tf_json(tf: ct.TransferFunction) -> dict:
+    """{"num", "den", "dt"} with den[0] = 1 (descending powers of z)."""
+    num = np.atleast_1d(np.squeeze(tf.num[0][0])).astype(float)
+    den = np.atleast_1d(np.squeeze(tf.den[0][0])).astype(float)
+    return {'num': (num / den[0]).tolist(), 'den': (den / den[0]).tolist(), 'dt': float(tf.dt)}
+
+
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        'design', help='synthesize G_R^T and the MBDR pair G1^{NT}, G2^T for a loop file',
+        description='Discretize the controller (PID [49]) and synthesize the MBDR controller: '
+                    'G1 = 1/(1 - M^{NT}) at N*T and G2 = M^T/G_m^T (model-matching) or '
+                    'G_R^T/(1 + G_R^T G_m^T) (ripple-free) at T, with M = G_R G_m/(1 + G_R G_m).')
+    p.add_argument('loop', help='loop file (YAML)')
+    p.add_argument('--json', action='store_true', help='print {"GR", "G1", "G2"} as {num, den, dt}')
+    p.set_defaults(func=_design)
+
+    p = sub.add_parser(
+        'simulate', help='simulate one wheel-speed loop (fast, IC or MBDR) on the fast grid',
+        description='Closed-loop simulation at the fast period T: y(k) = plant output at kT + d(kT); '
+                    'fast measures every sample, IC and MBDR every N-th (k mod N = 0).')
+    p.add_argument('loop', help='loop file (YAML)')
+    p.add_argument('--strategy', choices=STRATEGIES, required=True)
+    p.add_argument('--steps', type=_positive_int, required=True, metavar='K', help='number of fast periods')
+    p.add_argument('--reference', default='step', metavar='step[:A]',
+                   help='reference r(kT): a step of amplitude A (default 1)')
+    p.add_argument('--disturbance', default=None, metavar='A,omega',
+                   help='output disturbance d(t) = A sin(omega t), omega in rad/s')
+    p.add_argument('--plot', metavar='PNG', help='write the step response figure')
+    p.add_argument('--json', action='store_true', help='print {"t", "r", "y", "u"}')
+    p.set_defaults(func=_simulate)
+
+
+def _design(args) -> int:
+    d = design(load_loop(args.loop))
+    if args.json:
+        print(json.dumps({'GR': tf_json(d.GR), 'G1': tf_json(d.G1), 'G2': tf_json(d.G2)}))
+    else:
+        for name, tf in (('G_R^T', d.GR), ('G1^NT', d.G1), ('G2^T', d.G2)):
+            j = tf_json(tf)
+            print(f'{name} (dt = {j["dt"]:g} s): num {np.round(j["num"], 6).tolist()} '
+                  f'den {np.round(j["den"], 6).tolist()}')
+    return 0
+
+
+def _simulate(args) -> int:
+    spec = load_loop(args.loop)
+    K = args.steps
+    t = np.arange(K) * spec.T
+    r = np.full(K, _step_amplitude(args.reference))
+    d = np.zeros(K)
+    if args.disturbance is not None:
+        amplitude, omega = _pair(args.disturbance, '--disturbance')
+        d = amplitude * np.sin(omega * t)
+    res = simulate(spec, args.strategy, K, r=r, d=d)
+    if args.plot:
+        from .plots import plot_time_responses
+        plot_time_responses([res], args.plot, title=f'{spec.source}: {args.strategy}')
+    if args.json:
+        print(json.dumps(res.as_json()))
+    else:
+        print(f'{args.strategy}: y(end) = {res.y[-1]:.6g}, max y = {res.y.max():.6g}, '
+              f'max |u| = {np.abs(res.u).max():.6g}, measured samples = {int(res.measured.sum())}/{K}')
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected a whole number, got {text!r}') from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'must be >= 1, got {value}')
+    return value
+
+
+def _step_amplitude(text: str) -> float:
+    kind, _, amp = text.partition(':')
+    if kind != 'step':
+        raise argparse.ArgumentTypeError(f'--reference: expected step or step:A, got {text!r}')
+    return _finite(amp, '--reference') if amp else 1.0
+
+
+def _pair(text: str, option: str) -> tuple[float, float]:
+    parts = text.split(',')
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f'{option}: expected two numbers A,omega, got {text!r}')
+    return _finite(parts[0], option), _finite(parts[1], option)
+
+
+def _finite(text: str, option: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{option}: not a number: {text!r}') from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f'{option}: must be finite, got {text!r}')
+    return value

@@ -1,0 +1,184 @@
+"""Loop files: one dual-rate control problem in YAML, validated into a :class:`LoopSpec`.
+
+Transfer functions are ``{num: [...], den: [...]}`` in descending powers (python-control order),
+continuous unless ``dt`` is given (then ``dt`` must equal ``T``)::
+
+    T: 0.1                                   # fast (control) period, s
+    N: 3                                     # output measured every N*T
+    plant: {num: [0.1276], den: [0.1235, 1]} # the real process
+    model: {num: [0.2], den: [0.2, 1]}       # the designer's model (defaults to plant)
+    controller: {kind: pid, Kp: 6, Ti: 0.12, Td: 0}   # or {num, den, dt}: a discrete G_R^T
+    mbdr: {variant: model-matching}          # or ripple-free; resample: log (default) | hold
+
+Nothing is evaluated: every value must be a plain YAML number or list of numbers. Every error is
+one line that names the file and the key.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import control as ct
+import numpy as np
+import yaml
+
+__all__ = ['LoopFileError', 'PID', 'LoopSpec', 'load_loop', 'parse_loop', 'parse_tf']
+
+MBDR_VARIANTS = ('model-matching', 'ripple-free')
+RESAMPLE_METHODS = ('log', 'hold')
+TOP_KEYS = {'T', 'N', 'plant', 'model', 'controller', 'mbdr'}
+
+
+class LoopFileError(ValueError):
+    """A loop file that cannot be used; the message is one line naming the key."""
+
+
+@dataclass(frozen=True)
+class PID:
+    """Serial PID u = Kp [e + Td de/dt + (1/Ti) ∫ e dt]; Ti = inf: no integral action."""
+
+    Kp: float
+    Ti: float = math.inf
+    Td: float = 0.0
+
+
+@dataclass(frozen=True)
+class LoopSpec:
+    """A validated loop file. ``controller`` is a :class:`PID` or a discrete TF at ``T``."""
+
+    T: float
+    N: int
+    plant: ct.TransferFunction
+    model: ct.TransferFunction
+    controller: PID | ct.TransferFunction
+    mbdr_variant: str = 'model-matching'
+    mbdr_resample: str = 'log'
+    source: str = '<loop>'
+
+
+def load_loop(path: str | Path) -> LoopSpec:
+    """Read and validate a loop file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise LoopFileError(f'{path}: cannot read loop file: {exc.strerror or exc}') from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' (line {mark.line + 1})' if mark else ''
+        raise LoopFileError(f'{path}: not valid YAML{where}') from None
+    return parse_loop(data, str(path))
+
+
+def parse_loop(data: Any, source: str = '<loop>') -> LoopSpec:
+    """Validate a loop description already parsed from YAML."""
+    def fail(key: str, msg: str) -> LoopFileError:
+        return LoopFileError(f'{source}: {key}: {msg}')
+
+    if not isinstance(data, dict):
+        raise LoopFileError(f'{source}: the loop file must be a mapping of keys')
+    unknown = sorted(set(map(str, data)) - TOP_KEYS)
+    if unknown:
+        raise fail(unknown[0], f'unknown key (expected {", ".join(sorted(TOP_KEYS))})')
+    for key in ('T', 'N', 'plant', 'controller'):
+        if key not in data:
+            raise fail(key, 'missing')
+    T = _number(data['T'], 'T', fail)
+    if not T > 0:
+        raise fail('T', f'the fast period must be > 0 s, got {T}')
+    N = data['N']
+    if isinstance(N, bool) or not isinstance(N, int) or N < 1:
+        raise fail('N', f'must be an integer >= 1, got {N!r}')
+    plant = parse_tf(data['plant'], 'plant', T, fail, strictly_proper=True)
+    model = parse_tf(data['model'], 'model', T, fail, strictly_proper=True) if 'model' in data else plant
+    controller = _controller(data['controller'], T, fail)
+    variant, resample = _mbdr(data.get('mbdr', {}), fail)
+    return LoopSpec(T, N, plant, model, controller, variant, resample, source)
+
+
+def parse_tf(spec: Any, key: str, T: float, fail, strictly_proper: bool = False) -> ct.TransferFunction:
+    """``{num, den[, dt]}`` to a python-control TF; discrete ones must run at period T."""
+    if not isinstance(spec, dict):
+        raise fail(key, 'must be a mapping {num: [...], den: [...]} (dt: for a discrete TF)')
+    extra = sorted(set(map(str, spec)) - {'num', 'den', 'dt'})
+    if extra:
+        raise fail(f'{key}.{extra[0]}', 'unknown key (expected num, den, dt)')
+    for part in ('num', 'den'):
+        if part not in spec:
+            raise fail(f'{key}.{part}', 'missing')
+    num = np.trim_zeros(_coefficients(spec['num'], f'{key}.num', fail), 'f')
+    den = _coefficients(spec['den'], f'{key}.den', fail)
+    if den[0] == 0:
+        raise fail(f'{key}.den', 'the leading coefficient must be nonzero')
+    if num.size == 0:
+        raise fail(f'{key}.num', 'the transfer function is zero')
+    if num.size > den.size:
+        raise fail(key, 'improper transfer function (numerator degree above denominator degree)')
+    if strictly_proper and num.size == den.size:
+        raise fail(key, 'must be strictly proper (deg num < deg den): the output at kT may not depend '
+                        'on the input at kT')
+    dt = 0
+    if 'dt' in spec:
+        dt = _number(spec['dt'], f'{key}.dt', fail)
+        if not math.isclose(dt, T, rel_tol=1e-12):
+            raise fail(f'{key}.dt', f'a discrete transfer function must run at the fast period T = {T}, got {dt}')
+        dt = T
+    return ct.tf(num, den, dt)
+
+
+def _controller(spec: Any, T: float, fail) -> PID | ct.TransferFunction:
+    if not isinstance(spec, dict):
+        raise fail('controller', 'must be a mapping: {kind: pid, Kp, Ti, Td} or {num, den, dt}')
+    if spec.get('kind') == 'pid':
+        extra = sorted(set(map(str, spec)) - {'kind', 'Kp', 'Ti', 'Td'})
+        if extra:
+            raise fail(f'controller.{extra[0]}', 'unknown key (expected kind, Kp, Ti, Td)')
+        if 'Kp' not in spec:
+            raise fail('controller.Kp', 'missing')
+        Kp = _number(spec['Kp'], 'controller.Kp', fail)
+        Ti = _number(spec.get('Ti', math.inf), 'controller.Ti', fail, allow_inf=True)
+        Td = _number(spec.get('Td', 0.0), 'controller.Td', fail)
+        if not Ti > 0:
+            raise fail('controller.Ti', f'must be > 0 s (.inf for no integral action), got {Ti}')
+        if Td < 0:
+            raise fail('controller.Td', f'must be >= 0 s, got {Td}')
+        return PID(Kp, Ti, Td)
+    if 'kind' in spec:
+        raise fail('controller.kind', f'unknown controller kind {spec["kind"]!r} (expected pid)')
+    if 'dt' not in spec:
+        raise fail('controller.dt', 'missing: a {num, den} controller is the discrete G_R^T at period T')
+    return parse_tf(spec, 'controller', T, fail)
+
+
+def _mbdr(spec: Any, fail) -> tuple[str, str]:
+    if not isinstance(spec, dict):
+        raise fail('mbdr', 'must be a mapping {variant: ..., resample: ...}')
+    extra = sorted(set(map(str, spec)) - {'variant', 'resample'})
+    if extra:
+        raise fail(f'mbdr.{extra[0]}', 'unknown key (expected variant, resample)')
+    variant = spec.get('variant', 'model-matching')
+    if variant not in MBDR_VARIANTS:
+        raise fail('mbdr.variant', f'must be one of {", ".join(MBDR_VARIANTS)}, got {variant!r}')
+    resample = spec.get('resample', 'log')
+    if resample not in RESAMPLE_METHODS:
+        raise fail('mbdr.resample', f'must be one of {", ".join(RESAMPLE_METHODS)}, got {resample!r}')
+    return variant, resample
+
+
+def _number(value: Any, key: str, fail, allow_inf: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise fail(key, f'must be a number, got {value!r}')
+    value = float(value)
+    if math.isnan(value) or (math.isinf(value) and not allow_inf):
+        raise fail(key, f'must be a finite number, got {value}')
+    return value
+
+
+def _coefficients(value: Any, key: str, fail) -> np.ndarray:
+    if not isinstance(value, list) or not value:
+        raise fail(key, 'must be a non-empty list of numbers')
+    return np.array([_number(c, f'{key}[{i}]', fail) for i, c in enumerate(value)], dtype=float)

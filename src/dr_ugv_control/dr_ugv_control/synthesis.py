@@ -1,0 +1,136 @@
+"""Controller synthesis: the fast G_R^T and the MBDR pair G1^{NT}, G2^T (paper sec. 2, [31]).
+
+M is the closed loop the designer wants, M = G_R G_m / (1 + G_R G_m):
+
+* continuous model and PID controller: M(s) with the continuous PID (ideal derivative), then
+  M^T and M^{NT} by ZOH;
+* otherwise (a discrete model or controller, Example 2): M^T from G_R^T and G_m^T, and M^{NT}
+  by resampling M^T: the exact ZOH inverse (matrix logarithm, ``resample='log'``), or the exact
+  N-period map of M^T under a held input (``resample='hold'``), which needs no logarithm.
+
+G1^{NT} = 1 / (1 - M^{NT}); G2^T = M^T / G_m^T (model-matching) or
+G2^T = G_R^T / (1 + G_R^T G_m^T) (ripple-free).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+from scipy import linalg
+
+from .blocks import as_tf, pid_discrete, zoh
+from .loopfile import PID, LoopSpec
+
+__all__ = ['SynthesisError', 'Design', 'design', 'resample_zoh', 'pid_continuous']
+
+# Pole-zero pairs closer than this (relative) are cancelled when simplifying a transfer function.
+CANCEL_TOL = 1e-7
+
+
+class SynthesisError(ValueError):
+    """The requested design does not exist or would be internally unstable."""
+
+
+@dataclass(frozen=True)
+class Design:
+    """Everything a strategy or an analysis needs about one loop, as python-control TFs.
+
+    GR, G2, model_T, plant_T, MT at period T; G1 and MNT at N*T.
+    """
+
+    T: float
+    N: int
+    GR: ct.TransferFunction
+    G1: ct.TransferFunction
+    G2: ct.TransferFunction
+    model_T: ct.TransferFunction
+    plant_T: ct.TransferFunction
+    MT: ct.TransferFunction
+    MNT: ct.TransferFunction
+    variant: str
+
+
+def design(spec: LoopSpec) -> Design:
+    """Synthesize G_R^T, G1^{NT} and G2^T for ``spec`` (paper sec. 2; eqs. 13-15 for the UGV)."""
+    T, N = spec.T, spec.N
+    model_T = _at_period(spec.model, T)
+    plant_T = _at_period(spec.plant, T)
+    pid = spec.controller if isinstance(spec.controller, PID) else None
+    GR = pid_discrete(pid.Kp, pid.Ti, pid.Td, T) if pid else as_tf(spec.controller)
+    if pid and ct.isctime(spec.model, strict=True):
+        M = _closed_loop(pid_continuous(pid), spec.model)
+        MT, MNT = zoh(M, T), zoh(M, N * T)
+    else:
+        MT = _closed_loop(GR, model_T)
+        MNT = resample_zoh(MT, N, spec.mbdr_resample)
+    num, den = _coeffs(MNT)
+    G1 = _simplify(ct.tf(den, np.polysub(den, num), N * T))
+    if spec.mbdr_variant == 'model-matching':
+        G2 = _simplify(MT / model_T)
+    else:
+        G2 = _closed_loop(GR, model_T, through_plant=False)
+    unstable = [p for p in G2.poles() if abs(p) >= 1 - 1e-12]
+    if unstable:
+        raise SynthesisError(f'{spec.source}: G2 ({spec.mbdr_variant}) has poles outside the open unit '
+                             f'disc ({", ".join(f"{p:.4g}" for p in unstable)}): the MBDR loop would be '
+                             'internally unstable; use mbdr.variant: ripple-free')
+    return Design(T, N, GR, G1, G2, model_T, plant_T, MT, MNT, spec.mbdr_variant)
+
+
+def pid_continuous(pid: PID) -> ct.TransferFunction:
+    """G_R(s) = Kp (1 + 1/(Ti s) + Td s) with the ideal derivative (improper when Td > 0)."""
+    if math.isinf(pid.Ti):
+        return ct.tf([pid.Kp * pid.Td, pid.Kp], [1]) if pid.Td else ct.tf([pid.Kp], [1])
+    return ct.tf([pid.Kp * pid.Td * pid.Ti, pid.Kp * pid.Ti, pid.Kp], [pid.Ti, 0])
+
+
+def resample_zoh(sys_T: ct.LTI, N: int, method: str = 'log') -> ct.StateSpace:
+    """The ZOH equivalent at N*T of a discrete system at T.
+
+    ``log``: recover the continuous (A_c, B_c) with expm([[A_c, B_c], [0, 0]] T) = [[A, B], [0, 1]]
+    (real principal matrix logarithm) and discretize again at N*T; refused when A has a real
+    eigenvalue <= 0, where no real logarithm exists. ``hold``: the exact N-step map of the discrete
+    system with its input held, x(k+N) = A^N x + (A^{N-1} + ... + I) B u. Both agree wherever
+    ``log`` exists.
+    """
+    ss = ct.ss(sys_T)
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C, ss.D))
+    n = A.shape[0]
+    phi = np.block([[A, B], [np.zeros((1, n)), np.ones((1, 1))]])
+    if method == 'log':
+        bad = [p for p in np.linalg.eigvals(A) if abs(p.imag) < 1e-12 and p.real <= 0]
+        if bad:
+            raise SynthesisError(f'no continuous equivalent under ZOH: a pole at z = {bad[0].real:.4g} has no '
+                                 'real matrix logarithm; use mbdr.resample: hold')
+        log_phi = linalg.logm(phi)
+        phi_N = linalg.expm(np.real(log_phi) * N)
+    elif method == 'hold':
+        phi_N = np.linalg.matrix_power(phi, N)
+    else:
+        raise ValueError(f'resample method must be log or hold, got {method!r}')
+    return ct.ss(phi_N[:n, :n], phi_N[:n, n:], C, D, N * float(ss.dt))
+
+
+def _at_period(sys: ct.TransferFunction, T: float) -> ct.TransferFunction:
+    return zoh(sys, T) if ct.isctime(sys, strict=True) else as_tf(sys)
+
+
+def _closed_loop(C: ct.TransferFunction, P: ct.TransferFunction, through_plant: bool = True) -> ct.TransferFunction:
+    """C P / (1 + C P), or C / (1 + C P) when not ``through_plant``, by polynomials (C may be improper)."""
+    nc, dc = _coeffs(C)
+    n_p, d_p = _coeffs(P)
+    num = np.polymul(nc, n_p) if through_plant else np.polymul(nc, d_p)
+    return _simplify(ct.tf(num, np.polyadd(np.polymul(dc, d_p), np.polymul(nc, n_p)), C.dt))
+
+
+def _coeffs(sys: ct.LTI) -> tuple[np.ndarray, np.ndarray]:
+    tf = ct.tf(sys)
+    return (np.atleast_1d(np.squeeze(tf.num[0][0])).astype(float),
+            np.atleast_1d(np.squeeze(tf.den[0][0])).astype(float))
+
+
+def _simplify(tf: ct.TransferFunction) -> ct.TransferFunction:
+    """Cancel coincident poles and zeros and make the denominator monic."""
+    return as_tf(ct.minreal(tf, tol=CANCEL_TOL, verbose=False))
