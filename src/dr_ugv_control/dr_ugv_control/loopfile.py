@@ -84,18 +84,20 @@ def parse_loop(data: Any, source: str = '<loop>') -> LoopSpec:
     unknown = sorted(set(map(str, data)) - TOP_KEYS)
     if unknown:
         raise fail(unknown[0], f'unknown key (expected {", ".join(sorted(TOP_KEYS))})')
-    for key in ('T', 'N', 'plant', 'controller'):
+    def required(key: str) -> Any:
         if key not in data:
             raise fail(key, 'missing')
-    T = _number(data['T'], 'T', fail)
+        return data[key]
+
+    T = _number(required('T'), 'T', fail)
     if not T > 0:
         raise fail('T', f'the fast period must be > 0 s, got {T}')
-    N = data['N']
+    N = required('N')
     if isinstance(N, bool) or not isinstance(N, int) or N < 1:
         raise fail('N', f'must be an integer >= 1, got {N!r}')
-    plant = parse_tf(data['plant'], 'plant', T, fail, strictly_proper=True)
+    plant = parse_tf(required('plant'), 'plant', T, fail, strictly_proper=True)
     model = parse_tf(data['model'], 'model', T, fail, strictly_proper=True) if 'model' in data else plant
-    controller = _controller(data['controller'], T, fail)
+    controller = _controller(required('controller'), T, fail)
     variant, resample = _mbdr(data.get('mbdr', {}), fail)
     return LoopSpec(T, N, plant, model, controller, variant, resample, source)
 
@@ -125,7 +127,8 @@ def parse_tf(spec: Any, key: str, T: float, fail, strictly_proper: bool = False)
     if 'dt' in spec:
         dt = _number(spec['dt'], f'{key}.dt', fail)
         if not math.isclose(dt, T, rel_tol=1e-12):
-            raise fail(f'{key}.dt', f'a discrete transfer function must run at the fast period T = {T}, got {dt}')
+            raise fail(f'{key}.dt', f'a discrete transfer function must run at the fast period T = {T}, '
+                                    f'got {dt}')
         dt = T
     return ct.tf(num, den, dt)
 

@@ -102,8 +102,8 @@ def resample_zoh(sys_T: ct.LTI, N: int, method: str = 'log') -> ct.StateSpace:
     if method == 'log':
         bad = [p for p in np.linalg.eigvals(A) if abs(p.imag) < 1e-12 and p.real <= 0]
         if bad:
-            raise SynthesisError(f'no continuous equivalent under ZOH: a pole at z = {bad[0].real:.4g} has no '
-                                 'real matrix logarithm; use mbdr.resample: hold')
+            raise SynthesisError(f'no continuous equivalent under ZOH: a pole at z = {bad[0].real:.4g} '
+                                 'has no real matrix logarithm; use mbdr.resample: hold')
         log_phi = linalg.logm(phi)
         phi_N = linalg.expm(np.real(log_phi) * N)
     elif method == 'hold':
@@ -117,7 +117,8 @@ def _at_period(sys: ct.TransferFunction, T: float) -> ct.TransferFunction:
     return zoh(sys, T) if ct.isctime(sys, strict=True) else as_tf(sys)
 
 
-def _closed_loop(C: ct.TransferFunction, P: ct.TransferFunction, through_plant: bool = True) -> ct.TransferFunction:
+def _closed_loop(C: ct.TransferFunction, P: ct.TransferFunction,
+                 through_plant: bool = True) -> ct.TransferFunction:
     """C P / (1 + C P), or C / (1 + C P) when not ``through_plant``, by polynomials (C may be improper)."""
     nc, dc = _coeffs(C)
     n_p, d_p = _coeffs(P)
