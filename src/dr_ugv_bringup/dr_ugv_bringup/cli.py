@@ -4,9 +4,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from dr_ugv_control.commands import CORE_ERRORS
-
 from dr_ugv_control import commands as control_commands
+from dr_ugv_control.commands import CORE_ERRORS
 
 DESCRIPTION = """\
 Dual-rate wheel-speed control for a differential-drive UGV whose output (wheel speed and

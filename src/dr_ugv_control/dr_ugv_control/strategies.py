@@ -35,7 +35,7 @@ class Strategy:
 
     def __init__(self):
         self.signals: dict[str, float] = {}
-        self.missing = 0   # periods in which the strategy had no real sample to use
+        self.missing = 0   # samples the strategy needed but did not get
 
     def update(self, r: float, y: float | None) -> float:
         raise NotImplementedError

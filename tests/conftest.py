@@ -1,0 +1,36 @@
+"""Shared fixtures: the paper's loops as loop-file dictionaries."""
+import numpy as np
+import pytest
+
+from dr_ugv_control.loopfile import parse_loop
+
+EX1_MODEL = {'num': [1.5], 'den': [1, 2, 0.75]}                      # 1.5/((s+0.5)(s+1.5))
+EX1_REAL = {'num': np.polymul([1.5], [10, 1]).tolist(),             # x (10s+1)/(100s+1)
+            'den': np.polymul([1, 2, 0.75], [100, 1]).tolist()}
+EX2_MODEL = {'num': [0.15], 'den': [1, -0.9], 'dt': 1}
+
+
+def ex2_real(gain: float, pole: float) -> dict:
+    """gain / (z^3 (z - pole)) at T = 1."""
+    return {'num': [gain], 'den': [1, -pole, 0, 0, 0], 'dt': 1}
+
+
+# Paper sec. 7: eq. 12 servo, PI Kp = 6, Ti = 0.12 (eq. 13 at T = 0.1 s), N = 3.
+UGV = {'T': 0.1, 'N': 3, 'plant': {'num': [0.1276], 'den': [0.1235, 1]},
+       'controller': {'kind': 'pid', 'Kp': 6, 'Ti': 0.12, 'Td': 0}}
+
+
+@pytest.fixture
+def ugv():
+    return parse_loop(UGV)
+
+
+@pytest.fixture
+def ex1():
+    return {'T': 0.1, 'N': 3, 'plant': EX1_MODEL,
+            'controller': {'kind': 'pid', 'Kp': 8, 'Ti': 3.2, 'Td': 0.2}}
+
+
+@pytest.fixture
+def ex2():
+    return {'T': 1, 'N': 4, 'plant': EX2_MODEL, 'controller': {'num': [3.5, -3], 'den': [1, -1], 'dt': 1}}

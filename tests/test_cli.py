@@ -1,0 +1,69 @@
+"""The dr-ugv command line contract (design, simulate), in process and as the installed executable."""
+import json
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dr_ugv_bringup.cli import main
+from dr_ugv_control.loopfile import parse_loop
+from dr_ugv_control.simulate import simulate
+
+from conftest import UGV
+
+ROOT = Path(__file__).resolve().parents[1]
+UGV_FILE = ROOT / 'ros2_ws' / 'loops' / 'ugv.yaml'
+
+
+def run_json(capsys, *argv):
+    assert main(list(argv)) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_design_json_contract(capsys):
+    out = run_json(capsys, 'design', str(UGV_FILE), '--json')
+    assert set(out) == {'GR', 'G1', 'G2'}
+    for tf in out.values():
+        assert set(tf) == {'num', 'den', 'dt'} and tf['den'][0] == 1
+    np.testing.assert_allclose(out['GR']['num'], [6, -1], atol=1e-12)      # eq. 13
+    assert out['G1']['dt'] == pytest.approx(0.3) and out['G2']['dt'] == pytest.approx(0.1)
+
+
+def test_simulate_json_is_the_simulator_with_the_disturbance(capsys):
+    out = run_json(capsys, 'simulate', str(UGV_FILE), '--strategy', 'ic', '--steps', '40',
+                   '--disturbance', '2,0.2', '--reference', 'step:0.5', '--json')
+    t = np.arange(40) * 0.1
+    ref = simulate(parse_loop(UGV), 'ic', 40, r=0.5, d=2 * np.sin(0.2 * t))
+    np.testing.assert_allclose(out['t'], t)
+    np.testing.assert_allclose(out['y'], ref.y, atol=1e-12)
+    np.testing.assert_allclose(out['u'], ref.u, atol=1e-12)
+    assert out['r'] == [0.5] * 40
+
+
+def test_simulate_writes_a_plot(tmp_path, capsys):
+    png = tmp_path / 'step.png'
+    assert main(['simulate', str(UGV_FILE), '--strategy', 'mbdr', '--steps', '30', '--plot', str(png)]) == 0
+    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_bad_loop_file_gives_one_line_and_exit_1(tmp_path, capsys):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('T: 0.1\nN: 0\n')
+    assert main(['design', str(bad)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err == f'dr-ugv design: {bad}: N: must be an integer >= 1, got 0'
+
+
+def test_bad_option_value_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(['simulate', str(UGV_FILE), '--strategy', 'mbdr', '--steps', '3', '--disturbance', '2'])
+    assert info.value.code == 2
+    assert '--disturbance' in capsys.readouterr().err
+
+
+def test_colcon_installed_executable_runs():
+    exe = ROOT / 'ros2_ws' / 'install' / 'dr_ugv_bringup' / 'lib' / 'dr_ugv_bringup' / 'dr-ugv'
+    out = subprocess.run([str(exe), 'design', str(UGV_FILE), '--json'], capture_output=True, text=True,
+                         check=True, timeout=60)
+    assert json.loads(out.stdout)['GR']['den'] == [1.0, -1.0]

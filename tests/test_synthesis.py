@@ -1,0 +1,83 @@
+import control as ct
+import numpy as np
+import pytest
+
+from dr_ugv_control.blocks import zoh
+from dr_ugv_control.loopfile import parse_loop
+from dr_ugv_control.synthesis import SynthesisError, design, resample_zoh
+
+from conftest import EX1_MODEL, EX2_MODEL, UGV
+
+
+def coeffs(tf):
+    return np.squeeze(tf.num[0][0]), np.squeeze(tf.den[0][0])
+
+
+def test_ugv_mbdr_reproduces_eq14_and_eq15(ugv):
+    d = design(ugv)
+    # Each coefficient, rounded to the digits the paper prints, is the printed one.
+    for tf, printed in ((d.G1, (['1', '-0.23', '0.014'], ['1', '-1.08', '0.08'])),
+                        (d.G2, (['6.576', '-5.78', '1.27'], ['1', '-0.976', '0.24']))):
+        for actual, text in zip(np.concatenate(coeffs(tf)), printed[0] + printed[1], strict=True):
+            decimals = len(text.partition('.')[2])
+            assert round(float(actual), decimals) == float(text)
+    assert d.G1.dt == pytest.approx(0.3) and d.G2.dt == pytest.approx(0.1)
+
+
+def evaluate(tf, z):
+    return np.array([complex(tf(zi)) for zi in z])
+
+
+Z = np.exp(1j * np.array([0.3, 1.1, 2.0, 2.9])) * 0.97
+
+
+def test_g1_is_one_over_one_minus_m_nt(ugv):
+    d = design(ugv)
+    np.testing.assert_allclose(evaluate(d.G1, Z) * (1 - evaluate(d.MNT, Z)), 1, atol=1e-9)
+
+
+def test_continuous_m_matches_python_control_feedback(ugv):
+    d = design(ugv)
+    GR = ct.tf([6 * 0.12, 6], [0.12, 0])
+    M = ct.feedback(GR * ct.tf([0.1276], [0.1235, 1]), 1)
+    np.testing.assert_allclose(evaluate(d.MNT, Z), evaluate(zoh(M, 0.3), Z), rtol=1e-9)
+    np.testing.assert_allclose(evaluate(d.G2, Z), evaluate(d.MT / d.model_T, Z), rtol=1e-9)
+
+
+def test_ripple_free_g2_is_the_fast_loop_sensitivity_times_controller():
+    d = design(parse_loop({**UGV, 'mbdr': {'variant': 'ripple-free'}}))
+    ref = ct.feedback(d.GR, d.model_T)
+    np.testing.assert_allclose(evaluate(d.G2, Z), evaluate(ref, Z), rtol=1e-9)
+
+
+@pytest.mark.parametrize('N', [2, 3, 5])
+def test_log_and_hold_resampling_agree_with_zoh_of_the_continuous_system(N):
+    G = ct.tf([1.5], EX1_MODEL['den'])
+    GT, GNT = zoh(G, 0.1), zoh(G, 0.1 * N)
+    for method in ('log', 'hold'):
+        np.testing.assert_allclose(evaluate(resample_zoh(GT, N, method), Z), evaluate(GNT, Z), rtol=1e-9)
+
+
+def test_log_resampling_is_refused_where_no_logarithm_exists():
+    delay = ct.tf([0.13], [1, -0.92, 0, 0, 0], 1)
+    with pytest.raises(SynthesisError, match='no real matrix logarithm'):
+        resample_zoh(delay, 4, 'log')
+    held = resample_zoh(delay, 4, 'hold')
+    step = ct.forced_response(delay, np.arange(40), np.ones(40)).outputs[::4]
+    held_step = ct.forced_response(held, np.arange(10) * 4, np.ones(10)).outputs
+    np.testing.assert_allclose(held_step, step, atol=1e-12)
+
+
+def test_example2_discrete_design(ex2):
+    d = design(parse_loop(ex2))
+    ref = ct.feedback(ct.tf([3.5, -3], [1, -1], 1) * ct.tf(EX2_MODEL['num'], EX2_MODEL['den'], 1), 1)
+    np.testing.assert_allclose(evaluate(d.MT, Z), evaluate(ref, Z), rtol=1e-9)
+    np.testing.assert_allclose(np.sort(np.abs(d.MT.poles())), [0.537, 0.838], atol=1e-3)  # the fast loop
+    assert d.G1.dt == 4
+
+
+def test_model_matching_g2_with_a_non_minimum_phase_model_is_refused():
+    spec = parse_loop({'T': 0.1, 'N': 2, 'plant': {'num': [-1, 1], 'den': [1, 3, 2]},
+                       'controller': {'kind': 'pid', 'Kp': 0.5, 'Ti': 2.0}})
+    with pytest.raises(SynthesisError, match='ripple-free'):
+        design(spec)
