@@ -1,0 +1,273 @@
+"""Pure pursuit for a differential-drive robot whose position is sampled every N control periods.
+
+The planner of the paper (sec. 7.1): at constant linear speed v, aim an arc at a lookahead point on
+the path and turn it into angular-speed references for the two wheels. It runs only when a
+position sample arrives (every N*T, paper sec. 7.2); between samples the wheel controllers hold the
+last references, so one ``update`` per sample is the whole interface.
+
+Beyond the paper, the parts an H path needs (see docs/architecture.md and the Nav2 RPP notes):
+a forward-only progress index searched in a bounded arc-length window, an arc-length lookahead
+clamped at the next cusp and at the end, rotate-in-place with hysteresis at reversals, slow-down on
+the remaining length to the next stop, a latched goal, and wheel limiting by one common factor.
+"""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .path import Polyline, Projection
+
+__all__ = ['Mode', 'PurePursuit', 'PursuitCommand', 'PursuitParams', 'approach_speed', 'curvature',
+           'limit_wheel_speeds', 'wheel_speeds']
+
+@dataclass(frozen=True)
+class PursuitParams:
+    """Validated pure-pursuit parameters (SI units).
+
+    Defaults fit the paper's robot. Its wheels reach at most 0.1276 * 11.1 = 1.42 rad/s in steady
+    state (eq. 12, full battery, no dead zone), so ``wheel_speed_limit`` = 1.2 rad/s keeps ~15 % of
+    the battery for the wheel PI to reject disturbances. With r = 0.035 m the robot can then do at
+    most 0.042 m/s; ``speed`` = 0.03 m/s needs 0.86 rad/s per wheel when straight, which leaves room
+    for turns down to a radius of 0.19 m before the common factor slows the robot. At that speed
+    the robot moves 9 mm per sensor period (N = 3, T = 0.1 s), far less than ``lookahead`` = 0.15 m,
+    so the carrot moves smoothly between samples. ``rotate_speed`` = 0.4 rad/s turns the wheels at
+    the same 0.86 rad/s; ``rotate_gain`` * N*T = 0.3 < 1, so a sampled turn does not overshoot.
+
+    lookahead: arc length (m) from the progress point to the carrot.
+    speed: nominal linear speed v (m/s).
+    wheel_radius, wheel_separation: r and b (m).
+    wheel_speed_limit: largest wheel angular speed (rad/s) the planner may ask for.
+    search_window: arc length (m) ahead of the progress point searched for the closest point.
+    cusp_tolerance: distance (m) to a cusp at which it counts as reached and the path beyond opens.
+    goal_tolerance: distance (m) to the end, and remaining length (m), at which the goal is reached.
+    approach_distance: distance to the next stop (m) below which v is scaled down linearly ...
+    min_approach_speed: ... but not below this speed (m/s).
+    rotate_enter_angle: carrot bearing |alpha| (rad) above which the robot rotates in place ...
+    rotate_exit_angle: ... until |alpha| falls below this (rad); the gap is the hysteresis.
+    rotate_speed: largest angular speed (rad/s) when rotating in place.
+    rotate_gain: proportional gain (1/s) on the bearing when rotating, so the turn slows into line.
+    """
+
+    lookahead: float = 0.15
+    speed: float = 0.03
+    wheel_radius: float = 0.035
+    wheel_separation: float = 0.15
+    wheel_speed_limit: float = 1.2
+    search_window: float = 0.3
+    cusp_tolerance: float = 0.03
+    goal_tolerance: float = 0.02
+    approach_distance: float = 0.10
+    min_approach_speed: float = 0.01
+    rotate_enter_angle: float = 1.0
+    rotate_exit_angle: float = 0.15
+    rotate_speed: float = 0.4
+    rotate_gain: float = 1.0
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) \
+                    or value <= 0:
+                raise ValueError(f'{f.name} must be a finite number > 0, got {value!r}')
+        if self.min_approach_speed > self.speed:
+            raise ValueError(f'min_approach_speed must be <= speed ({self.speed} m/s), '
+                             f'got {self.min_approach_speed!r}')
+        if self.speed / self.wheel_radius > self.wheel_speed_limit:
+            raise ValueError(f'speed must be <= wheel_speed_limit * wheel_radius = '
+                             f'{self.wheel_speed_limit * self.wheel_radius:.4g} m/s, got {self.speed!r}')
+        if self.rotate_enter_angle > math.pi:
+            raise ValueError(f'rotate_enter_angle must be <= pi rad, got {self.rotate_enter_angle!r}')
+        if self.rotate_exit_angle >= self.rotate_enter_angle:
+            raise ValueError(f'rotate_exit_angle must be < rotate_enter_angle ({self.rotate_enter_angle} '
+                             f'rad), got {self.rotate_exit_angle!r}')
+
+
+class Mode(enum.Enum):
+    TRACK = 'track'
+    ROTATE = 'rotate'
+    GOAL = 'goal'
+
+
+@dataclass(frozen=True)
+class PursuitCommand:
+    """One planner output, for one position sample.
+
+    wheel_left, wheel_right: wheel angular-speed references (rad/s), after the common-factor limit.
+    v, omega: the limited body command (m/s, rad/s, omega > 0 counter-clockwise).
+    lookahead_point: carrot (x, y) in the path frame (m).
+    cross_track_error: signed distance to the path (m), positive when the robot is left of it.
+    heading_error: path heading minus robot yaw (rad, wrapped to [-pi, pi)), positive = turn left.
+    progress: forward-only arc length s (m) of the progress point; segment: its segment index.
+    remaining_length: path length minus progress (m).
+    """
+
+    wheel_left: float
+    wheel_right: float
+    v: float
+    omega: float
+    lookahead_point: tuple[float, float]
+    cross_track_error: float
+    heading_error: float
+    progress: float
+    segment: int
+    remaining_length: float
+    mode: Mode
+
+    @property
+    def goal_reached(self) -> bool:
+        return self.mode is Mode.GOAL
+
+
+def curvature(x_c: float, y_c: float) -> float:
+    """Pure-pursuit curvature (1/m) of the arc from the robot to a carrot at (x_c, y_c) in base_link.
+
+    kappa = 2 y_c / (x_c^2 + y_c^2): the circle tangent to the heading through the carrot.
+    """
+    d2 = x_c * x_c + y_c * y_c
+    return 2.0 * y_c / d2 if d2 > 0.0 else 0.0
+
+
+def approach_speed(speed: float, distance: float, approach_distance: float, min_speed: float) -> float:
+    """Linear speed (m/s) at ``distance`` (m) of path left to the next stop.
+
+    speed * distance / approach_distance inside approach_distance, floored at min_speed (Nav2 RPP
+    ``approachVelocityConstraint``, driven by path length, not by the lookahead: PR #3047).
+    """
+    return max(min_speed, speed * min(1.0, distance / approach_distance))
+
+
+def wheel_speeds(v: float, omega: float, wheel_radius: float, wheel_separation: float) -> tuple[float, float]:
+    """Diff-drive inverse kinematics: wheel angular speeds (rad/s), left and right.
+
+    w_l = (v - omega*b/2) / r,  w_r = (v + omega*b/2) / r; positive drives the robot forward.
+    """
+    half = 0.5 * omega * wheel_separation
+    return (v - half) / wheel_radius, (v + half) / wheel_radius
+
+
+def limit_wheel_speeds(w_left: float, w_right: float, limit: float) -> tuple[float, float, float]:
+    """Scale both wheels by one factor so that neither exceeds ``limit`` (rad/s).
+
+    Clipping each wheel on its own would change the ratio w_r/w_l, i.e. the curvature of the arc
+    (ros2_controllers #470); a common factor keeps it. Returns (w_left, w_right, factor <= 1).
+    """
+    peak = max(abs(w_left), abs(w_right))
+    factor = 1.0 if peak <= limit else limit / peak
+    return w_left * factor, w_right * factor, factor
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class PurePursuit:
+    """Stateful pure-pursuit tracker of one path.
+
+    State: the progress arc length s (forward-only), the next cusp not yet reached, the mode and,
+    while rotating, the turn direction. Call ``update`` once per position sample; hold its wheel
+    references until the next sample.
+
+    - Progress: the closest point is searched in [s, min(s + search_window, next stop)], where the
+      next stop is the next unreached cusp or the end. The first sample searches from 0 to the first
+      stop. So s never decreases and never passes a reversal before the robot reaches it, which is
+      what keeps it off the antiparallel, overlapping leg of a retraced path.
+    - A cusp counts as reached when the robot is within ``cusp_tolerance`` of it; s then jumps to the
+      cusp and the path up to the following stop opens.
+    - Carrot: the point at arc length min(s + lookahead, next stop), interpolated on its segment.
+    - Track mode: v from ``approach_speed`` on the length to the next stop; omega = v * kappa.
+    - Rotate mode (v = 0) is entered when the carrot bearing |alpha| > rotate_enter_angle and left
+      when |alpha| < rotate_exit_angle. While the carrot is behind (|alpha| > pi/2) the direction
+      chosen on entry is kept, so a carrot straight behind (alpha near +-pi) cannot flip it.
+    - Goal: once the remaining length and the distance to the end are both within goal_tolerance, or
+      the remaining length is and the end is no longer ahead (overshoot), the mode latches to GOAL and
+      every later command is zero. Both conditions are needed because a path may end where it starts.
+    """
+
+    def __init__(self, path: Polyline, params: PursuitParams | None = None):
+        self.path = path
+        self.params = PursuitParams() if params is None else params
+        self._cusps = path.cusps()
+        self.reset()
+
+    def reset(self) -> None:
+        """Start over at the beginning of the path."""
+        self._s: float | None = None
+        self._next_cusp = 0
+        self._mode = Mode.TRACK
+        self._turn = 1.0
+
+    @property
+    def progress(self) -> float:
+        """Forward-only progress arc length (m); 0 before the first sample."""
+        return 0.0 if self._s is None else self._s
+
+    @property
+    def mode(self) -> Mode:
+        return self._mode
+
+    def _stop(self) -> float:
+        """Arc length (m) of the next stop: the next unreached cusp, else the end."""
+        if self._next_cusp < len(self._cusps):
+            return float(self._cusps[self._next_cusp])
+        return self.path.length
+
+    def _advance(self, p: np.ndarray) -> Projection:
+        """Move the progress point for position p (m); open the path past a cusp once it is reached."""
+        p_ = self.params
+        while True:
+            lo = 0.0 if self._s is None else self._s
+            hi = self._stop() if self._s is None else min(self._s + p_.search_window, self._stop())
+            proj = self.path.project(p, lo, hi)
+            self._s = proj.s
+            at_cusp = self._next_cusp < len(self._cusps) and \
+                np.hypot(*(p - self.path.point_at(self._stop()))) <= p_.cusp_tolerance
+            if not at_cusp:
+                return proj
+            self._s = self._stop()
+            self._next_cusp += 1
+
+    def update(self, x: float, y: float, yaw: float) -> PursuitCommand:
+        """Plan for the pose (x, y) (m, path frame) and yaw (rad) sampled now."""
+        if not all(math.isfinite(v) for v in (x, y, yaw)):
+            raise ValueError(f'pose must be finite, got ({x!r}, {y!r}, {yaw!r})')
+        p_ = self.params
+        p = np.array([x, y], dtype=float)
+        proj = self._advance(p)
+        s = self._s
+        stop = self._stop()
+        carrot = self.path.point_at(min(s + p_.lookahead, stop))
+        c, sn = math.cos(yaw), math.sin(yaw)
+        dx, dy = carrot - p
+        x_c, y_c = c * dx + sn * dy, -sn * dx + c * dy
+        alpha = math.atan2(y_c, x_c)
+        remaining = self.path.length - s
+
+        if remaining <= p_.goal_tolerance and stop == self.path.length:
+            ex, ey = self.path.points[-1] - p
+            if math.hypot(ex, ey) <= p_.goal_tolerance or c * ex + sn * ey <= 0.0:
+                self._mode = Mode.GOAL
+        if self._mode is Mode.TRACK and abs(alpha) > p_.rotate_enter_angle:
+            self._mode = Mode.ROTATE
+            self._turn = 1.0 if alpha >= 0.0 else -1.0
+        elif self._mode is Mode.ROTATE and abs(alpha) < p_.rotate_exit_angle:
+            self._mode = Mode.TRACK
+
+        if self._mode is Mode.GOAL:
+            v = omega = 0.0
+        elif self._mode is Mode.ROTATE:
+            if abs(alpha) <= 0.5 * math.pi:
+                self._turn = 1.0 if alpha >= 0.0 else -1.0
+            v, omega = 0.0, self._turn * min(p_.rotate_speed, p_.rotate_gain * abs(alpha))
+        else:
+            v = approach_speed(p_.speed, stop - s, p_.approach_distance, p_.min_approach_speed)
+            omega = v * curvature(x_c, y_c)
+        w_l, w_r = wheel_speeds(v, omega, p_.wheel_radius, p_.wheel_separation)
+        w_l, w_r, factor = limit_wheel_speeds(w_l, w_r, p_.wheel_speed_limit)
+        return PursuitCommand(
+            wheel_left=w_l, wheel_right=w_r, v=v * factor, omega=omega * factor,
+            lookahead_point=(float(carrot[0]), float(carrot[1])),
+            cross_track_error=proj.cross_track, heading_error=_wrap(self.path.heading(proj.segment) - yaw),
+            progress=s, segment=proj.segment, remaining_length=remaining, mode=self._mode)
