@@ -1,0 +1,128 @@
+"""The slow position-sensor gate: which fast periods get a measurement, what it costs, and input hygiene.
+
+The true state at t_k = k T comes in every fast period; the gate lets it through as a measurement when
+the :class:`dr_ugv_control.patterns.MeasurementPattern` has sample k (every N-th, eq. 1, minus losses).
+k = round(t_k / T). Inputs with a non-finite stamp or value, or whose k does not exceed the last accepted
+one, are rejected and counted; they never reach the pattern, the counters or the energy.
+
+Sensor energy (sec. 7.2: the position sensor is the energy-consuming part that motivates N > 1):
+E = idle_power * elapsed + triggered * energy_per_sample. A lost sample still costs a measurement (the
+sensor fired; the reading did not arrive), so triggered = taken + lost.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from dr_ugv_control.patterns import MeasurementPattern
+
+from .energy import sensor_energy
+
+__all__ = ['GateParams', 'GateDecision', 'SensorGate', 'SAMPLE', 'NONE', 'REJECTED_NONFINITE',
+           'REJECTED_ORDER']
+
+SAMPLE, NONE = 'sample', 'none'
+REJECTED_NONFINITE, REJECTED_ORDER = 'rejected_nonfinite', 'rejected_out_of_order'
+
+
+@dataclass(frozen=True)
+class GateParams:
+    """Gate parameters.
+
+    period T (s): the fast period, 0.1 s (eq. 13). N, kind, p_loss, burst_stay, seed: the
+    :class:`~dr_ugv_control.patterns.MeasurementPattern` (N = 3, the paper's T0 = 0.3 s).
+    energy_per_sample (J) and idle_power (W): assumptions for the paper's HC-SR04 ultrasonic sensor
+    (sec. 7), from its datasheet: 5 V, 2 mA quiescent -> 0.01 W idle; 15 mA while ranging, over the
+    60 ms measurement cycle it recommends -> (15 - 2) mA * 5 V * 60 ms = 3.9 mJ above idle per sample.
+    """
+
+    period: float = 0.1
+    N: int = 3
+    kind: str = 'periodic'
+    p_loss: float = 0.0
+    burst_stay: float = 0.0
+    seed: int = 0
+    energy_per_sample: float = 3.9e-3
+    idle_power: float = 0.01
+
+    def __post_init__(self):
+        if not (math.isfinite(self.period) and self.period > 0):
+            raise ValueError(f'period must be finite and > 0 s, got {self.period!r}')
+        for name in ('energy_per_sample', 'idle_power'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f'{name} must be finite and >= 0, got {value!r}')
+        self.pattern()  # MeasurementPattern validates N, kind, p_loss, burst_stay (ValueError naming them)
+
+    def pattern(self) -> MeasurementPattern:
+        """A fresh pattern (its loss draws start over from ``seed``)."""
+        return MeasurementPattern(N=self.N, kind=self.kind, p_loss=self.p_loss, burst_stay=self.burst_stay,
+                                  seed=self.seed)
+
+
+@dataclass(frozen=True)
+class GateDecision:
+    """The gate's answer for one input: status (SAMPLE, NONE or a REJECTED_* reason), k (None if rejected)."""
+
+    status: str
+    k: int | None
+
+    @property
+    def passed(self) -> bool:
+        """True when the input goes out as a measurement."""
+        return self.status == SAMPLE
+
+
+class SensorGate:
+    """The sensor gate, fed once per fast period with the stamped true state."""
+
+    def __init__(self, params: GateParams):
+        self.params = params
+        self._pattern = params.pattern()
+        self.taken = 0
+        self.skipped = 0
+        self.lost = 0
+        self.rejected_nonfinite = 0
+        self.rejected_out_of_order = 0
+        self._first: float | None = None
+        self._last: float | None = None
+        self._last_k: int | None = None
+
+    def offer(self, stamp: float, values: Iterable[float]) -> GateDecision:
+        """Decide on the state stamped ``stamp`` (s); ``values`` (pose, wheel speeds) are checked finite.
+
+        Accepted inputs get SAMPLE (publish it) or NONE; rejected ones are counted, never passed.
+        """
+        if not (math.isfinite(stamp) and all(math.isfinite(v) for v in values)):
+            self.rejected_nonfinite += 1
+            return GateDecision(REJECTED_NONFINITE, None)
+        k = round(stamp / self.params.period)
+        if self._last_k is not None and k <= self._last_k:
+            self.rejected_out_of_order += 1
+            return GateDecision(REJECTED_ORDER, None)
+        self._last_k, self._last = k, stamp
+        if self._first is None:
+            self._first = stamp
+        if self._pattern.available(k):
+            self.taken += 1
+            return GateDecision(SAMPLE, k)
+        self.skipped += 1
+        self.lost += self._pattern.scheduled(k)
+        return GateDecision(NONE, k)
+
+    @property
+    def elapsed(self) -> float:
+        """Time (s) from the first to the last accepted stamp."""
+        return 0.0 if self._first is None else self._last - self._first
+
+    @property
+    def triggered(self) -> int:
+        """Measurements the sensor made: taken plus lost."""
+        return self.taken + self.lost
+
+    @property
+    def energy(self) -> float:
+        """Sensor energy so far (J), see the module doc."""
+        p = self.params
+        return float(sensor_energy(self.elapsed, self.triggered, p.energy_per_sample, p.idle_power))

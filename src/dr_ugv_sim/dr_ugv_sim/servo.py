@@ -1,0 +1,191 @@
+"""One wheel servo: the paper's eq. 12 process behind the actuator non-linearities, exact per fast period.
+
+G(s) = W(s)/V(s) = K / (tau s + 1), K = 0.1276 rad/s per V, tau = 0.1235 s (eq. 12). The command u(k) is
+clipped to the battery and passed through the friction dead zone
+(:class:`dr_ugv_control.actuator.Actuator`), held over [kT, (k+1)T) and integrated by the control core's
+exact ZOH discretization (:func:`dr_ugv_control.blocks.zoh` in a
+:class:`~dr_ugv_control.blocks.DiscreteBlock`), the very discretization of the offline simulator.
+Within the period the speed is the exact first-order trajectory
+(:class:`FirstOrderSegment`); the wheel angle, its integral, is the second state of the augmented system
+[w, theta]' = [-1/tau 0; 1 0][w, theta] + [K/tau; 0] v, whose ZOH solution is closed form.
+
+Armature model for energy: i = (V - k_e w) / R_a with V the terminal voltage (battery-clipped command; the
+dead zone is friction, so a stalled motor in the dead zone still draws V / R_a). See :mod:`.energy`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from dr_ugv_control.actuator import Actuator
+from dr_ugv_control.blocks import DiscreteBlock, zoh
+
+from .energy import armature_current, held_voltage_energy, mean_current
+
+__all__ = ['ServoParams', 'FirstOrderSegment', 'ServoStep', 'WheelServo']
+
+GAIN = 0.1276        # K, rad/s per V (eq. 12)
+TAU = 0.1235         # tau, s (eq. 12)
+BATTERY = 11.1       # 3-cell LiPo, nominal V (sec. 7)
+DEAD_ZONE = 0.5      # V, assumption (see ServoParams)
+RESISTANCE = 2.2     # ohm, assumption: Pololu 37D 12 V, 12 V / 5.5 A stall current
+
+
+@dataclass(frozen=True)
+class ServoParams:
+    """Parameters of one wheel servo (each wheel has its own: real motors differ slightly, sec. 7.2).
+
+    gain K (rad/s per V) and tau (s): eq. 12. saturation (V): the 3-cell LiPo's nominal 11.1 V (sec. 7).
+    dead_zone (V): an assumption, the paper gives no figure; 0.5 V is a typical start-up voltage of a
+    geared 12 V DC motor. resistance R_a (ohm): an assumption, 12 V over the 5.5 A stall current of a
+    Pololu 37D 12 V gearmotor. back_emf k_e (V s/rad, at the wheel): an assumption; ``None`` takes
+    k_e = 1/K, the loss-free motor whose steady state w = K (V - dead_zone) leaves only the friction
+    current dead_zone / R_a = 0.23 A, close to the 37D's 0.2 A free-run current. The paper gives no
+    electrical data. k_e K <= 1 is required (a steady state never generates).
+    """
+
+    gain: float = GAIN
+    tau: float = TAU
+    saturation: float = BATTERY
+    dead_zone: float = DEAD_ZONE
+    resistance: float = RESISTANCE
+    back_emf: float | None = None
+
+    def __post_init__(self):
+        for name in ('gain', 'tau', 'resistance'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f'{name} must be finite and > 0, got {value!r}')
+        Actuator(saturation=self.saturation, dead_zone=self.dead_zone)  # ValueError naming either
+        if self.back_emf is None:
+            object.__setattr__(self, 'back_emf', 1.0 / self.gain)
+        k_e = self.back_emf
+        if not (math.isfinite(k_e) and 0 <= k_e and k_e * self.gain <= 1 + 1e-12):
+            raise ValueError(f'back_emf must be in [0, 1/gain] V s/rad, got {self.back_emf!r}')
+
+    @property
+    def actuator(self) -> Actuator:
+        """The command-to-motor voltage path: battery clip, then dead zone."""
+        return Actuator(saturation=self.saturation, dead_zone=self.dead_zone)
+
+    @property
+    def process(self) -> ct.TransferFunction:
+        """G(s) = K / (tau s + 1), eq. 12."""
+        return ct.tf([self.gain], [self.tau, 1.0])
+
+
+@dataclass(frozen=True)
+class FirstOrderSegment:
+    """The exact speed of a first-order servo over one period with its input held, t in [0, T] (s).
+
+    w(t) = target + (start - target) exp(-t/tau) (rad/s); target = K v is the steady state of the held
+    effective voltage v. Works on scalars and numpy arrays of t.
+    """
+
+    start: float
+    target: float
+    tau: float
+
+    def speed(self, t: float | np.ndarray) -> float | np.ndarray:
+        """w(t), rad/s."""
+        return self.target + (self.start - self.target) * np.exp(-np.asarray(t, dtype=float) / self.tau)
+
+    def integral(self, t: float | np.ndarray) -> float | np.ndarray:
+        """The angle travelled, integral of w over [0, t] (rad).
+
+        target t + (start - target) tau (1 - exp(-t/tau)), with expm1 for precision at small t.
+        """
+        t = np.asarray(t, dtype=float)
+        return self.target * t - (self.start - self.target) * self.tau * np.expm1(-t / self.tau)
+
+
+@dataclass(frozen=True)
+class ServoStep:
+    """What happened in one fast period [kT, (k+1)T).
+
+    command u (V) as asked; voltage (V) at the terminals (battery-clipped), held over the period;
+    effective_voltage (V) after the dead zone, the input of eq. 12; speed (rad/s) and angle (rad) at (k+1)T;
+    segment the exact speed over the period; mean_current (A) over the period and current (A) at its end;
+    energy (J) drawn in the period (exact, :func:`.energy.held_voltage_energy`); saturated / dead_zone: the
+    command was clipped / inside the dead zone.
+    """
+
+    command: float
+    voltage: float
+    effective_voltage: float
+    speed: float
+    angle: float
+    segment: FirstOrderSegment
+    mean_current: float
+    current: float
+    energy: float
+    saturated: bool
+    dead_zone: bool
+
+
+class WheelServo:
+    """A wheel servo stepped one fast period T (s) at a time.
+
+    Keeps the speed (rad/s) and angle (rad) at kT, the voltage (V) and mean current (A) of the last period,
+    the energy drawn so far (J) and the time spent saturated / in the dead zone (s).
+    """
+
+    def __init__(self, params: ServoParams, period: float):
+        if not (math.isfinite(period) and period > 0):
+            raise ValueError(f'period must be finite and > 0 s, got {period!r}')
+        self.params = params
+        self.period = float(period)
+        self._actuator = params.actuator
+        self._battery = Actuator(saturation=params.saturation)
+        self._block = DiscreteBlock(zoh(params.process, self.period))
+        self.reset()
+
+    def reset(self, speed: float = 0.0, angle: float = 0.0) -> None:
+        """Set the wheel speed (rad/s) and angle (rad); clear energy and the saturation/dead-zone counters."""
+        self._block.reset(np.array([speed / self._block.C[0]]))
+        self.angle = float(angle)
+        self.energy = 0.0
+        self.voltage = 0.0
+        self.mean_current = 0.0
+        self._saturated = 0
+        self._dead = 0
+
+    @property
+    def speed(self) -> float:
+        """Wheel speed w(kT), rad/s."""
+        return self._block.free_output()
+
+    @property
+    def time_saturated(self) -> float:
+        """Time (s) the command has been clipped by the battery."""
+        return self._saturated * self.period
+
+    @property
+    def time_dead_zone(self) -> float:
+        """Time (s) the command has been inside the dead zone."""
+        return self._dead * self.period
+
+    def step(self, u: float) -> ServoStep:
+        """Hold command u (V) over one period; return the period's record and advance to (k+1)T."""
+        if not math.isfinite(u):
+            raise ValueError(f'command u must be finite, got {u!r}')
+        p = self.params
+        voltage = self._battery(u)
+        effective = self._actuator(u)
+        segment = FirstOrderSegment(self.speed, p.gain * effective, p.tau)
+        self._block.step(effective)
+        increment = float(segment.integral(self.period))
+        self.angle += increment
+        self.voltage = voltage
+        self.mean_current = float(mean_current(voltage, increment, self.period, p.resistance, p.back_emf))
+        energy = float(held_voltage_energy(voltage, increment, self.period, p.resistance, p.back_emf))
+        self.energy += energy
+        saturated, dead = self._actuator.saturated(u), self._actuator.in_dead_zone(u)
+        self._saturated += saturated
+        self._dead += dead
+        current = float(armature_current(voltage, self.speed, p.resistance, p.back_emf))
+        return ServoStep(u, voltage, effective, self.speed, self.angle, segment, self.mean_current, current,
+                         energy, saturated, dead)
