@@ -1,0 +1,153 @@
+"""Recorder node: every topic of a run, as received (raw CDR), into a rosbag2 bag on MCAP.
+
+Parameters: ``output`` (bag folder, must not exist), ``topics`` (``name:pkg/msg/Type`` entries),
+``custom_data`` (``key=value`` entries, stored in metadata.yaml), ``flush_period`` (s, wall time).
+Subscriptions are reliable, volatile and keep-all, so they match every reliable publisher, durable
+or not, and the reader never drops what it has not taken. The offered QoS stored for each topic is
+read from the graph when its first message arrives (or at close for a topic that stayed silent).
+SIGINT or SIGTERM first drains what the DDS readers still hold, then closes the bag completely
+(summary, footer, metadata.yaml); after a SIGKILL, ``dr-ugv bag salvage`` recovers every complete chunk.
+"""
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+import threading
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from dr_ugv_bringup.bagio import BagWriter, qos_profile
+
+RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+# On a stop signal, keep taking messages until none has arrived for this long (s).
+DRAIN_QUIET = 0.3
+
+
+class RecorderError(ValueError):
+    """A parameter the recorder cannot use."""
+
+
+def parse_topics(entries: list[str]) -> dict[str, str]:
+    """``['/odom:nav_msgs/msg/Odometry', ...]`` -> {topic: type}, checking that each type imports."""
+    topics = {}
+    for entry in entries:
+        name, _, msgtype = entry.partition(':')
+        if not name.startswith('/') or msgtype.count('/') != 2:
+            raise RecorderError(f"parameter 'topics': expected '/name:pkg/msg/Type', got {entry!r}")
+        message_class(msgtype)
+        topics[name] = msgtype
+    if not topics:
+        raise RecorderError("parameter 'topics': no topic to record")
+    return topics
+
+
+def message_class(msgtype: str) -> type:
+    pkg, kind, name = msgtype.split('/')
+    try:
+        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+    except (ImportError, AttributeError):
+        raise RecorderError(f"parameter 'topics': unknown message type {msgtype!r}") from None
+
+
+def parse_custom_data(entries: list[str]) -> dict[str, str]:
+    data = {}
+    for entry in entries:
+        key, sep, value = entry.partition('=')
+        if not sep or not key:
+            raise RecorderError(f"parameter 'custom_data': expected 'key=value', got {entry!r}")
+        data[key] = value
+    return data
+
+
+def bag_qos(profile: QoSProfile):
+    """rclpy's offered QoS as the bag's (rosbags) QoS record."""
+    return qos_profile(
+        max(int(profile.depth), 0),
+        reliability='reliable' if profile.reliability == ReliabilityPolicy.RELIABLE else 'best_effort',
+        durability=('transient_local' if profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                    else 'volatile'),
+        history='keep_all' if profile.history == HistoryPolicy.KEEP_ALL else 'keep_last')
+
+
+class Recorder(Node):
+    def __init__(self):
+        super().__init__('recorder')
+        output = self.declare_parameter('output', '', ParameterDescriptor(
+            description='bag folder to create (must not exist)', read_only=True)).value
+        topic_entries = self.declare_parameter('topics', [''], ParameterDescriptor(
+            description="topics to record, as '/name:pkg/msg/Type'", read_only=True)).value
+        custom = self.declare_parameter('custom_data', [''], ParameterDescriptor(
+            description="'key=value' entries stored in the bag's custom data", read_only=True)).value
+        flush_period = self.declare_parameter('flush_period', 1.0, ParameterDescriptor(
+            description='wall-clock period (s) at which the chunk in progress reaches the file')).value
+        if not output:
+            raise RecorderError("parameter 'output': the bag folder is required")
+        if not flush_period > 0:
+            raise RecorderError(f"parameter 'flush_period': must be > 0 s, got {flush_period}")
+        self.topics = parse_topics([e for e in topic_entries if e])
+        try:
+            self.bag = BagWriter(output, custom_data=parse_custom_data([e for e in custom if e]))
+        except (OSError, ValueError) as exc:
+            raise RecorderError(f"parameter 'output': {exc}") from None
+        self._subs = [self.create_subscription(message_class(t), name, self._callback(name), RECORD_QOS,
+                                               raw=True)
+                      for name, t in self.topics.items()]
+        self.create_timer(flush_period, self.bag.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f'recording {len(self.topics)} topics to {output}')
+
+    def _callback(self, name: str):
+        def record(data: bytes) -> None:
+            if name not in self._declared():
+                self._declare(name)
+            self.bag.write(name, self.get_clock().now().nanoseconds, data)
+        return record
+
+    def _declared(self) -> set[str]:
+        return {t.name for t in self.bag.topics}
+
+    def _declare(self, name: str) -> None:
+        offers = [bag_qos(info.qos_profile) for info in self.get_publishers_info_by_topic(name)]
+        self.bag.add_topic(name, self.topics[name], offers)
+
+    def close(self) -> None:
+        for name in self.topics.keys() - self._declared():
+            self._declare(name)
+        self.bag.close()
+        self.get_logger().info(f'closed {self.bag.path}: {self.bag.message_count} messages')
+
+
+def main(args: list[str] | None = None) -> int:
+    # Our own signal handling: rclpy's would shut the context down before the readers are drained.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        node = Recorder()
+    except RecorderError as exc:
+        print(f'recorder: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        while not stop.is_set():
+            rclpy.spin_once(node, timeout_sec=0.1)
+        before = -1
+        while before != node.bag.message_count:
+            before = node.bag.message_count
+            rclpy.spin_once(node, timeout_sec=DRAIN_QUIET)
+    finally:
+        node.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
