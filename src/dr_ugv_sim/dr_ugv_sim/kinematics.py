@@ -50,12 +50,13 @@ class Pose2D:
 class DiffDriveGeometry:
     """wheel_radius r (m) and wheel_separation b (m, between the wheel contact points).
 
-    Defaults are assumptions (the paper gives none): 45 mm radius (a 90 mm wheel, the size sold for the
-    Pololu 37D shaft) and 0.20 m track for a small 3D-printed housing.
+    Defaults are assumptions (the paper gives none), shared with the planner's ``PursuitParams``:
+    35 mm radius (a 70 mm wheel on the Pololu 37D shaft) and 0.15 m track for the small 3D-printed
+    housing.
     """
 
-    wheel_radius: float = 0.045
-    wheel_separation: float = 0.20
+    wheel_radius: float = 0.035
+    wheel_separation: float = 0.15
 
     def __post_init__(self):
         for name in ('wheel_radius', 'wheel_separation'):
