@@ -31,7 +31,8 @@ from .lifting import spectral_radius
 from .loops import ANALYSIS_STRATEGIES, loop_parts, periodic_loop
 
 __all__ = ['Margins', 'margins_from_mu', 'forbidden_band', 'equivalent_open_loop', 'Spec',
-           'StrategyQFT', 'analyze_strategy', 'qft_analysis', 'GainScan', 'gain_scan', 'nichols_phase']
+           'StrategyQFT', 'open_loop', 'analyze_strategy', 'qft_analysis', 'GainScan', 'gain_scan',
+           'nichols_phase', 'bound_phases']
 
 
 @dataclass(frozen=True)
@@ -58,17 +59,27 @@ def forbidden_band(m: float, phase_deg: np.ndarray) -> tuple[np.ndarray, np.ndar
     """(lower, upper) |L| in dB of the region |1 + L| < m at each Nichols phase (deg).
 
     NaN where no magnitude is forbidden; lower = -inf when the region reaches L = 0 (m > 1).
+    For m < 1 the region is the closed contour between the phases ±acos(-sqrt(1 - m²)) mod 360°.
     """
     c = np.cos(np.radians(np.asarray(phase_deg, dtype=float)))
     disc = c ** 2 - (1 - m ** 2)
     root = np.sqrt(np.clip(disc, 0, None))
     g_hi, g_lo = -c + root, -c - root
-    exists = (disc > 0) & (g_hi > 0)
+    exists = (disc >= -1e-12) & (g_hi > 0)
     with np.errstate(divide='ignore'):
         hi = np.where(exists, 20 * np.log10(np.where(exists, g_hi, 1)), np.nan)
         lo = np.where(exists, np.where(g_lo > 0, 20 * np.log10(np.where(g_lo > 0, g_lo, 1)), -np.inf),
                       np.nan)
     return lo, hi
+
+
+def bound_phases(m: float, step_deg: float = 0.5) -> np.ndarray:
+    """A Nichols phase grid on [-360, 0] (deg) that contains the end phases of the bound |1 + L| = m."""
+    grid = np.arange(-360, 0 + step_deg / 2, step_deg)
+    if m < 1:
+        edge = np.degrees(np.arccos(-np.sqrt(1 - m ** 2)))
+        grid = np.union1d(grid, [-edge, edge - 360])
+    return grid
 
 
 def equivalent_open_loop(S: np.ndarray) -> np.ndarray:
@@ -112,6 +123,11 @@ def _sensitivity(design, strategy: str, plant: str, gain: float,
     ps = periodic_loop(loop_parts(design, plant, gain), strategy)
     S = dr_freqresp(ps.select([1], [0]).lift(), omega).fundamental
     return S, spectral_radius(ps)
+
+
+def open_loop(design, strategy: str, plant: str, omega: np.ndarray, gain: float = 1.0) -> np.ndarray:
+    """The DR equivalent open loop L(ω) = 1/S(ω) - 1 of ``strategy`` with the 'real' or 'model' plant."""
+    return equivalent_open_loop(_sensitivity(design, strategy, plant, gain, np.asarray(omega, float))[0])
 
 
 def analyze_strategy(design, strategy: str, spec: Spec, omega: np.ndarray, gain: float = 1.0) -> StrategyQFT:
