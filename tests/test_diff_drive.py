@@ -48,8 +48,8 @@ def test_steady_turn_is_a_circle_of_the_twist_radius():
         assert math.hypot(s.pose.x - centre[0], s.pose.y - centre[1]) == pytest.approx(v / omega, abs=1e-9)
 
 
-def test_disturbance_enters_the_measured_speed_only():
-    d = OutputDisturbance(amplitude=2.0, omega=0.2)
+def test_measurement_disturbance_enters_the_measured_speed_only():
+    d = OutputDisturbance(amplitude=2.0, omega=0.2, on='measurement')
     quiet = DiffDriveSim(DiffDriveParams())
     noisy = DiffDriveSim(DiffDriveParams(disturbance=d))
     for _ in range(37):
@@ -57,6 +57,23 @@ def test_disturbance_enters_the_measured_speed_only():
     assert b.pose == a.pose and b.left.speed == a.left.speed
     assert b.left.measured_speed == pytest.approx(a.left.speed + 2 * math.sin(0.2 * 3.7), abs=1e-15)
     assert b.right.measured_speed - b.right.speed == pytest.approx(2 * math.sin(0.74), abs=1e-15)
+
+
+def test_output_disturbance_moves_the_wheels_and_the_robot():
+    # Zero commands: the wheels turn only by d, so the robot drives straight by r * integral of d.
+    d = OutputDisturbance(amplitude=2.0, omega=0.2)
+    sim = DiffDriveSim(DiffDriveParams(disturbance=d))
+    for _ in range(37):
+        s = sim.step(0.0, 0.0)
+    t = 3.7
+    angle = 2.0 / 0.2 * (1 - math.cos(0.2 * t))
+    assert s.left.speed == s.left.measured_speed == pytest.approx(2 * math.sin(0.2 * t), abs=1e-12)
+    assert s.left.angle == pytest.approx(angle, abs=1e-12)
+    assert s.right.angle == pytest.approx(angle, abs=1e-12)
+    r = sim.params.geometry.wheel_radius
+    assert (s.pose.x, s.pose.y, s.pose.yaw) == pytest.approx((r * angle, 0.0, 0.0), abs=1e-12)
+    with pytest.raises(ValueError, match='on must be'):
+        OutputDisturbance(on='wheels')
 
 
 def test_state_reports_voltage_current_energy_and_counters():

@@ -2,38 +2,69 @@
 
 :meth:`DiffDriveSim.step` holds both commands over [t_k, t_k+1), advances each :class:`.servo.WheelServo`
 exactly and moves the pose along the servos' exact speed trajectories (:func:`.kinematics.integrate_wheels`).
-The paper's output disturbance d(t) = 2 sin(0.2 t) (sec. 7.2) enters the measured wheel speed only, as in the
-offline simulator (y = plant output + d): the wheels and the pose stay the true ones.
+The paper's output disturbance d(t) = 2 sin(0.2 t) (sec. 7.2, Fig. 15) is added to the servo output, as in
+the offline loop simulator (y = plant output + d): by default (``on='output'``) it is a real motion of the
+wheel (a load, the terrain), so the measured speed, the wheel angle and the pose all carry it and a
+controller that rejects it keeps the robot on its path; with ``on='measurement'`` it is a sensor error
+only and the wheels and the pose stay the servo's.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .kinematics import DiffDriveGeometry, Pose2D, integrate_wheels
-from .servo import ServoParams, WheelServo
+from .servo import FirstOrderSegment, ServoParams, WheelServo
 
 __all__ = ['OutputDisturbance', 'DiffDriveParams', 'WheelState', 'DriveState', 'DiffDriveSim', 'held_command']
 
 
 @dataclass(frozen=True)
 class OutputDisturbance:
-    """d(t) = amplitude sin(omega t) (rad/s), added to both measured wheel speeds.
+    """d(t) = amplitude sin(omega t) (rad/s) on both wheel speeds; ``on``: ``output`` or ``measurement``.
 
     Off by default; the paper's is amplitude = 2 rad/s, omega = 0.2 rad/s (sec. 7.2).
     """
 
     amplitude: float = 0.0
     omega: float = 0.2
+    on: str = 'output'
 
     def __post_init__(self):
         for name in ('amplitude', 'omega'):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f'disturbance {name} must be finite, got {getattr(self, name)!r}')
+        if self.on not in ('output', 'measurement'):
+            raise ValueError(f"disturbance on must be 'output' or 'measurement', got {self.on!r}")
 
     def __call__(self, t: float) -> float:
         """d(t), rad/s, t in s."""
         return self.amplitude * math.sin(self.omega * t)
+
+    def integral(self, t0: float, t: np.ndarray) -> np.ndarray:
+        """The angle d adds over [t0, t0 + t] (rad)."""
+        if self.omega == 0:
+            return np.zeros_like(np.asarray(t, dtype=float))
+        end = np.cos(self.omega * (t0 + np.asarray(t, dtype=float)))
+        return self.amplitude / self.omega * (math.cos(self.omega * t0) - end)
+
+
+@dataclass(frozen=True)
+class DisturbedSegment:
+    """A servo's exact speed over one period plus the output disturbance, from t0 (s) on."""
+
+    segment: FirstOrderSegment
+    disturbance: OutputDisturbance
+    t0: float
+
+    def speed(self, t: np.ndarray) -> np.ndarray:
+        return self.segment.speed(t) + self.disturbance.amplitude * np.sin(
+            self.disturbance.omega * (self.t0 + np.asarray(t, dtype=float)))
+
+    def integral(self, t: np.ndarray) -> np.ndarray:
+        return self.segment.integral(t) + self.disturbance.integral(self.t0, t)
 
 
 @dataclass(frozen=True)
@@ -107,6 +138,7 @@ class DiffDriveSim:
         self.pose = self.params.initial_pose
         self.left.reset()
         self.right.reset()
+        self._pushed = 0.0   # the angle an output disturbance has added to each wheel (rad)
 
     @property
     def t(self) -> float:
@@ -115,17 +147,26 @@ class DiffDriveSim:
     def state(self) -> DriveState:
         """The state at t_k."""
         d = self.params.disturbance(self.t)
-        return DriveState(self.k, self.t, self.pose, _wheel(self.left, d), _wheel(self.right, d))
+        moved = self.params.disturbance.on == 'output'
+        return DriveState(self.k, self.t, self.pose, _wheel(self.left, d, moved, self._pushed),
+                          _wheel(self.right, d, moved, self._pushed))
 
     def step(self, u_left: float, u_right: float) -> DriveState:
         """Hold u_left, u_right (V) over [t_k, t_k+1); return the state at t_k+1."""
         step_l, step_r = self.left.step(u_left), self.right.step(u_right)
-        self.pose = integrate_wheels(self.pose, self.params.geometry, step_l.segment, step_r.segment,
-                                     self.params.period)
+        left, right = step_l.segment, step_r.segment
+        dist, T = self.params.disturbance, self.params.period
+        if dist.on == 'output' and dist.amplitude:
+            left, right = DisturbedSegment(left, dist, self.t), DisturbedSegment(right, dist, self.t)
+            self._pushed += float(dist.integral(self.t, T))
+        self.pose = integrate_wheels(self.pose, self.params.geometry, left, right, T)
         self.k += 1
         return self.state()
 
 
-def _wheel(servo: WheelServo, d: float) -> WheelState:
-    return WheelState(servo.angle, servo.speed, servo.speed + d, servo.voltage, servo.mean_current,
+def _wheel(servo: WheelServo, d: float, moved: bool, pushed: float) -> WheelState:
+    """The wheel at t_k; an output disturbance moves the wheel (speed and angle), else only the sensor."""
+    speed = servo.speed + d if moved else servo.speed
+    angle = servo.angle + pushed if moved else servo.angle
+    return WheelState(angle, speed, speed if moved else speed + d, servo.voltage, servo.mean_current,
                       servo.energy, servo.time_saturated, servo.time_dead_zone)
