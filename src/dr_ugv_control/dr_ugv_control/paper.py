@@ -20,7 +20,7 @@ from .qft import Spec, StrategyQFT, analyze_strategy, gain_scan, margins_from_mu
 from .simulate import simulate
 from .synthesis import Design, design
 
-__all__ = ['Claim', 'EXAMPLES', 'default_loops_dir', 'reproduce']
+__all__ = ['Claim', 'EXAMPLES', 'default_loops_dir', 'nichols_panel', 'reproduce']
 
 # Analysis frequencies (rad/s) of the QFT bounds for each example, up to the fast Nyquist π/T.
 QFT_OMEGA = {'example1': [0.04, 0.1, 0.3, 1.0, 2.0, 5.0, 10.0, 20.0],
@@ -90,7 +90,7 @@ def _bandwidth(fr) -> float:
     return float(fr.omega[below[0]]) if below.size else float('inf')
 
 
-def _nichols_panel(d: Design, strategy: str, omega_qft: np.ndarray, title: str,
+def nichols_panel(d: Design, strategy: str, omega_qft: np.ndarray, title: str,
                    extra_gain: float | None = None) -> NicholsPanel:
     dense = np.unique(np.r_[np.logspace(-3, np.log10(np.pi / d.T), 700), omega_qft])
     marks = np.searchsorted(dense, omega_qft)
@@ -172,9 +172,9 @@ def reproduce(out: str | Path, loops_dir: str | Path | None = None) -> list[Clai
     txt_m, scan_m = _scan_text(r1, 'mbdr', spec1, w1)
     txt_i, scan_i = _scan_text(r1, 'ic', spec1, w1)
     g_m = scan_m.ranges()[0][0] if scan_m.ranges() else None
-    plot_nichols_qft([_nichols_panel(r1, 'mbdr', w1, 'MBDR', g_m)], spec1, w1, out / 'fig13_ex1_mbdr_qft.png',
+    plot_nichols_qft([nichols_panel(r1, 'mbdr', w1, 'MBDR', g_m)], spec1, w1, out / 'fig13_ex1_mbdr_qft.png',
                      'Fig. 13: Example 1, MBDR, μ = 0.3, δ(ω) = ω/1.5')
-    plot_nichols_qft([_nichols_panel(r1, 'ic', w1, 'IC', 300.0)], spec1, w1, out / 'fig14_ex1_ic_qft.png',
+    plot_nichols_qft([nichols_panel(r1, 'ic', w1, 'IC', 300.0)], spec1, w1, out / 'fig14_ex1_ic_qft.png',
                      'Fig. 14: Example 1, IC, μ = 0.3, δ(ω) = ω/1.5')
     claims.append(Claim('Ex. 1, Fig. 13', 'a small gain increase makes MBDR meet both specifications', txt_m,
                         'agrees' if g_m is not None and g_m <= 2 else ('partly' if g_m else 'disagrees')))
@@ -217,9 +217,9 @@ def reproduce(out: str | Path, loops_dir: str | Path | None = None) -> list[Clai
     spec2 = Spec(0.3, 1.5)
     w2 = np.array(QFT_OMEGA['example2'])
     q2 = {s: analyze_strategy(r2, s, spec2, w2) for s in ANALYSIS_STRATEGIES}
-    plot_nichols_qft([_nichols_panel(r2, 'ic', w2, 'IC')], spec2, w2, out / 'fig19_ex2_ic_qft.png',
+    plot_nichols_qft([nichols_panel(r2, 'ic', w2, 'IC')], spec2, w2, out / 'fig19_ex2_ic_qft.png',
                      'Fig. 19: Example 2, IC, μ = 0.3, δ(ω) = ω/1.5')
-    plot_nichols_qft([_nichols_panel(r2, 'mbdr', w2, 'MBDR', 1.3)], spec2, w2, out / 'fig20_ex2_mbdr_qft.png',
+    plot_nichols_qft([nichols_panel(r2, 'mbdr', w2, 'MBDR', 1.3)], spec2, w2, out / 'fig20_ex2_mbdr_qft.png',
                      'Fig. 20: Example 2, MBDR, μ = 0.3, δ(ω) = ω/1.5')
     ic_all = bool(q2['ic'].margin_ok.all() and q2['ic'].disturbance_ok.all())
     claims.append(Claim('Ex. 2, Fig. 19', 'IC meets μ = 0.3 and δ(ω) = ω/1.5',
@@ -252,7 +252,7 @@ def reproduce(out: str | Path, loops_dir: str | Path | None = None) -> list[Clai
     spec3 = Spec(0.6, 1.5)
     w3 = np.array(QFT_OMEGA['ugv'])
     q3 = {s: analyze_strategy(ru, s, spec3, w3) for s in ANALYSIS_STRATEGIES}
-    plot_nichols_qft([_nichols_panel(ru, 'ic', w3, 'IC'), _nichols_panel(ru, 'mbdr', w3, 'MBDR')], spec3, w3,
+    plot_nichols_qft([nichols_panel(ru, 'ic', w3, 'IC'), nichols_panel(ru, 'mbdr', w3, 'MBDR')], spec3, w3,
                      out / 'fig22_ugv_qft.png', 'Fig. 22: UGV, model 0.2/(0.2s+1), μ = 0.6, δ(ω) = ω/1.5')
     dist = {s: int(q3[s].disturbance_ok.sum()) for s in ('ic', 'mbdr')}
     su = _steps(ru, 600, dist=lambda t: 2 * np.sin(0.2 * t), path=out / 'ugv_disturbance.png',
