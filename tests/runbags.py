@@ -1,0 +1,178 @@
+"""Synthetic dr-ugv run bags for tests and benchmarks, built with rosbags' Jazzy type store (no ROS).
+
+The robot moves along the path at constant speed with a known lateral offset and heading offset; all
+topics of docs/architecture.md are written at their real rates (every T, every N-th period, 1 Hz).
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+from rosbags.typesys import Stores, get_typestore
+
+from dr_ugv_bringup.bagio import BagWriter, qos_profile
+
+TS = get_typestore(Stores.ROS2_JAZZY)
+M = TS.types
+SENSOR_QOS = [qos_profile(5)]
+RELIABLE = [qos_profile(10)]
+LATCHED = [qos_profile(1, durability='transient_local')]
+TOPICS = {
+    '/clock': ('rosgraph_msgs/msg/Clock', RELIABLE),
+    '/odom': ('nav_msgs/msg/Odometry', SENSOR_QOS),
+    '/tf': ('tf2_msgs/msg/TFMessage', [qos_profile(100)]),
+    '/joint_states': ('sensor_msgs/msg/JointState', SENSOR_QOS),
+    '/wheel_currents': ('sensor_msgs/msg/JointState', SENSOR_QOS),
+    '/sensor/pose': ('geometry_msgs/msg/PoseStamped', SENSOR_QOS),
+    '/sensor/wheel_speeds': ('sensor_msgs/msg/JointState', SENSOR_QOS),
+    '/sensor/schedule': ('sensor_msgs/msg/TimeReference', RELIABLE),
+    '/wheel_speed_ref': ('sensor_msgs/msg/JointState', RELIABLE),
+    '/left_wheel/voltage_cmd': ('sensor_msgs/msg/JointState', RELIABLE),
+    '/right_wheel/voltage_cmd': ('sensor_msgs/msg/JointState', RELIABLE),
+    '/left_wheel/controller_state': ('sensor_msgs/msg/JointState', RELIABLE),
+    '/right_wheel/controller_state': ('sensor_msgs/msg/JointState', RELIABLE),
+    '/path': ('nav_msgs/msg/Path', LATCHED),
+    '/pursuit/lookahead_point': ('geometry_msgs/msg/PointStamped', RELIABLE),
+    '/pursuit/tracking': ('diagnostic_msgs/msg/DiagnosticStatus', RELIABLE),
+    '/sensor/energy': ('diagnostic_msgs/msg/DiagnosticStatus', RELIABLE),
+    '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray', RELIABLE),
+}
+JOINTS = ['left_wheel_joint', 'right_wheel_joint']
+WHEEL_RADIUS = 0.05  # m
+
+
+def stamp(t: float):
+    ns = round(t * 1e9)
+    return M['builtin_interfaces/msg/Time'](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def header(t: float, frame: str = 'odom'):
+    return M['std_msgs/msg/Header'](stamp=stamp(t), frame_id=frame)
+
+
+def pose(x: float, y: float, yaw: float):
+    P, Q = M['geometry_msgs/msg/Point'], M['geometry_msgs/msg/Quaternion']
+    return M['geometry_msgs/msg/Pose'](position=P(x=x, y=y, z=0.0),
+                                       orientation=Q(x=0.0, y=0.0, z=np.sin(yaw / 2), w=np.cos(yaw / 2)))
+
+
+def odometry(t: float, x: float, y: float, yaw: float, v: float = 0.0):
+    V = M['geometry_msgs/msg/Vector3']
+    twist = M['geometry_msgs/msg/Twist'](linear=V(x=v, y=0.0, z=0.0), angular=V(x=0.0, y=0.0, z=0.0))
+    return M['nav_msgs/msg/Odometry'](
+        header=header(t), child_frame_id='base_link',
+        pose=M['geometry_msgs/msg/PoseWithCovariance'](pose=pose(x, y, yaw), covariance=np.zeros(36)),
+        twist=M['geometry_msgs/msg/TwistWithCovariance'](twist=twist, covariance=np.zeros(36)))
+
+
+def joint_state(t: float, names: Sequence[str], position=(), velocity=(), effort=()):
+    return M['sensor_msgs/msg/JointState'](
+        header=header(t, ''), name=list(names), position=np.array(position, float),
+        velocity=np.array(velocity, float), effort=np.array(effort, float))
+
+
+def status(name: str, values: dict[str, str]):
+    KV = M['diagnostic_msgs/msg/KeyValue']
+    return M['diagnostic_msgs/msg/DiagnosticStatus'](
+        level=b'\x00'[0], name=name, message='', hardware_id='',
+        values=[KV(key=k, value=v) for k, v in values.items()])
+
+
+def path_msg(t: float, xy: np.ndarray):
+    return M['nav_msgs/msg/Path'](header=header(t), poses=[
+        M['geometry_msgs/msg/PoseStamped'](header=header(t), pose=pose(float(x), float(y), 0.0))
+        for x, y in xy])
+
+
+def ser(msg, topic: str) -> bytes:
+    return TS.serialize_cdr(msg, TOPICS[topic][0])
+
+
+def along(path_xy: np.ndarray, s: float) -> tuple[np.ndarray, float]:
+    """Point at arc length s (m) on the polyline and the segment heading (rad)."""
+    seg = np.diff(path_xy, axis=0)
+    lengths = np.hypot(seg[:, 0], seg[:, 1])
+    cum = np.concatenate([[0.0], np.cumsum(lengths)])
+    j = int(np.clip(np.searchsorted(cum, s, side='right') - 1, 0, len(seg) - 1))
+    u = min((s - cum[j]) / lengths[j], 1.0)
+    return path_xy[j] + u * seg[j], float(np.arctan2(seg[j, 1], seg[j, 0]))
+
+
+def write_run(
+    bag: Path, path_xy: np.ndarray, *, duration_s: float, T: float = 0.1, N: int = 5, speed: float = 0.5,
+    offset: Callable[[float], float] = lambda t: 0.05 * np.sin(0.3 * t), heading_offset: float = 0.02,
+    goal_at_s: float | None = None, voltage: Callable[[float], float] = lambda t: 3.0 + 0.5 * np.sin(t),
+    current: Callable[[float], float] = lambda t: 0.4 + 0.1 * np.cos(t),
+    custom_data: dict[str, str] | None = None,
+    skip: Sequence[str] = (), t0: float = 1000.0, compression: str = 'none', energy_per_sample: float = 0.01,
+    recv_delay_ns: int = 1_000_000,
+) -> int:
+    """Write a run bag; return the number of messages. Receive times are stamps + ``recv_delay_ns``.
+
+    The pose at period k is the path point at arc length ``speed`` t plus ``offset(t)`` along the left
+    normal, yaw = segment heading + ``heading_offset``; wheels get ``voltage(t)`` (V), ``current(t)`` (A).
+    """
+    data = {'strategy': 'MBDR', 'N': str(N), 'scenario': 'synthetic', 'dead_zone_V': '0.5',
+            'saturation_V': '6'}
+    data.update(custom_data or {})
+    rng = np.random.default_rng(1)
+    count = 0
+    with BagWriter(bag, custom_data=data, compression=compression) as w:
+        for topic, (msgtype, qos) in TOPICS.items():
+            if topic not in skip:
+                w.add_topic(topic, msgtype, qos)
+
+        def put(topic: str, t: float, msg) -> None:
+            nonlocal count
+            if topic not in skip:
+                w.write(topic, round(t * 1e9) + recv_delay_ns, ser(msg, topic))
+                count += 1
+
+        put('/path', t0, path_msg(t0, path_xy))
+        samples, ref, reached = 0, [0.0, 0.0], False
+        for k in range(round(duration_s / T) + 1):
+            t = t0 + k * T
+            tr = k * T
+            p, heading = along(path_xy, speed * tr)
+            normal = np.array([-np.sin(heading), np.cos(heading)])
+            x, y = p + offset(tr) * normal
+            yaw = heading + heading_offset
+            omega = speed / WHEEL_RADIUS + rng.normal(0, 0.1, 2)
+            put('/clock', t, M['rosgraph_msgs/msg/Clock'](clock=stamp(t)))
+            put('/odom', t, odometry(t, float(x), float(y), yaw, speed))
+            tf = M['geometry_msgs/msg/TransformStamped'](
+                header=header(t), child_frame_id='base_link', transform=M['geometry_msgs/msg/Transform'](
+                    translation=M['geometry_msgs/msg/Vector3'](x=float(x), y=float(y), z=0.0),
+                    rotation=pose(0, 0, yaw).orientation))
+            put('/tf', t, M['tf2_msgs/msg/TFMessage'](transforms=[tf]))
+            put('/joint_states', t, joint_state(t, JOINTS, [tr, tr], omega, [voltage(tr)] * 2))
+            put('/wheel_currents', t, joint_state(t, JOINTS, (), (), [current(tr)] * 2))
+            sample = k % N == 0
+            put('/sensor/schedule', t, M['sensor_msgs/msg/TimeReference'](
+                header=header(t, ''), time_ref=stamp(t), source='sample' if sample else 'none'))
+            if sample:
+                samples += 1
+                ref = list(speed / WHEEL_RADIUS + rng.normal(0, 0.2, 2))
+                put('/sensor/pose', t, M['geometry_msgs/msg/PoseStamped'](
+                    header=header(t), pose=pose(x, y, yaw)))
+                put('/sensor/wheel_speeds', t, joint_state(t, JOINTS, (), omega))
+                put('/wheel_speed_ref', t, joint_state(t, JOINTS, (), ref))
+                put('/pursuit/lookahead_point', t, M['geometry_msgs/msg/PointStamped'](
+                    header=header(t),
+                    point=M['geometry_msgs/msg/Point'](x=float(x) + 0.3, y=float(y), z=0.0)))
+                reached = reached or (goal_at_s is not None and tr >= goal_at_s)
+                put('/pursuit/tracking', t, status('pursuit', {
+                    'cross_track_error_m': f'{offset(tr):.6f}', 'heading_error_rad': f'{heading_offset:.6f}',
+                    'goal_reached': 'true' if reached else 'false'}))
+            for side in ('left', 'right'):
+                put(f'/{side}_wheel/voltage_cmd', t,
+                    joint_state(t, [f'{side}_wheel_joint'], (), (), [voltage(tr)]))
+                put(f'/{side}_wheel/controller_state', t, joint_state(
+                    t, ['e', 'u_fb', 'u_ff'], (), (), [float(v) for v in rng.normal(0, 1, 3)]))
+            put('/sensor/energy', t, status('sensor_gate', {
+                'samples': str(samples), 'energy_J': repr(samples * energy_per_sample)}))
+            if k % round(1 / T) == 0:
+                put('/diagnostics', t, M['diagnostic_msgs/msg/DiagnosticArray'](
+                    header=header(t, ''), status=[status('sim', {'rejected_nan': '0', 'stale': '0'})]))
+    return count
