@@ -49,7 +49,7 @@ def test_steady_turn_is_a_circle_of_the_twist_radius():
 
 
 def test_measurement_disturbance_enters_the_measured_speed_only():
-    d = OutputDisturbance(amplitude=2.0, omega=0.2, on='measurement')
+    d = OutputDisturbance(amplitude=2.0, omega=0.2, acts_on='measurement')
     quiet = DiffDriveSim(DiffDriveParams())
     noisy = DiffDriveSim(DiffDriveParams(disturbance=d))
     for _ in range(37):
@@ -72,8 +72,8 @@ def test_output_disturbance_moves_the_wheels_and_the_robot():
     assert s.right.angle == pytest.approx(angle, abs=1e-12)
     r = sim.params.geometry.wheel_radius
     assert (s.pose.x, s.pose.y, s.pose.yaw) == pytest.approx((r * angle, 0.0, 0.0), abs=1e-12)
-    with pytest.raises(ValueError, match='on must be'):
-        OutputDisturbance(on='wheels')
+    with pytest.raises(ValueError, match='acts_on must be'):
+        OutputDisturbance(acts_on='wheels')
 
 
 def test_state_reports_voltage_current_energy_and_counters():

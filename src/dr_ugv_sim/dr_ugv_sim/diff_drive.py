@@ -2,10 +2,10 @@
 
 :meth:`DiffDriveSim.step` holds both commands over [t_k, t_k+1), advances each :class:`.servo.WheelServo`
 exactly and moves the pose along the servos' exact speed trajectories (:func:`.kinematics.integrate_wheels`).
-The paper's output disturbance d(t) = 2 sin(0.2 t) (sec. 7.2, Fig. 15) is added to the servo output, as in
-the offline loop simulator (y = plant output + d): by default (``on='output'``) it is a real motion of the
-wheel (a load, the terrain), so the measured speed, the wheel angle and the pose all carry it and a
-controller that rejects it keeps the robot on its path; with ``on='measurement'`` it is a sensor error
+The paper's output disturbance d(t) = 2 sin(0.2 t) (sec. 7.2, Fig. 15) is added to the servo output, as
+in the offline loop simulator (y = plant output + d): by default (``acts_on='output'``) it is a real motion
+of the wheel (a load, the terrain), so the measured speed, the wheel angle and the pose all carry it and a
+controller that rejects it keeps the robot on its path; with ``acts_on='measurement'`` it is a sensor error
 only and the wheels and the pose stay the servo's.
 """
 from __future__ import annotations
@@ -23,21 +23,21 @@ __all__ = ['OutputDisturbance', 'DiffDriveParams', 'WheelState', 'DriveState', '
 
 @dataclass(frozen=True)
 class OutputDisturbance:
-    """d(t) = amplitude sin(omega t) (rad/s) on both wheel speeds; ``on``: ``output`` or ``measurement``.
+    """d(t) = amplitude sin(omega t) (rad/s) on both wheel speeds; ``acts_on``: ``output`` or ``measurement``.
 
     Off by default; the paper's is amplitude = 2 rad/s, omega = 0.2 rad/s (sec. 7.2).
     """
 
     amplitude: float = 0.0
     omega: float = 0.2
-    on: str = 'output'
+    acts_on: str = 'output'
 
     def __post_init__(self):
         for name in ('amplitude', 'omega'):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f'disturbance {name} must be finite, got {getattr(self, name)!r}')
-        if self.on not in ('output', 'measurement'):
-            raise ValueError(f"disturbance on must be 'output' or 'measurement', got {self.on!r}")
+        if self.acts_on not in ('output', 'measurement'):
+            raise ValueError(f"disturbance acts_on must be 'output' or 'measurement', got {self.acts_on!r}")
 
     def __call__(self, t: float) -> float:
         """d(t), rad/s, t in s."""
@@ -147,7 +147,7 @@ class DiffDriveSim:
     def state(self) -> DriveState:
         """The state at t_k."""
         d = self.params.disturbance(self.t)
-        moved = self.params.disturbance.on == 'output'
+        moved = self.params.disturbance.acts_on == 'output'
         return DriveState(self.k, self.t, self.pose, _wheel(self.left, d, moved, self._pushed),
                           _wheel(self.right, d, moved, self._pushed))
 
@@ -156,7 +156,7 @@ class DiffDriveSim:
         step_l, step_r = self.left.step(u_left), self.right.step(u_right)
         left, right = step_l.segment, step_r.segment
         dist, T = self.params.disturbance, self.params.period
-        if dist.on == 'output' and dist.amplitude:
+        if dist.acts_on == 'output' and dist.amplitude:
             left, right = DisturbedSegment(left, dist, self.t), DisturbedSegment(right, dist, self.t)
             self._pushed += float(dist.integral(self.t, T))
         self.pose = integrate_wheels(self.pose, self.params.geometry, left, right, T)

@@ -1,0 +1,188 @@
+"""Scenario files: one H-path run (or a grid of them) in YAML, validated into a :class:`Scenario`.
+
+A scenario names the path, the strategy and N, the real wheel servos, the model and controller the
+wheel controllers are designed with, the output disturbance, the actuator non-linearities, the
+sensor loss pattern and energy model, the pure-pursuit settings, the duration limit and the seed.
+``compare`` names the grid that ``dr-ugv scenario compare`` runs: strategies × N × cases, each case a
+set of overrides of the top-level keys. Every error is one line naming the file and the key.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from dr_ugv_control.loopfile import LoopFileError, LoopSpec, parse_loop
+from dr_ugv_control.strategies import STRATEGIES
+from dr_ugv_control.synthesis import SynthesisError, design
+from dr_ugv_pursuit.path import PathFileError, Polyline, load_path
+from dr_ugv_pursuit.pursuit import PursuitParams
+from dr_ugv_sim.diff_drive import OutputDisturbance
+from dr_ugv_sim.gate import GateParams
+from dr_ugv_sim.kinematics import DiffDriveGeometry
+from dr_ugv_sim.servo import ServoParams
+
+__all__ = ['ScenarioError', 'Scenario', 'load_scenario', 'parse_scenario', 'grid']
+
+KEYS = {'name', 'T', 'N', 'strategy', 'path', 'duration_limit', 'seed', 'robot', 'servo', 'actuator',
+        'model', 'controller', 'mbdr', 'disturbance', 'sensor', 'pursuit', 'compare'}
+WHEELS = ('left', 'right')
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be run; the message is one line naming the key."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario. ``data`` is the normalized YAML mapping (stored in each bag)."""
+
+    name: str
+    T: float
+    N: int
+    strategy: str
+    path: Polyline
+    path_file: Path
+    duration_limit: float
+    seed: int
+    geometry: DiffDriveGeometry
+    servos: dict[str, ServoParams]
+    disturbance: OutputDisturbance
+    sensor: GateParams
+    pursuit: PursuitParams
+    loops: dict[str, LoopSpec]
+    data: dict
+    source: str
+
+    def with_overrides(self, **changes: Any) -> Scenario:
+        """The same scenario with some top-level keys replaced (validated again)."""
+        return parse_scenario({**self.data, **changes}, self.source, base=Path(self.source).parent)
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.data, sort_keys=False)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ScenarioError(f'{path}: cannot read scenario: {exc.strerror or exc}') from None
+    except yaml.YAMLError:
+        raise ScenarioError(f'{path}: not valid YAML') from None
+    return parse_scenario(data, str(path), base=path.parent)
+
+
+def parse_scenario(data: Any, source: str = '<scenario>', base: Path = Path('.')) -> Scenario:
+    """Validate a scenario mapping; relative paths are resolved against ``base``."""
+    def fail(key: str, msg: str) -> ScenarioError:
+        return ScenarioError(f'{source}: {key}: {msg}')
+
+    if not isinstance(data, dict):
+        raise ScenarioError(f'{source}: the scenario must be a mapping of keys')
+    data = copy.deepcopy(data)
+    unknown = sorted(set(map(str, data)) - KEYS)
+    if unknown:
+        raise fail(unknown[0], f'unknown key (expected {", ".join(sorted(KEYS))})')
+    for key in ('name', 'T', 'N', 'strategy', 'path', 'duration_limit', 'controller'):
+        if key not in data:
+            raise fail(key, 'missing')
+    if data['strategy'] not in STRATEGIES:
+        raise fail('strategy', f'must be one of {", ".join(STRATEGIES)}, got {data["strategy"]!r}')
+    path_file = (base / str(data['path'])).resolve()
+    try:
+        path = load_path(path_file)
+    except PathFileError as exc:
+        raise fail('path', str(exc)) from None
+    duration = data['duration_limit']
+    if isinstance(duration, bool) or not isinstance(duration, int | float) or not duration > 0:
+        raise fail('duration_limit', f'must be a number of seconds > 0, got {duration!r}')
+    seed = data.get('seed', 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise fail('seed', f'must be an integer >= 0, got {seed!r}')
+
+    geometry = _section(data, 'robot', DiffDriveGeometry, fail)
+    actuator = data.get('actuator', {})
+    servo_data = data.get('servo', {})
+    if not isinstance(servo_data, dict) or set(servo_data) - set(WHEELS):
+        raise fail('servo', 'must be a mapping with keys left and right')
+    actuator = _mapping(actuator, 'actuator', fail)
+    servos = {w: _section({**data, 'servo': {**actuator, **servo_data.get(w, {})}}, 'servo', ServoParams,
+                          fail, label=f'servo.{w}') for w in WHEELS}
+    loops = {w: _loop(data, servos[w], fail) for w in WHEELS}
+    disturbance = _section(data, 'disturbance', OutputDisturbance, fail)
+    sensor = _section({**data, 'sensor': {**_mapping(data.get('sensor', {}), 'sensor', fail),
+                                          'period': data['T'], 'N': data['N'], 'seed': seed}},
+                      'sensor', GateParams, fail)
+    pursuit = _section({**data, 'pursuit': {**_mapping(data.get('pursuit', {}), 'pursuit', fail),
+                                            'wheel_radius': geometry.wheel_radius,
+                                            'wheel_separation': geometry.wheel_separation}},
+                       'pursuit', PursuitParams, fail)
+    return Scenario(str(data['name']), loops['left'].T, loops['left'].N, data['strategy'], path, path_file,
+                    float(duration), seed, geometry, servos, disturbance, sensor, pursuit, loops, data,
+                    source)
+
+
+def grid(scenario: Scenario) -> list[tuple[str, Scenario]]:
+    """The runs of ``compare``: (run name, scenario) for each case × strategy × N, in that order."""
+    spec = scenario.data.get('compare')
+    if spec is None:
+        return [(run_name(scenario, scenario.name), scenario)]
+    if not isinstance(spec, dict) or set(spec) - {'strategies', 'N', 'cases'}:
+        raise ScenarioError(f'{scenario.source}: compare: a mapping of strategies, N and cases')
+    strategies = spec.get('strategies', [scenario.strategy])
+    Ns = spec.get('N', [scenario.N])
+    cases = spec.get('cases', {scenario.name: {}})
+    if not isinstance(cases, dict) or not all(isinstance(c, dict) for c in cases.values()):
+        raise ScenarioError(f'{scenario.source}: compare.cases: a mapping of case name to overrides')
+    runs = []
+    for (case, overrides), strategy, N in itertools.product(cases.items(), strategies, Ns):
+        try:
+            run = scenario.with_overrides(**overrides, strategy=strategy, N=N)
+        except ScenarioError as exc:
+            raise ScenarioError(f'compare.cases.{case}: {exc}') from None
+        runs.append((run_name(run, case), run))
+    return runs
+
+
+def run_name(scenario: Scenario, case: str) -> str:
+    return f'{case}_{scenario.strategy}_N{scenario.N}'.replace('+', '-').replace(' ', '_')
+
+
+def _mapping(value: Any, key: str, fail) -> dict:
+    if not isinstance(value, dict):
+        raise fail(key, 'must be a mapping')
+    return value
+
+
+def _section(data: dict, key: str, cls, fail, label: str | None = None):
+    """``data[key]`` as the frozen dataclass ``cls``; its ValueError names the field."""
+    label = label or key
+    fields = _mapping(data.get(key, {}), label, fail)
+    names = {f.name for f in dataclasses.fields(cls)}
+    extra = sorted(set(map(str, fields)) - names)
+    if extra:
+        raise fail(f'{label}.{extra[0]}', f'unknown key (expected {", ".join(sorted(names))})')
+    try:
+        return cls(**fields)
+    except (TypeError, ValueError) as exc:
+        raise fail(label, str(exc)) from None
+
+
+def _loop(data: dict, servo: ServoParams, fail) -> LoopSpec:
+    """The wheel loop the controller is designed for; the real plant is this wheel's servo."""
+    plant = {'num': [servo.gain], 'den': [servo.tau, 1]}
+    model = data.get('model', 'plant')
+    loop = {'T': data['T'], 'N': data['N'], 'plant': plant, 'model': plant if model == 'plant' else model,
+            'controller': data['controller'], 'mbdr': data.get('mbdr', {})}
+    try:
+        spec = parse_loop(loop, 'loop')
+        design(spec)
+    except (LoopFileError, SynthesisError) as exc:
+        raise fail('loop', str(exc).removeprefix('loop: ')) from None
+    return spec

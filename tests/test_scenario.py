@@ -1,0 +1,77 @@
+"""Scenario files: validation with one-line errors, the compare grid, and the offline run."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from dr_ugv_bringup.offline import run_offline
+from dr_ugv_bringup.scenario import ScenarioError, grid, load_scenario, parse_scenario
+
+SCENARIO = Path(__file__).resolve().parents[1] / 'ros2_ws' / 'scenarios' / 'h_path.yaml'
+
+
+@pytest.fixture(scope='module')
+def data():
+    return yaml.safe_load(SCENARIO.read_text())
+
+
+def parse(data, **changes):
+    return parse_scenario({**data, **changes}, 'h.yaml', base=SCENARIO.parent)
+
+
+def test_default_scenario_is_the_papers_ugv(data):
+    s = load_scenario(SCENARIO)
+    assert (s.T, s.N, s.strategy) == (0.1, 3, 'mbdr')
+    assert s.path.length == pytest.approx(6.0)
+    assert s.loops['left'].model.poles()[0] == pytest.approx(-5.0)        # 0.2/(0.2 s + 1)
+    assert s.loops['left'].plant.poles()[0] == pytest.approx(-1 / 0.1235)  # eq. 12
+    assert s.sensor.N == 3 and s.pursuit.wheel_radius == s.geometry.wheel_radius
+
+
+def test_compare_grid_is_cases_times_strategies_times_n(data):
+    runs = grid(load_scenario(SCENARIO))
+    spec = data['compare']
+    assert len(runs) == len(spec['cases']) * len(spec['strategies']) * len(spec['N'])
+    names = [name for name, _ in runs]
+    assert len(set(names)) == len(names) and 'mismatch_ic_N3' in names
+    run = dict(runs)['mismatch-disturbance_mbdr_N1']
+    assert (run.strategy, run.N, run.disturbance.amplitude) == ('mbdr', 1, 2.0)
+
+
+@pytest.mark.parametrize('changes, key', [
+    ({'strategy': 'pid'}, 'strategy: must be one of'),
+    ({'N': 0}, 'loop: N: must be an integer >= 1'),
+    ({'T': -1}, 'loop: T: the fast period must be > 0'),
+    ({'duration_limit': 0}, 'duration_limit: must be a number of seconds > 0'),
+    ({'path': 'nowhere.yaml'}, 'path: '),
+    ({'servo': {'left': {'gain': -1}}}, 'servo.left: '),
+    ({'servo': {'left': {'gian': 1}}}, 'servo.left.gian: unknown key'),
+    ({'sensor': {'kind': 'sometimes'}}, 'sensor: '),
+    ({'pursuit': {'speed': 5.0}}, 'pursuit: '),
+    ({'model': {'num': [1, 2], 'den': [1, 1]}}, 'loop: model: must be strictly proper'),
+    ({'disturbance': {'amplitude': 1, 'acts_on': 'wheels'}}, 'disturbance: disturbance acts_on must be'),
+    ({'colour': 'red'}, 'colour: unknown key'),
+])
+def test_bad_scenarios_are_refused_naming_the_key(data, changes, key):
+    with pytest.raises(ScenarioError, match=key) as info:
+        parse(data, **changes)
+    assert '\n' not in str(info.value) and str(info.value).startswith('h.yaml: ')
+
+
+def test_offline_run_reaches_the_goal_and_n3_costs_a_third_of_the_sensor_samples(data):
+    runs = {N: run_offline(parse(data, strategy='mbdr', N=N)) for N in (1, 3)}
+    for run in runs.values():
+        assert run.goal_reached
+        assert np.all(np.diff(run.t) > 0)
+    samples = {N: int(run.sampled.sum()) for N, run in runs.items()}
+    assert samples[1] == len(runs[1].t)
+    assert samples[3] == len(range(0, len(runs[3].t), 3))
+    for N, run in runs.items():      # the gate's energy model, by hand
+        assert run.sensor_energy == pytest.approx(0.01 * run.t[-1] + 3.9e-3 * samples[N])
+
+
+def test_offline_ic_equals_fast_with_a_perfect_model_at_n1(data):
+    ic, fast = (run_offline(parse(data, strategy=s, N=1, model='plant')) for s in ('ic', 'fast'))
+    np.testing.assert_array_equal(ic.command, fast.command)
+    np.testing.assert_array_equal(ic.pose, fast.pose)
