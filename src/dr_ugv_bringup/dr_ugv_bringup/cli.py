@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from dr_ugv_control import analysis_commands
 from dr_ugv_control import commands as control_commands
 from dr_ugv_control.commands import CORE_ERRORS
 
@@ -21,6 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     control_commands.add_subcommands(sub)
+    analysis_commands.add_subcommands(sub)
     return parser
 
 

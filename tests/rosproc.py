@@ -1,0 +1,29 @@
+"""Running the installed ROS 2 executables as separate processes in tests, isolated on DDS."""
+from __future__ import annotations
+
+import itertools
+import os
+import subprocess
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+INSTALL = ROOT / 'ros2_ws' / 'install'
+_domains = itertools.count()
+
+
+def ros_env() -> dict[str, str]:
+    """A fresh ROS_DOMAIN_ID (from the pid, so parallel runs differ) and localhost-only discovery."""
+    domain = 1 + (os.getpid() * 7 + next(_domains)) % 100
+    return {**os.environ, 'ROS_DOMAIN_ID': str(domain), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+
+
+def executable(pkg: str, exe: str) -> Path:
+    """lib/<pkg>/<exe> of the colcon install, as `ros2 run` finds it."""
+    return INSTALL / pkg / 'lib' / pkg / exe
+
+
+def start(pkg: str, exe: str, env: dict[str, str], *ros_args: str) -> subprocess.Popen:
+    cmd = [str(executable(pkg, exe))]
+    if ros_args:
+        cmd += ['--ros-args', *ros_args]
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
