@@ -297,8 +297,9 @@ def reproduce(out: str | Path, loops_dir: str | Path | None = None) -> list[Clai
               '- The margin spec of the gain scan is checked on 400 frequencies in (0, π/T], the disturbance '
               'spec at the QFT frequencies listed in the tables.',
               '- IC with a constant output disturbance d keeps a steady error: the controller integrates a '
-              'mix of one real sample and N-1 model samples per metaperiod, so |Y/D(0)| = '
-              '(N-1)M(1)/(P(1)+(N-1)M(1)) ≠ 0; no gain makes IC meet δ(ω) = ω/1.5 at low frequency. For '
+              'mix of one real sample and N-1 model samples per metaperiod, so |Y/D(0)| ≈ '
+              '(N-1)M(1)/(P(1)+(N-1)M(1)) ≠ 0 (exact for a command constant over the metaperiod); no gain '
+              'makes IC meet δ(ω) = ω/1.5 at low frequency. For '
               'the same reason IC keeps a steady error on a step when P(1) ≠ M(1) (Example 2, UGV).',
               '- The MBDR of Example 2 is built here from M^T by the exact ZOH inverse (the paper used "a '
               'simple discrete to continuous procedure" it does not give), so its G1 may differ from the '
