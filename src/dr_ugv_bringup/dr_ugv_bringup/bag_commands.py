@@ -1,0 +1,69 @@
+"""``dr-ugv bag report`` and ``dr-ugv bag salvage``: recorded runs from the command line."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .bagio import BagError, salvage
+from .metrics import analyze_bags, format_table, report_json, write_csv
+
+__all__ = ['add_subcommands']
+
+
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    bag = sub.add_parser('bag', help='report on, salvage or replay recorded runs (rosbag2 bags on MCAP)')
+    verbs = bag.add_subparsers(dest='verb', required=True, metavar='VERB')
+
+    p = verbs.add_parser(
+        'report', help='tracking error and energy of each run, side by side',
+        description='For each bag, from the bag alone: strategy, N, completion, cross-track error against '
+                    'the recorded path (RMS, mean |e|, P95, max), heading error, wheel-speed tracking '
+                    'error, sensor samples and energy, motor energy (integral of V i), time in dead zone '
+                    'and saturation; relative change of each figure against the baseline run.')
+    p.add_argument('bags', nargs='+', metavar='BAG', help='bag folders')
+    p.add_argument('--baseline', type=int, default=0, metavar='I', help='index of the baseline run')
+    p.add_argument('--json', action='store_true', help='print {"runs": [...]} instead of the table')
+    p.add_argument('--csv', metavar='FILE', help='also write the table as CSV')
+    p.add_argument('--plot', metavar='DIR', help='write trajectories, wheel speeds and energy figures')
+    p.set_defaults(func=_report)
+
+    p = verbs.add_parser(
+        'salvage', help='recover a bag whose recorder was killed',
+        description='Read every complete chunk of the .mcap of a bag whose recorder died (no summary, '
+                    'no metadata.yaml) and rewrite a valid bag. Without --out the bag is repaired in place '
+                    '(the damaged file is kept as *.mcap.crashed).')
+    p.add_argument('bag', metavar='BAG')
+    p.add_argument('--out', metavar='DIR', help='write the recovered bag here instead')
+    p.set_defaults(func=_salvage)
+
+
+def _report(args) -> int:
+    runs, errors = analyze_bags(args.bags)
+    for err in errors:
+        print(f'dr-ugv bag report: {err}', file=sys.stderr)
+    reports = [run.report for run in runs]
+    if reports:
+        baseline = min(max(args.baseline, 0), len(reports) - 1)
+        if args.json:
+            print(json.dumps(report_json(reports, baseline)))
+        else:
+            print(format_table(reports, baseline))
+        if args.csv:
+            write_csv(reports, args.csv, baseline)
+        if args.plot:
+            from .bagplots import plot_runs
+            for path in plot_runs(runs, args.plot):
+                print(f'wrote {path}', file=sys.stderr)
+    return 1 if errors else 0
+
+
+def _salvage(args) -> int:
+    try:
+        result = salvage(args.bag, args.out)
+    except BagError as exc:
+        print(f'dr-ugv bag salvage: {exc}', file=sys.stderr)
+        return 1
+    print(f'salvaged {result.messages_saved} messages into {result.bag} '
+          f'({result.bytes_lost} bytes of the cut tail lost)')
+    return 0
