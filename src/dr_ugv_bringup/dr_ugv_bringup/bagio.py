@@ -125,6 +125,10 @@ class RawMessages:
     def __len__(self) -> int:
         return len(self.starts)
 
+    def take(self, idx: np.ndarray) -> RawMessages:
+        """The messages at the given indexes (same shared buffer)."""
+        return RawMessages(self.buf, self.starts[idx], self.lengths[idx], self.log_time_ns[idx])
+
     def message(self, i: int) -> memoryview:
         """The CDR bytes of message i (a view into ``buf``)."""
         s = int(self.starts[i])

@@ -39,7 +39,8 @@ Definitions:
   energy: regenerated power counts negative. Exact for constant V and i and for linear p.
 * Sensor energy: the last ``energy_J`` at or before the end of the window, J; samples: ``sample`` periods
   of ``/sensor/schedule`` in the window (or the last ``samples`` value without a schedule). Total = sensor
-  + motor.
+  + motor. Only :data:`ENERGY_SERIES_POINTS` evenly spaced ``/sensor/energy`` messages (always including
+  that last one) are decoded: enough for the cumulative-energy plot, and the cost does not grow with the run.
 * Dead-zone / saturation time per wheel: number of commands in the window in that state times the median
   command period, s (NaN without the actuator custom data or the command topic).
 
@@ -85,6 +86,7 @@ WHEELS = ('left', 'right')
 GOAL_KEY, SAMPLES_KEY, ENERGY_KEY = 'goal_reached', 'samples', 'energy_J'
 _TRUE = {'true', '1', 'yes', 'on'}
 _XTE_BLOCK = 1 << 21  # poses x segments per block of the projection
+ENERGY_SERIES_POINTS = 2000  # /sensor/energy messages decoded: evenly spaced, always the last of the run
 
 
 # ------------------------------------------------------------------------------------------ CDR decoding
@@ -388,9 +390,13 @@ class _Decoder:
     def __init__(self, bag: Bag, raw: dict[str, RawMessages]) -> None:
         self.bag, self.raw = bag, raw
 
-    def __call__(self, topic: str, numbers: Sequence[str], **kw: bool) -> tuple[dict[str, np.ndarray], list]:
+    def __call__(
+        self, topic: str, numbers: Sequence[str], subset: np.ndarray | None = None,
+    ) -> tuple[dict[str, np.ndarray], list]:
+        """Decode ``numbers`` of the topic's messages (or of the messages at the ``subset`` indexes)."""
+        raw = self.raw[topic] if subset is None else self.raw[topic].take(subset)
         try:
-            return decode_topic(self.raw[topic], self.bag.topics[topic].msgtype, numbers, **kw)
+            return decode_topic(raw, self.bag.topics[topic].msgtype, numbers)
         except (ValueError, struct.error, UnicodeDecodeError) as exc:
             raise CorruptBagError(self.bag.path, f'{topic}: cannot decode a message ({exc})') from None
 
@@ -455,7 +461,7 @@ def analyze(path: str | os.PathLike[str]) -> Run:
     if len(path_xy) < 2 or not np.any(np.diff(path_xy, axis=0)):
         raise MissingTopicError(bag.path, f'{PATH} has fewer than 2 distinct points')
 
-    _, track_labels = dec(TRACKING, (), vectorize=False)
+    _, track_labels = dec(TRACKING, ())
     goal = np.array([str(lab['values'].get(GOAL_KEY, '')).strip().lower() in _TRUE for lab in track_labels],
                     dtype=bool)
     t_track = place(raw[TRACKING].log_time_ns)
@@ -496,12 +502,15 @@ def analyze(path: str | os.PathLike[str]) -> Run:
 
     t_sens, e_sens, samples_diag = np.zeros(0), np.zeros(0), np.zeros(0)
     if SENSOR_ENERGY in bag.topics and len(raw[SENSOR_ENERGY]):
-        _, en_lab = dec(SENSOR_ENERGY, (), vectorize=False)
-        t_sens = place(raw[SENSOR_ENERGY].log_time_ns)
-        o = np.argsort(t_sens, kind='stable')
-        t_sens = t_sens[o]
-        e_sens = np.array([_float(en_lab[i]['values'].get(ENERGY_KEY)) for i in o])
-        samples_diag = np.array([_float(en_lab[i]['values'].get(SAMPLES_KEY)) for i in o])
+        t_all = place(raw[SENSOR_ENERGY].log_time_ns)
+        o = np.argsort(t_all, kind='stable')
+        last = int(np.searchsorted(t_all[o], t_end + 1e-9, side='right'))
+        if last:
+            o = o[np.unique(np.linspace(0, last - 1, min(last, ENERGY_SERIES_POINTS)).round().astype(int))]
+            _, en_lab = dec(SENSOR_ENERGY, (), subset=o)
+            t_sens = t_all[o]
+            e_sens = np.array([_float(lab['values'].get(ENERGY_KEY)) for lab in en_lab])
+            samples_diag = np.array([_float(lab['values'].get(SAMPLES_KEY)) for lab in en_lab])
     if SCHEDULE in bag.topics:
         sch, sch_lab = dec(SCHEDULE, ('sec', 'nanosec'))
         t_sch = (_stamp_ns(sch) - t0) * 1e-9
