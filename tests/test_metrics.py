@@ -97,7 +97,7 @@ def test_hand_made_run_known_answer(tmp_path: Path) -> None:
     for v in (r.xte_rms_m, r.xte_mean_abs_m, r.xte_p95_m, r.xte_max_m):
         assert v == pytest.approx(0.1, abs=1e-12)
     assert r.heading_rms_rad == pytest.approx(0.05) and r.heading_max_rad == pytest.approx(0.05)
-    per_wheel = 19 * 7 * 0.5 * 0.1 + (3.5 + 1.0) / 2 * 0.1 + 60 * 2 * 0.5 * 0.1
+    per_wheel = 19 * 7 * 0.5 * 0.1 + 61 * 2 * 0.5 * 0.1   # V_k i_k held over the period ending at t_k
     assert r.motor_energy_left_J == pytest.approx(per_wheel)
     assert r.motor_energy_J == pytest.approx(2 * per_wheel)
     assert r.sensor_energy_J == pytest.approx(0.17)
@@ -160,7 +160,7 @@ def test_figures_against_raw_messages(tmp_path: Path) -> None:
             continue
         p = sum(v * i for v, i in zip(m.effort, cur[sec(m.header)], strict=True))
         if prev is not None:
-            energy += (p + prev[1]) / 2 * (t - prev[0])
+            energy += p * (t - prev[0])
         prev = (t, p)
     assert r.motor_energy_J == pytest.approx(energy)
 

@@ -34,9 +34,10 @@ Definitions:
   (-pi, pi]; RMS and max of its magnitude, rad.
 * Wheel-speed error: held reference minus true speed at each ``/joint_states`` stamp from the first
   reference on; RMS and max |.| per wheel, rad/s.
-* Motor electrical energy per wheel: trapezoid rule on p_k = V_k i_k over the stamps common to
-  ``/joint_states`` and ``/wheel_currents``: E = sum (p_{k-1} + p_k) / 2 (t_k - t_{k-1}), J. It is the net
-  energy: regenerated power counts negative. Exact for constant V and i and for linear p.
+* Motor electrical energy per wheel: the simulator publishes at t_k the voltage held over [t_{k-1}, t_k)
+  (``/joint_states`` effort) and the mean armature current over that period (``/wheel_currents``), so
+  E = sum_k V_k i_k (t_k - t_{k-1}) over the stamps common to both is exact (no quadrature error), J.
+  It is the net energy: regenerated power counts negative.
 * Sensor energy: the last ``energy_J`` at or before the end of the window, J; samples: ``sample`` periods
   of ``/sensor/schedule`` in the window (or the last ``samples`` value without a schedule). Total = sensor
   + motor. Only :data:`ENERGY_SERIES_POINTS` evenly spaced ``/sensor/energy`` messages (always including
@@ -296,12 +297,12 @@ def cross_track(
 
 
 def motor_energy(t: np.ndarray, voltage: np.ndarray, current: np.ndarray) -> np.ndarray:
-    """Cumulative electrical energy (J) from samples of voltage (V) and current (A) at times t (s).
+    """Cumulative electrical energy (J): V_k (V) and i_k (A), stamped t_k (s), held over (t_{k-1}, t_k].
 
-    Trapezoid rule on p = V i; the first value is 0.
+    The first value is 0 (nothing is known of the period before the first stamp).
     """
     p = voltage * current
-    return np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t))])
+    return np.concatenate([[0.0], np.cumsum(p[1:] * np.diff(t))])
 
 
 # ----------------------------------------------------------------------------------------------- report
