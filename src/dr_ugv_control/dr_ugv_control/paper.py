@@ -269,7 +269,9 @@ def reproduce(out: str | Path, loops_dir: str | Path | None = None) -> list[Clai
     mg = margins_from_mu(0.3)
     lines += ['## Claims', '', '| where | the paper says | this project finds | verdict |',
               '|---|---|---|---|']
-    lines += [f'| {c.where} | {c.paper} | {c.found} | **{c.verdict}** |' for c in claims]
+    def cell(text: str) -> str:
+        return text.replace('|', '\\|')
+    lines += [f'| {c.where} | {cell(c.paper)} | {cell(c.found)} | **{c.verdict}** |' for c in claims]
     lines += ['', '## Spectral radius of every closed loop', '',
               '| loop | plant | fast | IC | MBDR |', '|---|---|---|---|---|']
     for name, (dn, dr) in D.items():
