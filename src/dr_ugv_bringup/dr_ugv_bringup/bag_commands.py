@@ -1,4 +1,4 @@
-"""``dr-ugv bag report`` and ``dr-ugv bag salvage``: recorded runs from the command line."""
+"""``dr-ugv bag report | salvage | replay``: recorded runs from the command line."""
 from __future__ import annotations
 
 import argparse
@@ -37,6 +37,18 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--out', metavar='DIR', help='write the recovered bag here instead')
     p.set_defaults(func=_salvage)
 
+    p = verbs.add_parser(
+        'replay', help='publish a recorded run back onto its topics, with /clock',
+        description='Publish the recorded messages (raw CDR) at their recorded pace times --rate, with the '
+                    "recorded /clock (or one made from the receive times), so that a node under test can "
+                    'run again against recorded measurements with use_sim_time:=true.')
+    p.add_argument('bag', metavar='BAG')
+    p.add_argument('--rate', type=float, default=1.0, help='pace factor (inf: as fast as possible)')
+    p.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
+    p.add_argument('--wait', type=float, default=1.0, metavar='S',
+                   help='seconds to let subscribers discover the player first (default 1)')
+    p.set_defaults(func=_replay)
+
 
 def _report(args) -> int:
     runs, errors = analyze_bags(args.bags)
@@ -56,6 +68,22 @@ def _report(args) -> int:
             for path in plot_runs(runs, args.plot):
                 print(f'wrote {path}', file=sys.stderr)
     return 1 if errors else 0
+
+
+def _replay(args) -> int:
+    from .player import replay
+    try:
+        result = replay(args.bag, args.rate, args.topics, args.wait)
+    except BagError as exc:
+        print(f'dr-ugv bag replay: {exc}', file=sys.stderr)
+        return 1
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    print(f'replayed {result.messages} messages on {len(result.per_topic)} topics '
+          f'({result.duration_s:.1f} s of the bag)')
+    if result.skipped:
+        print(f'skipped (message type not installed): {", ".join(result.skipped)}', file=sys.stderr)
+    return 0
 
 
 def _salvage(args) -> int:

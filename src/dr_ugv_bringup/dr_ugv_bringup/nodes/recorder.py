@@ -10,7 +10,6 @@ SIGINT or SIGTERM first drains what the DDS readers still hold, then closes the 
 """
 from __future__ import annotations
 
-import importlib
 import signal
 import sys
 import threading
@@ -22,7 +21,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from dr_ugv_bringup.bagio import BagWriter, qos_profile
+from dr_ugv_bringup.bagio import BagWriter
+from dr_ugv_bringup.rosio import bag_qos, message_class
 
 RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
@@ -41,19 +41,14 @@ def parse_topics(entries: list[str]) -> dict[str, str]:
         name, _, msgtype = entry.partition(':')
         if not name.startswith('/') or msgtype.count('/') != 2:
             raise RecorderError(f"parameter 'topics': expected '/name:pkg/msg/Type', got {entry!r}")
-        message_class(msgtype)
+        try:
+            message_class(msgtype)
+        except ValueError as exc:
+            raise RecorderError(f"parameter 'topics': {exc}") from None
         topics[name] = msgtype
     if not topics:
         raise RecorderError("parameter 'topics': no topic to record")
     return topics
-
-
-def message_class(msgtype: str) -> type:
-    pkg, kind, name = msgtype.split('/')
-    try:
-        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
-    except (ImportError, AttributeError):
-        raise RecorderError(f"parameter 'topics': unknown message type {msgtype!r}") from None
 
 
 def parse_custom_data(entries: list[str]) -> dict[str, str]:
@@ -64,16 +59,6 @@ def parse_custom_data(entries: list[str]) -> dict[str, str]:
             raise RecorderError(f"parameter 'custom_data': expected 'key=value', got {entry!r}")
         data[key] = value
     return data
-
-
-def bag_qos(profile: QoSProfile):
-    """rclpy's offered QoS as the bag's (rosbags) QoS record."""
-    return qos_profile(
-        max(int(profile.depth), 0),
-        reliability='reliable' if profile.reliability == ReliabilityPolicy.RELIABLE else 'best_effort',
-        durability=('transient_local' if profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
-                    else 'volatile'),
-        history='keep_all' if profile.history == HistoryPolicy.KEEP_ALL else 'keep_last')
 
 
 class Recorder(Node):

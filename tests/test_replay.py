@@ -1,0 +1,46 @@
+"""`dr-ugv bag replay` over real DDS: a recorder sees exactly the recorded bytes again."""
+import signal
+import subprocess
+import time
+
+import numpy as np
+from rosproc import ROOT, ros_env, start
+from runbags import TOPICS, write_run
+
+from dr_ugv_bringup.bagio import open_bag, read_raw
+
+DR_UGV = ROOT / '.venv' / 'bin' / 'dr-ugv'
+
+
+def padded(cdr: bytes) -> bytes:
+    return cdr + bytes(-len(cdr) % 4)
+
+
+def test_replay_publishes_every_recorded_message_unchanged(tmp_path):
+    original, copy = tmp_path / 'run', tmp_path / 'replayed'
+    write_run(original, np.array([[0.0, 0.0], [5.0, 0.0]]), duration_s=3.0)
+    env = ros_env()
+    # tf2_msgs has no pip wheel: the player skips /tf and says so.
+    topics = [f'{name}:{msgtype}' for name, (msgtype, _) in TOPICS.items() if name != '/tf']
+    rec = start('dr_ugv_bringup', 'recorder', env, '-p', f'output:={copy}', '-p', f'topics:={topics}')
+    time.sleep(1.0)
+    out = subprocess.run([str(DR_UGV), 'bag', 'replay', str(original), '--rate', '20', '--wait', '2'],
+                         env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    rec.send_signal(signal.SIGINT)
+    assert rec.wait(timeout=30) == 0
+    a, b = open_bag(original), open_bag(copy)
+    names = sorted(set(a.topics) - {'/tf'})
+    raw_a, raw_b = read_raw(a, names), read_raw(b, names)
+    for name in names:
+        # DDS carries a payload padded with zeros to a multiple of 4 bytes; nothing else may change.
+        sent = [padded(bytes(raw_a[name].message(i))) for i in range(len(raw_a[name]))]
+        assert sent == [bytes(raw_b[name].message(i)) for i in range(len(raw_b[name]))], name
+    assert f'replayed {a.message_count - a.topics["/tf"].message_count} messages' in out.stdout
+    assert 'skipped (message type not installed): /tf' in out.stderr
+
+
+def test_replay_of_a_missing_bag_is_one_line(tmp_path):
+    out = subprocess.run([str(DR_UGV), 'bag', 'replay', str(tmp_path / 'none')], env=ros_env(),
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 1 and out.stderr.strip().count('\n') == 0 and 'no such file' in out.stderr
