@@ -1,0 +1,304 @@
+"""The process graph: the installed node executables as separate processes on one DDS domain.
+
+Each node runs from the colcon install, exactly as ``ros2 run`` would start it::
+
+    ros2_ws/install/<pkg>/lib/<pkg>/<exe> --ros-args --params-file ros2_ws/params/common.yaml
+        --params-file ros2_ws/params/<node>.yaml -p use_sim_time:=true -r __node:=<name> -p key:=value ...
+
+with its own ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. :class:`Graph` starts the nodes
+(the simulator last, once the others and the probe are discovered, so that nothing misses period 0),
+stops them with SIGINT and collects their exit codes and stderr. :class:`Probe` is an in-process rclpy
+node on the same domain that records topics and can publish, for tests and the benchmark.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from dr_ugv_control.nodes.common import LATCHED_QOS, LOCKSTEP_QOS, RELIABLE_QOS, SENSOR_QOS, TF_QOS
+
+__all__ = ['ROOT', 'NodeSpec', 'NodeResult', 'Graph', 'Probe', 'stack', 'domain_id', 'topic_types']
+
+ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
+
+
+def domain_id() -> int:
+    """This process's DDS domain: $DR_UGV_DOMAIN_ID, else 1 + pid mod 100 (valid for Fast DDS on Linux)."""
+    return int(os.environ.get('DR_UGV_DOMAIN_ID', 1 + os.getpid() % 100))
+
+
+def topic_types() -> dict[str, tuple[type, QoSProfile]]:
+    """Every topic of the stack: message type and the QoS its publisher offers (docs/architecture.md)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from geometry_msgs.msg import PointStamped, PoseStamped
+    from nav_msgs.msg import Odometry
+    from nav_msgs.msg import Path as PathMsg
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState, TimeReference
+    table = {
+        '/clock': (Clock, RELIABLE_QOS), '/odom': (Odometry, SENSOR_QOS),
+        '/joint_states': (JointState, SENSOR_QOS), '/wheel_currents': (JointState, SENSOR_QOS),
+        '/wheel_encoders': (JointState, SENSOR_QOS), '/sensor/pose': (PoseStamped, SENSOR_QOS),
+        '/sensor/wheel_speeds': (JointState, SENSOR_QOS), '/sensor/schedule': (TimeReference, LOCKSTEP_QOS),
+        '/sensor/energy': (DiagnosticStatus, RELIABLE_QOS), '/wheel_speed_ref': (JointState, LOCKSTEP_QOS),
+        '/left/voltage_cmd': (JointState, LOCKSTEP_QOS), '/right/voltage_cmd': (JointState, LOCKSTEP_QOS),
+        '/left/controller_state': (JointState, RELIABLE_QOS),
+        '/right/controller_state': (JointState, RELIABLE_QOS), '/path': (PathMsg, LATCHED_QOS),
+        '/pursuit/lookahead_point': (PointStamped, RELIABLE_QOS),
+        '/pursuit/tracking': (DiagnosticStatus, RELIABLE_QOS),
+        '/diagnostics': (DiagnosticArray, RELIABLE_QOS),
+    }
+    try:
+        from tf2_msgs.msg import TFMessage
+        table['/tf'] = (TFMessage, TF_QOS)
+    except ImportError:  # not in this workspace's pip wheels (see diff_drive_sim)
+        pass
+    return table
+
+
+@dataclass
+class NodeSpec:
+    """One node process: package, executable, node name, parameter files (from the root), -p overrides."""
+
+    package: str
+    executable: str
+    name: str
+    params_files: list[str] = field(default_factory=list)
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+    def command(self, root: Path = ROOT, use_sim_time: bool = True) -> list[str]:
+        exe = root / 'ros2_ws' / 'install' / self.package / 'lib' / self.package / self.executable
+        cmd = [str(exe), '--ros-args', '-r', f'__node:={self.name}']
+        for f in self.params_files:
+            cmd += ['--params-file', str(root / f)]
+        cmd += ['-p', f'use_sim_time:={"true" if use_sim_time else "false"}']
+        for key, value in self.overrides.items():
+            cmd += ['-p', f'{key}:={_yaml(value)}']
+        return cmd
+
+
+def _yaml(value: Any) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return '.inf' if value == float('inf') else repr(value)
+    if isinstance(value, list | tuple):
+        return '[' + ', '.join(_yaml(v) for v in value) + ']'
+    return str(value)
+
+
+def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dict[str, Any]] | None = None,
+          nodes: tuple[str, ...] = ('diff_drive_sim', 'sensor_gate', 'pure_pursuit', 'left_wheel_controller',
+                                    'right_wheel_controller')) -> list[NodeSpec]:
+    """The standard graph with ``strategy`` on both wheels. N defaults to 1 for ``fast`` (the paper's
+    single-rate loop measures every period) and 3 otherwise; it is set on every node. ``overrides`` maps
+    a node name to extra -p values; ``nodes`` selects which of the five to start."""
+    N = N if N is not None else (1 if strategy == 'fast' else 3)
+    common = 'ros2_ws/params/common.yaml'
+    table = {
+        'diff_drive_sim': NodeSpec('dr_ugv_sim', 'diff_drive_sim', 'diff_drive_sim',
+                                   [common, 'ros2_ws/params/diff_drive_sim.yaml']),
+        'sensor_gate': NodeSpec('dr_ugv_sim', 'sensor_gate', 'sensor_gate',
+                                [common, 'ros2_ws/params/sensor_gate.yaml']),
+        'pure_pursuit': NodeSpec('dr_ugv_pursuit', 'pure_pursuit', 'pure_pursuit',
+                                 [common, 'ros2_ws/params/pure_pursuit.yaml'],
+                                 {'path_file': str(ROOT / 'ros2_ws/paths/h_path.yaml')}),
+    }
+    for wheel in ('left', 'right'):
+        table[f'{wheel}_wheel_controller'] = NodeSpec(
+            'dr_ugv_control', 'wheel_controller', f'{wheel}_wheel_controller',
+            [common, 'ros2_ws/params/wheel_controller.yaml'], {'strategy': strategy})
+    specs = []
+    for name in nodes:
+        spec = table[name]
+        spec.overrides = {'N': N, **spec.overrides, **(overrides or {}).get(name, {})}
+        specs.append(spec)
+    return specs
+
+
+@dataclass
+class NodeResult:
+    name: str
+    returncode: int | None
+    stderr: str
+
+
+class Graph:
+    """Start node processes on one domain; stop them with SIGINT (context manager)."""
+
+    def __init__(self, specs: list[NodeSpec], domain: int | None = None, root: Path = ROOT,
+                 use_sim_time: bool = True, last: str | None = 'diff_drive_sim'):
+        self.specs = specs
+        self.domain = domain_id() if domain is None else domain
+        self.root = root
+        self.use_sim_time = use_sim_time
+        self.last = last
+        self.procs: dict[str, tuple[subprocess.Popen, Any]] = {}
+        self.results: dict[str, NodeResult] = {}
+
+    def env(self) -> dict[str, str]:
+        env = dict(os.environ)
+        env.update(ROS_DOMAIN_ID=str(self.domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                   PYTHONUNBUFFERED='1')
+        env.pop('ROS_STATIC_PEERS', None)
+        return env
+
+    def _spawn(self, spec: NodeSpec) -> None:
+        err = tempfile.TemporaryFile(mode='w+')
+        proc = subprocess.Popen(spec.command(self.root, self.use_sim_time), cwd=self.root, env=self.env(),
+                                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
+        self.procs[spec.name] = (proc, err)
+
+    def start(self, probe: Probe | None = None, timeout: float = 30.0) -> Graph:
+        """Start every node; the ``last`` one (the simulator) only once the probe sees all the others."""
+        first = [s for s in self.specs if s.name != self.last]
+        for spec in first:
+            self._spawn(spec)
+        if probe is not None and len(first) < len(self.specs):
+            names = {s.name for s in first}
+            deadline = time.monotonic() + timeout
+            while not names <= set(probe.node.get_node_names()):
+                self._check_alive()
+                if time.monotonic() > deadline:
+                    missing = sorted(names - set(probe.node.get_node_names()))
+                    raise TimeoutError(f'nodes not discovered: {missing}')
+                time.sleep(0.05)
+            time.sleep(0.2)
+        for spec in self.specs:
+            if spec.name not in self.procs:
+                self._spawn(spec)
+        return self
+
+    def _check_alive(self) -> None:
+        for name, (proc, _) in self.procs.items():
+            if proc.poll() is not None:
+                raise RuntimeError(f'{name} exited with {proc.returncode}: {self.stderr(name)[-2000:]}')
+
+    def stderr(self, name: str) -> str:
+        err = self.procs[name][1]
+        err.flush()
+        err.seek(0)
+        return err.read()
+
+    def poll(self) -> dict[str, int | None]:
+        return {name: proc.poll() for name, (proc, _) in self.procs.items()}
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> dict[str, NodeResult]:
+        """Send ``sig`` to every process, wait, kill the ones that hang; exit codes and stderr."""
+        for proc, _ in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(sig)
+        deadline = time.monotonic() + timeout
+        for name, (proc, err) in self.procs.items():
+            try:
+                proc.wait(max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            self.results[name] = NodeResult(name, proc.returncode, self.stderr(name))
+            err.close()
+        self.procs.clear()
+        return self.results
+
+    def __enter__(self) -> Graph:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.procs:
+            self.stop()
+
+
+class Probe:
+    """An rclpy node in this process, on ``domain``: records topics, publishes, answers messages.
+
+    ``messages[topic]`` is the list of (receive time ns from perf_counter, message) in arrival order.
+    Subscriptions keep every message (KEEP_ALL) and ask for the publisher's durability.
+    """
+
+    def __init__(self, topics: list[str] = (), domain: int | None = None, name: str = 'probe'):
+        os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id() if domain is None else domain,
+                   signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.lock = threading.Lock()
+        self.messages: dict[str, list[tuple[int, Any]]] = {}
+        self.types = topic_types()
+        self.handlers: dict[str, list[Callable[[Any], None]]] = {}
+        self.publishers: dict[str, Any] = {}
+        for topic in topics:
+            self.subscribe(topic)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except (ExternalShutdownException, rclpy.executors.ShutdownException):
+            pass
+
+    def subscribe(self, topic: str, on_message: Callable[[Any], None] | None = None) -> None:
+        """Record ``topic``; ``on_message`` (if given) is called for each message too (probe thread)."""
+        if on_message:
+            self.handlers.setdefault(topic, []).append(on_message)
+        if topic in self.messages:
+            return
+        self.messages[topic] = []
+        msg_type, qos = self.types[topic]
+        sub_qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=qos.durability if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                             else DurabilityPolicy.VOLATILE)
+
+        def record(msg, topic=topic):
+            with self.lock:
+                self.messages[topic].append((time.perf_counter_ns(), msg))
+            for handler in self.handlers.get(topic, ()):
+                handler(msg)
+        self.node.create_subscription(msg_type, topic, record, sub_qos)
+
+    def publisher(self, topic: str):
+        if topic not in self.publishers:
+            msg_type, qos = self.types[topic]
+            self.publishers[topic] = self.node.create_publisher(msg_type, topic, qos)
+        return self.publishers[topic]
+
+    def get(self, topic: str) -> list[Any]:
+        with self.lock:
+            return [m for _, m in self.messages[topic]]
+
+    def wait_for(self, predicate: Callable[[], bool], timeout: float, graph: Graph | None = None,
+                 what: str = 'condition') -> None:
+        """Wait until ``predicate()``; TimeoutError after ``timeout`` s (or RuntimeError if a node died)."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if graph is not None:
+                graph._check_alive()
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'timed out after {timeout} s waiting for {what}')
+            time.sleep(0.02)
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self.thread.join(timeout=2.0)
+
+    def __enter__(self) -> Probe:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,340 @@
+"""ROS 2 plumbing shared by every dr-ugv node: QoS, validated parameters, period stamps, counters, main().
+
+Nothing here computes control: it turns parameters into validated Python values, stamps into period
+indices k and back (t_k = k T, exact in integer nanoseconds), counters into diagnostic_msgs, and runs a
+node until SIGINT/SIGTERM. The other packages import it from ``dr_ugv_control.nodes.common``.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from contextlib import contextmanager
+
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerGuardCondition
+
+__all__ = ['SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS', 'CLOCK_QOS', 'ConfigError',
+           'Params', 'PeriodClock', 'Counters', 'InOrder', 'LeanExecutor', 'quaternion_to_yaw', 'run_node']
+
+# Sensor-data topics: keep last 5 like rclpy's qos_profile_sensor_data, but reliable and transient local
+# so that no lockstep period is lost and a late subscriber still gets the first ones (docs/architecture.md).
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The rest of the lockstep chain: schedule, references, commands.
+LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Outputs for analysis (internal signals, tracking feedback, energy, diagnostics).
+RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+# Published once and kept for late subscribers (/path).
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+
+# A stamp counts as period k when it is within this of k T (ns); stamps made by PeriodClock are exact.
+STAMP_TOLERANCE_NS = 1000
+
+
+class ConfigError(Exception):
+    """A parameter that stops the node at start-up; the message names the parameter."""
+
+    def __init__(self, node: str, message: str):
+        super().__init__(message)
+        self.node = node
+
+
+class Params:
+    """Declare read-only parameters with descriptors and ranges, and validate them once at start-up.
+
+    Every getter declares the parameter (so ``ros2 param describe`` shows its description and range),
+    reads the value from the overrides (YAML ``--params-file`` or ``-p``) and raises :class:`ConfigError`
+    with one message naming the parameter when the value is of the wrong type or out of range.
+    """
+
+    def __init__(self, node: Node):
+        self.node = node
+
+    def error(self, name: str, message: str) -> ConfigError:
+        return ConfigError(self.node.get_name(), f"parameter '{name}': {message}")
+
+    def _declare(self, name: str, default, descriptor: ParameterDescriptor, kind: str):
+        descriptor.name = name
+        descriptor.read_only = True
+        try:
+            return self.node.declare_parameter(name, default, descriptor).value
+        except InvalidParameterTypeException as err:
+            raise self.error(name, f'must be {kind} ({descriptor.description}); {err}') from None
+        except InvalidParameterValueException:
+            given = self.node._parameter_overrides.get(name)
+            value = given.value if given is not None else default
+            raise self.error(name, f'{value!r} is out of range {_range_text(descriptor)} '
+                                   f'({descriptor.description})') from None
+
+    def double(self, name: str, default: float, description: str, low: float = -math.inf,
+               high: float = math.inf, low_open: bool = False, finite: bool = True) -> float:
+        """A double in [low, high] ((low, high] with ``low_open``); finite unless ``finite`` is False."""
+        rng = [FloatingPointRange(from_value=float(low), to_value=float(high))] \
+            if (low, high) != (-math.inf, math.inf) else []
+        value = self._declare(name, float(default), ParameterDescriptor(
+            description=description, floating_point_range=rng), 'a double (write 3.0, not 3)')
+        if math.isnan(value) or (finite and math.isinf(value)):
+            raise self.error(name, f'must be a finite number, got {value} ({description})')
+        if low_open and value <= low:
+            raise self.error(name, f'must be > {low}, got {value} ({description})')
+        return value
+
+    def integer(self, name: str, default: int, description: str, low: int, high: int) -> int:
+        return self._declare(name, int(default), ParameterDescriptor(
+            description=description, integer_range=[IntegerRange(from_value=low, to_value=high, step=1)]),
+            'an integer')
+
+    def string(self, name: str, default: str, description: str, choices: Sequence[str] | None = None) -> str:
+        constraints = f'one of: {", ".join(choices)}' if choices else ''
+        value = self._declare(name, default, ParameterDescriptor(
+            description=description, additional_constraints=constraints), 'a string')
+        if choices and value not in choices:
+            raise self.error(name, f'unknown value {value!r} (expected {constraints})')
+        return value
+
+    def boolean(self, name: str, default: bool, description: str) -> bool:
+        return self._declare(name, bool(default), ParameterDescriptor(description=description),
+                             'true or false')
+
+    def doubles(self, name: str, default: Sequence[float], description: str) -> list[float]:
+        """A non-empty list of finite doubles."""
+        value = self._declare(name, [float(v) for v in default], ParameterDescriptor(
+            description=description), 'a list of doubles (write [1.0, 2.0])')
+        values = [float(v) for v in value]
+        if not values or not all(math.isfinite(v) for v in values):
+            raise self.error(name, f'must be a non-empty list of finite numbers, got {values} '
+                                   f'({description})')
+        return values
+
+    @contextmanager
+    def core(self, names: str):
+        """Turn a core ValueError raised while building from the parameters ``names`` into a ConfigError."""
+        try:
+            yield
+        except ValueError as err:
+            raise ConfigError(self.node.get_name(), f'parameter {names}: {err}') from None
+
+
+def _range_text(descriptor: ParameterDescriptor) -> str:
+    if descriptor.floating_point_range:
+        r = descriptor.floating_point_range[0]
+        return f'[{r.from_value}, {r.to_value}]'
+    if descriptor.integer_range:
+        r = descriptor.integer_range[0]
+        return f'[{r.from_value}, {r.to_value}]'
+    return ''
+
+
+class PeriodClock:
+    """The fast grid t_k = k T: period index <-> builtin_interfaces/Time, exactly, in integer ns."""
+
+    def __init__(self, period: float):
+        self.period = float(period)
+        self.period_ns = round(self.period * 1e9)
+        if self.period_ns <= 0:
+            raise ValueError(f'period must be >= 1 ns, got {period!r}')
+
+    def stamp(self, k: int) -> Time:
+        """t_k as a message stamp."""
+        ns = k * self.period_ns
+        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+    def index(self, stamp: Time) -> int | None:
+        """The period k of a stamp, or None when the stamp is off the grid (more than 1 us from k T)."""
+        ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        k = (ns + self.period_ns // 2) // self.period_ns
+        return k if abs(ns - k * self.period_ns) <= STAMP_TOLERANCE_NS else None
+
+    def floor_index(self, ns: int) -> int:
+        """The last period k with k T <= ns (for a clock reading in ns)."""
+        return ns // self.period_ns
+
+    def seconds(self, k: int) -> float:
+        return k * self.period_ns * 1e-9
+
+
+class InOrder:
+    """Exactly-once, in-order acceptance of stamped inputs (docs/architecture.md).
+
+    ``check(k)``: 'new' for a period not yet processed (after ``done`` = last processed period), 'old'
+    for one before it (rejected, out of order), 'repeat' for the last processed period itself or one
+    already buffered (ignored).
+    """
+
+    def __init__(self):
+        self.done: int | None = None
+
+    def check(self, k: int, buffered: Iterable[int] = ()) -> str:
+        if self.done is not None and k < self.done:
+            return 'old'
+        if (self.done is not None and k == self.done) or k in buffered:
+            return 'repeat'
+        return 'new'
+
+
+class Counters:
+    """Named counters published as one diagnostic_msgs/DiagnosticStatus on /diagnostics.
+
+    Publication is driven by the period index, not by a timer, so that in lockstep the diagnostics are
+    part of the deterministic output: once per ``every_s`` seconds of stamps, stamped t_k.
+    """
+
+    WARN_KEYS = ('rejected_nonfinite', 'rejected_out_of_order', 'rejected_off_grid', 'stale')
+
+    def __init__(self, node: Node, clock: PeriodClock, every_s: float, keys: Sequence[str]):
+        self.node = node
+        self.clock = clock
+        self.values: dict[str, float] = {key: 0 for key in keys}
+        self.every = max(1, round(every_s / clock.period)) if every_s > 0 else 0
+        self._last_slot: int | None = None
+        self._pub = node.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
+
+    def inc(self, key: str, n: int = 1) -> None:
+        self.values[key] = self.values.get(key, 0) + n
+
+    def tick(self, k: int, extra: Callable[[], dict[str, float | str]] | None = None,
+             force: bool = False) -> None:
+        """Publish when period k starts a new diagnostics slot (k // every increased), or if ``force``."""
+        if not self.every:
+            return
+        slot = k // self.every
+        if not force and self._last_slot is not None and slot <= self._last_slot:
+            return
+        self._last_slot = slot
+        values = dict(self.values)
+        if extra:
+            values.update(extra())
+        warn = any(values.get(key, 0) for key in self.WARN_KEYS)
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
+            name=self.node.get_fully_qualified_name(), hardware_id='dr_ugv',
+            message='inputs rejected (see values)' if warn else 'ok',
+            values=[KeyValue(key=key, value=_fmt(v)) for key, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.clock.stamp(k)
+        self._pub.publish(msg)
+
+
+def _fmt(value) -> str:
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    """Yaw (rad) of a ROS quaternion (x, y, z, w): message translation, REP-103."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class LeanExecutor:
+    """A single-threaded executor for one node with a fraction of rclpy's per-callback overhead.
+
+    rclpy's SingleThreadedExecutor rebuilds its wait set and wraps every callback in a Task on each
+    wake-up (~0.35 ms per message hop here); in lockstep that cost is paid on every hop of every period.
+    This one reuses the wait set, drains every ready subscription and calls the callbacks directly.
+    It serves subscriptions, timers, guard conditions and services (the parameter services, so
+    ``ros2 param`` works); waitables (QoS event handlers: incompatible-QoS warnings) are not served.
+    Callbacks run in arrival order per topic, which is all the nodes rely on (they buffer by stamp).
+    """
+
+    WAKE_NS = 200_000_000   # re-check the context at least this often
+
+    def __init__(self, node: Node):
+        self.node = node
+        self.context = node.context
+        self._sigint = SignalHandlerGuardCondition(self.context)
+
+    def spin(self) -> None:
+        """Run until the context is shut down (SIGINT/SIGTERM): then ExternalShutdownException."""
+        node, ctx = self.node, self.context
+        wait_set, shape = None, None
+        try:
+            while ctx.ok():
+                subs = list(node.subscriptions)
+                timers = [t for t in node.timers if not t.is_canceled()]
+                guards = [*node.guards, self._sigint]
+                services = list(node.services)
+                if shape != (len(subs), len(guards), len(timers), len(services)):
+                    shape = (len(subs), len(guards), len(timers), len(services))
+                    wait_set = _rclpy.WaitSet(len(subs), len(guards), len(timers), 0, len(services), 0,
+                                              ctx.handle)
+                wait_set.clear_entities()
+                for sub in subs:
+                    wait_set.add_subscription(sub.handle)
+                for gc in guards:
+                    wait_set.add_guard_condition(gc.handle)
+                for tmr in timers:
+                    wait_set.add_timer(tmr.handle)
+                for srv in services:
+                    wait_set.add_service(srv.handle)
+                wait_set.wait(self.WAKE_NS)
+                if not ctx.ok():
+                    break
+                ready = wait_set.get_ready_entities('timer')
+                for tmr in timers:
+                    if tmr.handle.pointer in ready and tmr.handle.is_timer_ready():
+                        tmr.handle.call_timer()
+                        tmr.callback()
+                ready = wait_set.get_ready_entities('subscription')
+                for sub in subs:
+                    if sub.handle.pointer in ready:
+                        while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                            sub.callback(taken[0])
+                ready = wait_set.get_ready_entities('guard_condition')
+                for gc in node.guards:
+                    if gc.handle.pointer in ready and gc.callback:
+                        gc.callback()
+                ready = wait_set.get_ready_entities('service')
+                for srv in services:
+                    if srv.handle.pointer in ready:
+                        request, header = srv.handle.service_take_request(srv.srv_type.Request)
+                        if header is not None:
+                            srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+        except _rclpy.RCLError:
+            if ctx.ok():
+                raise
+        raise ExternalShutdownException()
+
+    def shutdown(self) -> None:
+        self._sigint.destroy()
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """init, build the node, spin until SIGINT/SIGTERM, clean up; the exit code for ``sys.exit``.
+
+    A :class:`ConfigError` at start-up is logged as one FATAL line naming the parameter (exit code 2).
+    rclpy.init installs handlers for SIGINT and SIGTERM that shut the context down; spinning then ends
+    with KeyboardInterrupt or ExternalShutdownException, both a clean exit (code 0).
+    """
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    try:
+        node = factory()
+        LeanExecutor(node).spin()
+    except ConfigError as err:
+        rclpy.logging.get_logger(err.node).fatal(str(err))
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            closing = getattr(node, 'on_shutdown', None)
+            if closing:
+                closing()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

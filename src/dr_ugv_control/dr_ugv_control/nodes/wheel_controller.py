@@ -1,0 +1,249 @@
+"""wheel_controller: one wheel's speed loop (fast PI, IC or MBDR of the core) every fast period T.
+
+Inputs, all stamped t_k = k T and buffered by k (docs/architecture.md, lockstep protocol step 4):
+
+* ``/sensor/schedule`` (sensor_msgs/TimeReference): ``sample`` or ``none`` for period k;
+* ``/sensor/wheel_speeds`` (sensor_msgs/JointState): the gated measured wheel speed (velocity, rad/s) of
+  joint ``<wheel>_wheel_joint``, on the periods the schedule says ``sample``;
+* ``/wheel_speed_ref`` (sensor_msgs/JointState): the wheel-speed reference (velocity, rad/s), published by
+  the planner on every position sample, i.e. on the same periods; held in between.
+
+Period k is computed exactly once, in order, when its schedule is there and, for a ``sample`` period,
+the sample and the reference stamped t_k too. If an input of a later period arrives first (real time: a
+message lost), the pending periods are closed with what they have (a missing sample is a lost sample,
+a missing reference is held) and counted as ``incomplete``. The strategy's ``update(r, y_or_None)``
+computes u(k); the node only translates messages.
+
+Outputs: ``<wheel>/voltage_cmd`` (effort = u(k), V) and ``<wheel>/controller_state`` (name[i] = signal,
+position[i] = value: r, y (NaN when no sample), u, running (1/0) and the strategy's own signals, e.g.
+y_model for IC, v (slow controller output) for MBDR), both stamped t_k.
+
+Safe behaviour: a NaN/inf sample or reference is rejected and counted, the sample is treated as lost and
+the reference held. When the newest valid sample is older than ``max_sample_age`` the loop stops: u = 0 V
+and the strategy is reset; it restarts on the first slow-grid period (k mod N = 0) with a fresh sample,
+which is also how it starts, so that the MBDR slow grid of the strategy is the gate's k mod N = 0.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState, TimeReference
+
+from dr_ugv_control.loopfile import LoopFileError, parse_loop
+from dr_ugv_control.strategies import STRATEGIES, make_strategy
+from dr_ugv_control.synthesis import SynthesisError, design
+
+from .common import (
+    LOCKSTEP_QOS,
+    RELIABLE_QOS,
+    SENSOR_QOS,
+    ConfigError,
+    Counters,
+    InOrder,
+    Params,
+    PeriodClock,
+    run_node,
+)
+
+__all__ = ['WheelControllerNode', 'main']
+
+# loop-file keys -> the parameters that carry them
+_KEY_TO_PARAM = {'T': 'period', 'N': 'N', 'controller': 'pid'}
+
+
+def _loop_error(node_name: str, err: LoopFileError) -> ConfigError:
+    # err: '<source>: <key>: <message>' -> name the ROS parameter
+    _, key, message = (str(err).split(': ', 2) + ['', ''])[:3]
+    head, _, tail = key.partition('.')
+    param = _KEY_TO_PARAM.get(head, head) + ('.' + tail if tail else '')
+    return ConfigError(node_name, f"parameter '{param}': {message}")
+
+
+class WheelControllerNode(Node):
+    """The wheel_controller node (see the module doc)."""
+
+    def __init__(self):
+        super().__init__('wheel_controller')
+        p = Params(self)
+        wheel = p.string('wheel', 'left', 'which wheel this controller drives', ('left', 'right'))
+        self.joint = p.string('joint', f'{wheel}_wheel_joint', 'the wheel in JointState messages')
+        strategy = p.string('strategy', 'mbdr', 'control strategy of the core (dr_ugv_control.strategies)',
+                            STRATEGIES)
+        T = p.double('period', 0.1, 'fast (control) period T, s', 0.0, 10.0, low_open=True)
+        N = p.integer('N', 3, 'the position sensor is read every N fast periods (slow period N T)', 1, 1000)
+        loop = {
+            'T': T, 'N': N,
+            'plant': {'num': p.doubles('plant.num', [0.1276], 'process numerator, descending powers of s '
+                                                               '(eq. 12: 0.1276 rad/s per V)'),
+                      'den': p.doubles('plant.den', [0.1235, 1.0], 'process denominator (eq. 12)')},
+            'model': {'num': p.doubles('model.num', [0.1276], 'designer model numerator (default: eq. 12, '
+                                                               'no mismatch; the paper\'s mismatch: [0.2])'),
+                      'den': p.doubles('model.den', [0.1235, 1.0], 'designer model denominator (paper\'s '
+                                                                    'mismatch: [0.2, 1.0])')},
+            'controller': {'kind': 'pid',
+                           'Kp': p.double('pid.Kp', 6.0, 'PI gain Kp, V per rad/s (eq. 13)'),
+                           'Ti': p.double('pid.Ti', 0.12, 'integral time Ti, s (.inf: none)', 0.0, math.inf,
+                                          low_open=True, finite=False),
+                           'Td': p.double('pid.Td', 0.0, 'derivative time Td, s', 0.0, 100.0)},
+            'mbdr': {'variant': p.string('mbdr.variant', 'model-matching', 'MBDR G2 design',
+                                         ('model-matching', 'ripple-free')),
+                     'resample': p.string('mbdr.resample', 'log', 'M^NT from M^T', ('log', 'hold'))},
+        }
+        self.max_age = p.double('max_sample_age', 1.0, 'newest valid sample older than this (s) stops the '
+                                                      'loop: u = 0 V (0 disables)', 0.0, 3600.0)
+        diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps '
+                                                   '(0: never)', 0.0, 3600.0)
+        try:
+            spec = parse_loop(loop, 'parameters')
+            self.design = design(spec)
+        except LoopFileError as err:
+            raise _loop_error(self.get_name(), err) from None
+        except SynthesisError as err:
+            raise ConfigError(self.get_name(), f"parameters 'model.*', 'pid.*', 'mbdr.variant': "
+                                               f"{str(err).split(': ', 1)[-1]}") from None
+        unstable = [z for z in self.design.MT.poles() if abs(z) >= 1.0]
+        if unstable:
+            raise ConfigError(self.get_name(), "parameters 'pid.*', 'model.*': unstable design: the closed "
+                                               f"loop M^T has poles {np.round(unstable, 4).tolist()}")
+        self.strategy = make_strategy(strategy, self.design)
+        probe = make_strategy(strategy, self.design)
+        probe.update(0.0, 0.0)
+        self.signal_names = ['r', 'y', 'u', 'running', *probe.signals]
+        self.N = N
+        self.clock_ = PeriodClock(T)
+        self.order = InOrder()
+        self.schedule: dict[int, bool] = {}
+        self.samples: dict[int, float | None] = {}
+        self.refs: dict[int, float | None] = {}
+        self.r = 0.0
+        self.last_sample: int | None = None
+        self.start: int | None = None
+        self.running = False
+        self.counters = Counters(self, self.clock_, diag, [
+            'periods', 'samples_used', 'samples_missing', 'incomplete', 'skipped', 'rejected_nonfinite',
+            'rejected_out_of_order', 'rejected_off_grid', 'repeated', 'stale', 'stale_periods', 'restarts'])
+        self.pub_cmd = self.create_publisher(JointState, f'{wheel}/voltage_cmd', LOCKSTEP_QOS)
+        self.pub_state = self.create_publisher(JointState, f'{wheel}/controller_state', RELIABLE_QOS)
+        self.create_subscription(TimeReference, '/sensor/schedule', self.on_schedule, LOCKSTEP_QOS)
+        self.create_subscription(JointState, '/sensor/wheel_speeds', self.on_sample, SENSOR_QOS)
+        self.create_subscription(JointState, '/wheel_speed_ref', self.on_reference, LOCKSTEP_QOS)
+        self.get_logger().info(f'{strategy} controller for {self.joint}: T = {T} s, N = {N}')
+
+    # -- inputs ------------------------------------------------------------------------------------
+    def _period(self, stamp, buffer) -> int | None:
+        k = self.clock_.index(stamp)
+        if k is None:
+            self.counters.inc('rejected_off_grid')
+            return None
+        verdict = self.order.check(k, buffer)
+        if verdict == 'old':
+            self.counters.inc('rejected_out_of_order')
+            return None
+        if verdict == 'repeat':
+            self.counters.inc('repeated')
+            return None
+        return k
+
+    def _value(self, msg: JointState, field: str) -> float | None:
+        """The joint's value in ``field``, or None (counted) when missing or not finite."""
+        try:
+            value = float(getattr(msg, field)[msg.name.index(self.joint)])
+        except (ValueError, IndexError):
+            value = math.nan
+        if not math.isfinite(value):
+            self.counters.inc('rejected_nonfinite')
+            return None
+        return value
+
+    def on_schedule(self, msg: TimeReference) -> None:
+        k = self._period(msg.header.stamp, self.schedule)
+        if k is not None:
+            self.schedule[k] = msg.source == 'sample'
+            self.advance()
+
+    def on_sample(self, msg: JointState) -> None:
+        k = self._period(msg.header.stamp, self.samples)
+        if k is not None:
+            self.samples[k] = self._value(msg, 'velocity')
+            self.advance()
+
+    def on_reference(self, msg: JointState) -> None:
+        k = self._period(msg.header.stamp, self.refs)
+        if k is not None:
+            self.refs[k] = self._value(msg, 'velocity')
+            self.advance()
+
+    # -- periods -----------------------------------------------------------------------------------
+    def _complete(self, k: int) -> bool:
+        if k not in self.schedule:
+            return False
+        return not self.schedule[k] or (k in self.samples and k in self.refs)
+
+    def advance(self) -> None:
+        """Compute every period that is complete, or overtaken by the schedule of a later period."""
+        while self.schedule:
+            k = min(self.schedule) if self.order.done is None else self.order.done + 1
+            if self._complete(k):
+                self.compute(k)
+            elif max(self.schedule) > k:
+                self.counters.inc('incomplete' if k in self.schedule else 'skipped')
+                self.compute(k)
+            else:
+                return
+
+    def compute(self, k: int) -> None:
+        sampled = self.schedule.pop(k, False)
+        y = self.samples.get(k) if sampled else None
+        r = self.refs.get(k)
+        self.samples = {j: v for j, v in self.samples.items() if j > k}
+        self.refs = {j: v for j, v in self.refs.items() if j > k}
+        if r is not None:
+            self.r = r
+        self.order.done = k
+        if self.start is None:
+            self.start = k
+        if y is not None:
+            self.last_sample = k
+        elif sampled:
+            self.counters.inc('samples_missing')
+        age_ref = self.last_sample if self.last_sample is not None else self.start
+        stale = self.max_age > 0 and self.clock_.seconds(k - age_ref) > self.max_age
+        if self.running and stale:
+            self.running = False
+            self.counters.inc('stale')
+            self.get_logger().warn(f'newest sample is {self.clock_.seconds(k - age_ref):.3g} s old at '
+                                   f't = {self.clock_.seconds(k):.3f} s: loop stopped, 0 V')
+        if not self.running and not stale and k % self.N == 0:
+            if self.counters.values['periods']:
+                self.counters.inc('restarts')
+            self.strategy.reset()
+            self.running = True
+        if self.running:
+            u = self.strategy.update(self.r, y)
+            signals = self.strategy.signals
+            self.counters.inc('samples_used', y is not None)
+        else:
+            u, signals = 0.0, {}
+            self.counters.inc('stale_periods', stale)
+        self.counters.inc('periods')
+        stamp = self.clock_.stamp(k)
+        cmd = JointState(name=[self.joint], effort=[u])
+        cmd.header.stamp = stamp
+        self.pub_cmd.publish(cmd)
+        values = {'r': self.r, 'y': math.nan if y is None else y, 'u': u, 'running': float(self.running)}
+        values.update(signals)
+        state = JointState(name=self.signal_names,
+                           position=[float(values.get(n, math.nan)) for n in self.signal_names])
+        state.header.stamp = stamp
+        self.pub_state.publish(state)
+        self.counters.tick(k)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(WheelControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

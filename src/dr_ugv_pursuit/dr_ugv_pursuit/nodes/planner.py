@@ -1,0 +1,163 @@
+"""pure_pursuit: the planner (dr_ugv_pursuit.pursuit) on the slow position samples.
+
+It follows the path of ``path_file`` (default: the H path of sec. 7), published once on ``/path``
+(nav_msgs/Path, transient local). It runs when a position sample arrives on ``/sensor/pose``, as in
+the paper: one ``PurePursuit.update`` per sample, whose wheel-speed references go out on
+``/wheel_speed_ref`` (sensor_msgs/JointState, velocity, rad/s) stamped with the sample's t_k, with the
+carrot on ``/pursuit/lookahead_point`` and the tracking feedback on ``/pursuit/tracking``
+(diagnostic_msgs/DiagnosticStatus: cross_track_error m (+ left), heading_error rad, path_index, progress m,
+remaining_length m, mode, v, omega). Between samples it publishes nothing: the wheel controllers hold
+the last references.
+
+Every sample gets an answer stamped t_k, because the controllers wait for it: a NaN/inf pose is
+rejected and counted and the last references are repeated; a pose older than ``max_pose_age`` by the
+node clock (use_sim_time: /clock) is counted as stale and answered with zero references (stop). After
+the goal the references are zero.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import fields
+from pathlib import Path as FilePath
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped, PoseStamped
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from dr_ugv_control.nodes.common import (
+    LATCHED_QOS,
+    LOCKSTEP_QOS,
+    RELIABLE_QOS,
+    SENSOR_QOS,
+    ConfigError,
+    Counters,
+    InOrder,
+    Params,
+    PeriodClock,
+    quaternion_to_yaw,
+    run_node,
+)
+from dr_ugv_pursuit.path import PathFileError, load_path
+from dr_ugv_pursuit.pursuit import PurePursuit, PursuitParams
+
+__all__ = ['PurePursuitNode', 'main']
+
+_DOC = {
+    'lookahead': 'arc length from the progress point to the carrot, m',
+    'speed': 'nominal linear speed v, m/s',
+    'wheel_radius': 'wheel radius r, m',
+    'wheel_separation': 'wheel separation b, m',
+    'wheel_speed_limit': 'largest wheel speed reference, rad/s (both wheels scaled by one factor)',
+    'search_window': 'arc length ahead searched for the closest point, m',
+    'cusp_tolerance': 'distance at which a reversal counts as reached, m',
+    'goal_tolerance': 'distance (and remaining length) at which the goal is reached, m',
+    'approach_distance': 'length to the next stop below which v is scaled down, m',
+    'min_approach_speed': 'floor of the approach speed, m/s',
+    'rotate_enter_angle': 'carrot bearing above which the robot rotates in place, rad',
+    'rotate_exit_angle': 'bearing below which rotation in place ends, rad',
+    'rotate_speed': 'largest angular speed rotating in place, rad/s',
+    'rotate_gain': 'proportional gain on the bearing while rotating, 1/s',
+}
+
+
+class PurePursuitNode(Node):
+    """The pure_pursuit node (see the module doc)."""
+
+    def __init__(self):
+        super().__init__('pure_pursuit')
+        p = Params(self)
+        T = p.double('period', 0.1, 'fast period T, s (stamps are on its grid)', 0.0, 10.0, low_open=True)
+        path_file = p.string('path_file', 'ros2_ws/paths/h_path.yaml',
+                             'path YAML (dr_ugv_pursuit.path); a relative name is from the working dir')
+        self.max_age = p.double('max_pose_age', 0.5, 'a pose older than this by the node clock, s, stops the '
+                                                    'robot (0 disables)', 0.0, 3600.0)
+        defaults = PursuitParams()
+        values = {f.name: p.double(f.name, getattr(defaults, f.name), _DOC[f.name], 0.0, 1e3, low_open=True)
+                  for f in fields(PursuitParams)}
+        self.joints = [p.string(f'{w}.joint', f'{w}_wheel_joint', 'joint name') for w in ('left', 'right')]
+        diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps',
+                        0.0, 3600.0)
+        with p.core("'lookahead' .. 'rotate_gain'"):
+            params = PursuitParams(**values)
+        try:
+            path = load_path(FilePath(path_file).expanduser())
+        except PathFileError as err:
+            raise ConfigError(self.get_name(), f"parameter 'path_file': {err}") from None
+        self.pursuit = PurePursuit(path, params)
+        self.clock_ = PeriodClock(T)
+        self.order = InOrder()
+        self.held = [0.0, 0.0]
+        self.counters = Counters(self, self.clock_, diag, [
+            'samples', 'rejected_nonfinite', 'rejected_out_of_order', 'rejected_off_grid', 'repeated',
+            'stale'])
+        self.pub_ref = self.create_publisher(JointState, '/wheel_speed_ref', LOCKSTEP_QOS)
+        self.pub_carrot = self.create_publisher(PointStamped, '/pursuit/lookahead_point', RELIABLE_QOS)
+        self.pub_tracking = self.create_publisher(DiagnosticStatus, '/pursuit/tracking', RELIABLE_QOS)
+        pub_path = self.create_publisher(Path, '/path', LATCHED_QOS)
+        msg = Path()
+        msg.header.frame_id = path.frame_id
+        for x, y in path.points:
+            pose = PoseStamped()
+            pose.header.frame_id = path.frame_id
+            pose.pose.position.x, pose.pose.position.y = float(x), float(y)
+            pose.pose.orientation.w = 1.0
+            msg.poses.append(pose)
+        pub_path.publish(msg)
+        self.frame_id = path.frame_id
+        self.create_subscription(PoseStamped, '/sensor/pose', self.on_pose, SENSOR_QOS)
+        self.get_logger().info(f'following {path_file} ({path.length:.2f} m) at {params.speed} m/s')
+
+    def on_pose(self, msg: PoseStamped) -> None:
+        k = self.clock_.index(msg.header.stamp)
+        if k is None:
+            self.counters.inc('rejected_off_grid')
+            return
+        verdict = self.order.check(k)
+        if verdict != 'new':
+            self.counters.inc('rejected_out_of_order' if verdict == 'old' else 'repeated')
+            return
+        self.order.done = k
+        self.counters.inc('samples')
+        q, pos = msg.pose.orientation, msg.pose.position
+        values = (pos.x, pos.y, q.x, q.y, q.z, q.w)
+        age = (self.get_clock().now().nanoseconds - k * self.clock_.period_ns) * 1e-9
+        if not all(math.isfinite(v) for v in values):
+            self.counters.inc('rejected_nonfinite')
+            self.publish_ref(k, self.held)
+        elif self.max_age > 0 and age > self.max_age:
+            self.counters.inc('stale')
+            self.get_logger().warn(f'pose sampled at {self.clock_.seconds(k):.3f} s is {age:.3g} s old: stop')
+            self.publish_ref(k, [0.0, 0.0])
+        else:
+            cmd = self.pursuit.update(pos.x, pos.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
+            self.publish_ref(k, [cmd.wheel_left, cmd.wheel_right])
+            stamp = self.clock_.stamp(k)
+            carrot = PointStamped()
+            carrot.header.stamp = stamp
+            carrot.header.frame_id = self.frame_id
+            carrot.point.x, carrot.point.y = cmd.lookahead_point
+            self.pub_carrot.publish(carrot)
+            self.pub_tracking.publish(DiagnosticStatus(
+                level=DiagnosticStatus.OK, name=f'{self.get_name()}/tracking', hardware_id='dr_ugv',
+                message=cmd.mode.value, values=[KeyValue(key=key, value=repr(value)) for key, value in (
+                    ('stamp_s', self.clock_.seconds(k)), ('cross_track_error', cmd.cross_track_error),
+                    ('heading_error', cmd.heading_error), ('path_index', cmd.segment),
+                    ('progress', cmd.progress), ('remaining_length', cmd.remaining_length),
+                    ('v', cmd.v), ('omega', cmd.omega))] + [KeyValue(key='mode', value=cmd.mode.value)]))
+        self.counters.tick(k)
+
+    def publish_ref(self, k: int, wheels: list[float]) -> None:
+        self.held = list(wheels)
+        ref = JointState(name=self.joints, velocity=self.held)
+        ref.header.stamp = self.clock_.stamp(k)
+        self.pub_ref.publish(ref)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(PurePursuitNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

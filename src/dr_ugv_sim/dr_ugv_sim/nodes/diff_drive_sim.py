@@ -1,0 +1,269 @@
+"""diff_drive_sim: the simulated robot (dr_ugv_sim.diff_drive) behind ROS topics.
+
+Every fast period t_k = k T it publishes, in this order: ``/clock`` = t_k (lockstep only), then the state at
+t_k: ``/wheel_encoders`` (the *measured* wheel speeds, true + output disturbance d(t_k), and angles, for
+the sensor gate), ``/odom`` and ``/tf`` odom -> base_link (ground truth), ``/joint_states`` (true angle,
+speed, applied voltage in effort) and ``/wheel_currents`` (mean armature current of the last period in
+effort). All stamped t_k; no wall-clock time enters a message.
+
+Commands: ``left/voltage_cmd`` and ``right/voltage_cmd`` (sensor_msgs/JointState, effort[0] = u, V),
+stamped with the period they were computed for.
+
+* lockstep (default): before t_0 the node waits (a steady-clock poll, outside the simulation) until both
+  command topics have a publisher and ``/wheel_encoders`` and ``/odom`` each have ``wait_for_subscribers``
+  subscriptions; then it publishes period 0 and integrates [t_k, t_k+1) as soon as both commands stamped
+  t_k are in, then publishes period k+1. A NaN/inf command counts and applies 0 V for that period.
+* real time (``lockstep: false``): a timer on the node clock (wall, or /clock from elsewhere with
+  use_sim_time) steps every period with the newest commands held (ZOH); a command older than
+  ``command_timeout`` is replaced by 0 V (0 disables). Periods the timer missed are stepped too.
+
+``duration`` > 0 stops the simulation after t = duration (the node keeps running, idle). At shutdown the
+node logs the lockstep speed (simulated s per wall s).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+from geometry_msgs.msg import TransformStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+
+try:  # part of every ROS 2 install; missing from the pip wheels this workspace is tested with
+    from tf2_msgs.msg import TFMessage
+except ImportError:  # pragma: no cover - depends on the installation
+    TFMessage = None
+
+from dr_ugv_control.nodes.common import (
+    CLOCK_QOS,
+    LOCKSTEP_QOS,
+    SENSOR_QOS,
+    TF_QOS,
+    Counters,
+    InOrder,
+    Params,
+    PeriodClock,
+    run_node,
+)
+from dr_ugv_sim.diff_drive import DiffDriveParams, DiffDriveSim, OutputDisturbance, held_command
+from dr_ugv_sim.kinematics import DiffDriveGeometry, Pose2D, yaw_to_quaternion
+from dr_ugv_sim.servo import BATTERY, DEAD_ZONE, GAIN, RESISTANCE, TAU, ServoParams
+
+__all__ = ['DiffDriveSimNode', 'main']
+
+WHEELS = ('left', 'right')
+
+
+class DiffDriveSimNode(Node):
+    """The diff_drive_sim node (see the module doc)."""
+
+    def __init__(self):
+        super().__init__('diff_drive_sim')
+        p = Params(self)
+        T = p.double('period', 0.1, 'fast period T, s', 0.0, 10.0, low_open=True)
+        self.lockstep = p.boolean('lockstep', True, 'step when both commands of the period are in (true) '
+                                                     'or on a timer with held commands (false)')
+        self.wait_subs = p.integer('wait_for_subscribers', 1, 'lockstep: subscriptions /odom and '
+                                   '/wheel_encoders must each have before t_0', 0, 100)
+        self.duration = p.double('duration', 0.0, 'stop after this simulated time, s (0: never)', 0.0, 1e7)
+        timeout = p.double('command_timeout', 0.5, 'real time: a command older than this (s) gives 0 V '
+                                                   '(0 disables)', 0.0, 3600.0)
+        servos = {}
+        for w in WHEELS:
+            with p.core(f"'{w}.*'"):
+                gain = p.double(f'{w}.gain', GAIN, 'servo gain K, rad/s per V (eq. 12)', 0.0, 100.0,
+                                low_open=True)
+                back_emf = p.double(f'{w}.back_emf', 0.0, 'back-EMF constant k_e, V s/rad (0: 1/gain, the '
+                                                          'loss-free motor)', 0.0, 1e3)
+                servos[w] = ServoParams(
+                    gain=gain,
+                    tau=p.double(f'{w}.tau', TAU, 'servo time constant, s (eq. 12)', 0.0, 100.0,
+                                 low_open=True),
+                    saturation=p.double(f'{w}.saturation', BATTERY, 'battery clip |u|, V (.inf: off)', 0.0,
+                                        math.inf, low_open=True, finite=False),
+                    dead_zone=p.double(f'{w}.dead_zone', DEAD_ZONE, 'friction dead zone, V (0: off)', 0.0,
+                                       1e3),
+                    resistance=p.double(f'{w}.resistance', RESISTANCE, 'armature resistance, ohm', 0.0, 1e3,
+                                        low_open=True),
+                    back_emf=back_emf or None)
+        with p.core("'wheel_radius', 'wheel_separation', 'initial_pose.*', 'disturbance.*'"):
+            geometry = DiffDriveGeometry(
+                wheel_radius=p.double('wheel_radius', 0.035, 'wheel radius r, m', 0.0, 10.0, low_open=True),
+                wheel_separation=p.double('wheel_separation', 0.15, 'wheel separation b, m', 0.0, 10.0,
+                                          low_open=True))
+            pose = Pose2D(p.double('initial_pose.x', 0.0, 'initial x in odom, m'),
+                          p.double('initial_pose.y', 0.0, 'initial y in odom, m'),
+                          p.double('initial_pose.yaw', math.pi / 2, 'initial yaw in odom, rad (pi/2: +y, the '
+                                                                    'start of the H path)'))
+            disturbance = OutputDisturbance(
+                p.double('disturbance.amplitude', 0.0, 'output disturbance on the measured wheel speeds, '
+                                                       'rad/s (paper: 2)'),
+                p.double('disturbance.omega', 0.2, 'its angular frequency, rad/s (paper: 0.2)'))
+            params = DiffDriveParams(period=T, left=servos['left'], right=servos['right'], geometry=geometry,
+                                     initial_pose=pose, disturbance=disturbance, command_timeout=timeout)
+        self.odom_frame = p.string('odom_frame', 'odom', 'fixed frame (REP-105)')
+        self.base_frame = p.string('base_frame', 'base_link', 'robot frame (REP-105)')
+        self.joints = [p.string(f'{w}.joint', f'{w}_wheel_joint', 'joint name') for w in WHEELS]
+        diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps',
+                        0.0, 3600.0)
+        self.sim = DiffDriveSim(params)
+        self.timeout = timeout
+        self.clock_ = PeriodClock(T)
+        self.k0 = 0                        # absolute period index of the simulator's k = 0
+        self.K = round(self.duration / T) if self.duration > 0 else None
+        self.cmds: dict[str, dict[int, float]] = {w: {} for w in WHEELS}
+        self.latest: dict[str, tuple[float, int | None]] = {w: (0.0, None) for w in WHEELS}
+        self.order = {w: InOrder() for w in WHEELS}
+        self.counters = Counters(self, self.clock_, diag, [
+            'periods', 'rejected_nonfinite', 'rejected_out_of_order', 'rejected_off_grid', 'repeated',
+            'stale_commands'])
+        self.pub_clock = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS) if self.lockstep else None
+        self.pub_enc = self.create_publisher(JointState, '/wheel_encoders', SENSOR_QOS)
+        self.pub_odom = self.create_publisher(Odometry, '/odom', SENSOR_QOS)
+        self.pub_tf = self.create_publisher(TFMessage, '/tf', TF_QOS) if TFMessage else None
+        if TFMessage is None:
+            self.get_logger().warn('tf2_msgs is not installed: no /tf (odom -> base_link is still on /odom)')
+        self.pub_joints = self.create_publisher(JointState, '/joint_states', SENSOR_QOS)
+        self.pub_currents = self.create_publisher(JointState, '/wheel_currents', SENSOR_QOS)
+        for w in WHEELS:
+            self.create_subscription(JointState, f'{w}/voltage_cmd', lambda m, w=w: self.on_command(w, m),
+                                     LOCKSTEP_QOS)
+        self.started = False
+        self.wall: list[float] = []
+        if self.lockstep:
+            self.poll = self.create_timer(0.02, self.try_start, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        else:
+            self.create_timer(T, self.on_timer)
+        self.get_logger().info(f"{'lockstep' if self.lockstep else 'real-time'} simulation, T = {T} s")
+
+    # -- lockstep ----------------------------------------------------------------------------------
+    def try_start(self) -> None:
+        ready = all(self.count_publishers(self.resolve_topic_name(f'{w}/voltage_cmd')) for w in WHEELS) and \
+            all(self.count_subscribers(t) >= self.wait_subs for t in ('/wheel_encoders', '/odom'))
+        if ready and not self.started:
+            self.poll.cancel()
+            self.started = True
+            self.wall.append(time.perf_counter())
+            self.publish_state()
+
+    def on_command(self, wheel: str, msg: JointState) -> None:
+        k = self.clock_.index(msg.header.stamp)
+        if k is None:
+            self.counters.inc('rejected_off_grid')
+            return
+        verdict = self.order[wheel].check(k, self.cmds[wheel])
+        if verdict != 'new':
+            self.counters.inc('rejected_out_of_order' if verdict == 'old' else 'repeated')
+            return
+        u = float(msg.effort[0]) if msg.effort else math.nan
+        if not math.isfinite(u):
+            self.counters.inc('rejected_nonfinite')
+            u = 0.0
+        if self.lockstep:
+            self.cmds[wheel][k] = u
+            self.try_step()
+        else:
+            self.order[wheel].done = k
+            self.latest[wheel] = (u, k)
+
+    def try_step(self) -> None:
+        while self.started and self._running():
+            k = self.k0 + self.sim.k
+            if not all(k in self.cmds[w] for w in WHEELS):
+                return
+            u = [self.cmds[w].pop(k) for w in WHEELS]
+            for w in WHEELS:
+                self.order[w].done = k
+            self.sim.step(*u)
+            self.publish_state()
+
+    def _running(self) -> bool:
+        return self.K is None or self.sim.k < self.K
+
+    # -- real time ---------------------------------------------------------------------------------
+    def on_timer(self) -> None:
+        k_now = self.clock_.floor_index(self.get_clock().now().nanoseconds)
+        if not self.started:
+            self.started = True
+            self.k0 = k_now
+            self.wall.append(time.perf_counter())
+            self.publish_state()
+            return
+        while self._running() and self.k0 + self.sim.k < k_now:
+            t = self.clock_.seconds(self.k0 + self.sim.k)
+            u = []
+            for w in WHEELS:
+                value, k_cmd = self.latest[w]
+                t_cmd = None if k_cmd is None else self.clock_.seconds(k_cmd)
+                self.counters.inc('stale_commands', held_command(1.0, t_cmd, t, self.timeout) == 0.0)
+                u.append(held_command(value, t_cmd, t, self.timeout))
+            self.sim.step(*u)
+            self.publish_state()
+
+    # -- output ------------------------------------------------------------------------------------
+    def publish_state(self) -> None:
+        st = self.sim.state()
+        k = self.k0 + st.k
+        stamp = self.clock_.stamp(k)
+        if self.pub_clock is not None:
+            self.pub_clock.publish(ClockMsg(clock=stamp))
+        wheels = (st.left, st.right)
+        enc = JointState(name=self.joints, position=[w.angle for w in wheels],
+                         velocity=[w.measured_speed for w in wheels])
+        enc.header.stamp = stamp
+        self.pub_enc.publish(enc)
+        odom = Odometry(child_frame_id=self.base_frame)
+        odom.header.stamp = stamp
+        odom.header.frame_id = self.odom_frame
+        qx, qy, qz, qw = yaw_to_quaternion(st.pose.yaw)
+        pose = odom.pose.pose
+        pose.position.x, pose.position.y = st.pose.x, st.pose.y
+        pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = qx, qy, qz, qw
+        v, omega = self.sim.params.geometry.twist(st.left.speed, st.right.speed)
+        odom.twist.twist.linear.x, odom.twist.twist.angular.z = v, omega
+        self.pub_odom.publish(odom)
+        if self.pub_tf is not None:
+            tf = TransformStamped(child_frame_id=self.base_frame)
+            tf.header = odom.header
+            tf.transform.translation.x, tf.transform.translation.y = st.pose.x, st.pose.y
+            tf.transform.rotation = pose.orientation
+            self.pub_tf.publish(TFMessage(transforms=[tf]))
+        joints = JointState(name=self.joints, position=[w.angle for w in wheels],
+                            velocity=[w.speed for w in wheels], effort=[w.voltage for w in wheels])
+        joints.header.stamp = stamp
+        self.pub_joints.publish(joints)
+        currents = JointState(name=self.joints, effort=[w.current for w in wheels])
+        currents.header.stamp = stamp
+        self.pub_currents.publish(currents)
+        self.counters.inc('periods')
+        self.counters.tick(k, lambda: self._wheel_figures(st), force=not self._running())
+        if not self._running():
+            self.wall.append(time.perf_counter())
+            self.get_logger().info(f'finished at t = {st.t:.3f} s')
+
+    def _wheel_figures(self, st) -> dict[str, float]:
+        out = {}
+        for w, ws in zip(WHEELS, (st.left, st.right), strict=True):
+            out[f'{w}.time_saturated_s'] = ws.time_saturated
+            out[f'{w}.time_dead_zone_s'] = ws.time_dead_zone
+            out[f'{w}.energy_J'] = ws.energy
+        return out
+
+    def on_shutdown(self) -> None:
+        if len(self.wall) >= 1 and self.sim.k:
+            end = self.wall[1] if len(self.wall) > 1 else time.perf_counter()
+            sim_s = self.sim.k * self.sim.params.period
+            wall = max(end - self.wall[0], 1e-9)
+            self.get_logger().info(f'{self.sim.k} periods, {sim_s:.2f} s simulated in {wall:.2f} s wall: '
+                                   f'{sim_s / wall:.1f}x real time')
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(DiffDriveSimNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

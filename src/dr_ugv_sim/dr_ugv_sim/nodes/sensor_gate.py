@@ -1,0 +1,147 @@
+"""sensor_gate: the slow position sensor (dr_ugv_sim.gate) between the robot state and the controllers.
+
+For every period k it takes the state stamped t_k, ``/odom`` (pose) and ``/wheel_encoders`` (measured
+wheel speeds), and asks the core gate whether sample k passes (every N-th period, seeded random losses
+or bursts). A passed sample goes out on ``/sensor/pose`` (geometry_msgs/PoseStamped) and
+``/sensor/wheel_speeds`` (sensor_msgs/JointState, velocity), stamped t_k, the time it was sampled. Then,
+always, ``/sensor/schedule`` (sensor_msgs/TimeReference, source ``sample`` or ``none``) and
+``/sensor/energy`` (diagnostic_msgs/DiagnosticStatus: samples taken, lost, triggered, sensor energy J).
+
+A state with a NaN/inf value is rejected by the core and counted; its period still gets a schedule
+(``none``) so that the controllers can go on. If the state of a later period arrives while period k is
+incomplete (real time: a message lost), k is closed as ``none`` (counted ``incomplete``).
+"""
+from __future__ import annotations
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import JointState, TimeReference
+
+from dr_ugv_control.nodes.common import (
+    LOCKSTEP_QOS,
+    RELIABLE_QOS,
+    SENSOR_QOS,
+    Counters,
+    InOrder,
+    Params,
+    PeriodClock,
+    run_node,
+)
+from dr_ugv_control.patterns import KINDS
+from dr_ugv_sim.gate import GateParams, SensorGate
+
+__all__ = ['SensorGateNode', 'main']
+
+
+class SensorGateNode(Node):
+    """The sensor_gate node (see the module doc)."""
+
+    def __init__(self):
+        super().__init__('sensor_gate')
+        p = Params(self)
+        defaults = GateParams()
+        T = p.double('period', defaults.period, 'fast period T, s', 0.0, 10.0, low_open=True)
+        with p.core("'N', 'pattern.*', 'energy.*'"):
+            self.params = GateParams(
+                period=T,
+                N=p.integer('N', defaults.N, 'sample every N-th fast period (eq. 1)', 1, 1000),
+                kind=p.string('pattern.kind', defaults.kind, 'which scheduled samples are lost', KINDS),
+                p_loss=p.double('pattern.p_loss', defaults.p_loss, 'random: loss probability of a scheduled '
+                                'sample; bursts: probability a burst starts', 0.0, 0.999),
+                burst_stay=p.double('pattern.burst_stay', defaults.burst_stay, 'bursts: probability a burst '
+                                    'goes on', 0.0, 0.999),
+                seed=p.integer('pattern.seed', defaults.seed, 'seed of the loss draws', 0, 2**31 - 1),
+                energy_per_sample=p.double('energy.per_sample', defaults.energy_per_sample,
+                                           'sensor energy per measurement above idle, J (HC-SR04 estimate)',
+                                           0.0, 1e3),
+                idle_power=p.double('energy.idle_power', defaults.idle_power, 'sensor idle power, W', 0.0,
+                                    1e3))
+        self.joints = [p.string(f'{w}.joint', f'{w}_wheel_joint', 'joint name') for w in ('left', 'right')]
+        diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps',
+                        0.0, 3600.0)
+        self.gate = SensorGate(self.params)
+        self.clock_ = PeriodClock(T)
+        self.order = InOrder()
+        self.odom: dict[int, Odometry] = {}
+        self.enc: dict[int, JointState] = {}
+        self.counters = Counters(self, self.clock_, diag, [
+            'periods', 'incomplete', 'rejected_off_grid', 'rejected_out_of_order', 'repeated'])
+        self.pub_pose = self.create_publisher(PoseStamped, '/sensor/pose', SENSOR_QOS)
+        self.pub_speeds = self.create_publisher(JointState, '/sensor/wheel_speeds', SENSOR_QOS)
+        self.pub_schedule = self.create_publisher(TimeReference, '/sensor/schedule', LOCKSTEP_QOS)
+        self.pub_energy = self.create_publisher(DiagnosticStatus, '/sensor/energy', RELIABLE_QOS)
+        self.create_subscription(Odometry, '/odom', lambda m: self.on_input(m, self.odom), SENSOR_QOS)
+        self.create_subscription(JointState, '/wheel_encoders', lambda m: self.on_input(m, self.enc),
+                                 SENSOR_QOS)
+        self.get_logger().info(f'gate: T = {T} s, N = {self.params.N}, pattern {self.params.kind}')
+
+    def on_input(self, msg, buffer: dict) -> None:
+        k = self.clock_.index(msg.header.stamp)
+        if k is None:
+            self.counters.inc('rejected_off_grid')
+            return
+        verdict = self.order.check(k, buffer)
+        if verdict != 'new':
+            self.counters.inc('rejected_out_of_order' if verdict == 'old' else 'repeated')
+            return
+        buffer[k] = msg
+        while self.odom or self.enc:
+            k = min([*self.odom, *self.enc]) if self.order.done is None else self.order.done + 1
+            if k in self.odom and k in self.enc:
+                self.period(k, self.odom.pop(k), self.enc.pop(k))
+            elif max([*self.odom, *self.enc]) > k:
+                self.counters.inc('incomplete')
+                self.odom.pop(k, None)
+                self.enc.pop(k, None)
+                self.period(k, None, None)
+            else:
+                return
+
+    def _speeds(self, enc: JointState) -> list[float]:
+        try:
+            return [float(enc.velocity[enc.name.index(j)]) for j in self.joints]
+        except (ValueError, IndexError):
+            return [float('nan')] * len(self.joints)
+
+    def period(self, k: int, odom: Odometry | None, enc: JointState | None) -> None:
+        self.order.done = k
+        stamp = self.clock_.stamp(k)
+        passed = False
+        if odom is not None:
+            pose = odom.pose.pose
+            speeds = self._speeds(enc)
+            q = pose.orientation
+            values = (pose.position.x, pose.position.y, pose.position.z, q.x, q.y, q.z, q.w, *speeds)
+            passed = self.gate.offer(self.clock_.seconds(k), values).passed
+        if passed:
+            out = PoseStamped(pose=pose)
+            out.header.stamp = stamp
+            out.header.frame_id = odom.header.frame_id
+            self.pub_pose.publish(out)
+            ws = JointState(name=self.joints, velocity=speeds)
+            ws.header.stamp = stamp
+            self.pub_speeds.publish(ws)
+        sched = TimeReference(time_ref=stamp, source='sample' if passed else 'none')
+        sched.header.stamp = stamp
+        self.pub_schedule.publish(sched)
+        g = self.gate
+        self.pub_energy.publish(DiagnosticStatus(
+            level=DiagnosticStatus.OK, name=f'{self.get_name()}/energy', hardware_id='dr_ugv',
+            message=f't = {self.clock_.seconds(k):.3f} s',
+            values=[KeyValue(key='stamp_s', value=repr(self.clock_.seconds(k))),
+                    KeyValue(key='taken', value=str(g.taken)), KeyValue(key='lost', value=str(g.lost)),
+                    KeyValue(key='triggered', value=str(g.triggered)),
+                    KeyValue(key='energy_J', value=repr(g.energy))]))
+        self.counters.inc('periods')
+        self.counters.tick(k, lambda: {'taken': g.taken, 'skipped': g.skipped, 'lost': g.lost,
+                                       'rejected_nonfinite': g.rejected_nonfinite, 'energy_J': g.energy})
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(SensorGateNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
