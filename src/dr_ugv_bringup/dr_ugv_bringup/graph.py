@@ -3,10 +3,10 @@
 Each node runs from the colcon install, exactly as ``ros2 run`` would start it::
 
     ros2_ws/install/<pkg>/lib/<pkg>/<exe> --ros-args --params-file ros2_ws/params/common.yaml
-        --params-file ros2_ws/params/<node>.yaml -p use_sim_time:=true -r __node:=<name> -p key:=value ...
+        --params-file ros2_ws/params/<node>.yaml --params-file <overrides>.yaml -p use_sim_time:=true
 
 with its own ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. :class:`Graph` starts the nodes
-(the simulator last, once the others and the probe are discovered, so that nothing misses period 0),
+(all at once: the simulator waits for the others and the probe before t_0, so nothing misses period 0),
 stops them with SIGINT and collects their exit codes and stderr. :class:`Probe` is an in-process rclpy
 node on the same domain that records topics and can publish, for tests and the benchmark.
 """
@@ -24,12 +24,21 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+import yaml
+from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from dr_ugv_control.nodes.common import LATCHED_QOS, LOCKSTEP_QOS, RELIABLE_QOS, SENSOR_QOS, TF_QOS
+from dr_ugv_control.nodes.common import (
+    LATCHED_QOS,
+    LOCKSTEP_QOS,
+    RELIABLE_QOS,
+    SENSOR_QOS,
+    TF_QOS,
+    LeanExecutor,
+    PeriodClock,
+)
 
-__all__ = ['ROOT', 'NodeSpec', 'NodeResult', 'Graph', 'Probe', 'stack', 'domain_id', 'topic_types']
+__all__ = ['ROOT', 'NODES', 'NodeSpec', 'NodeResult', 'Graph', 'Probe', 'stack', 'domain_id', 'topic_types']
 
 ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
 
@@ -78,33 +87,37 @@ class NodeSpec:
     params_files: list[str] = field(default_factory=list)
     overrides: dict[str, Any] = field(default_factory=dict)
 
-    def command(self, root: Path = ROOT, use_sim_time: bool = True) -> list[str]:
+    def command(self, root: Path = ROOT, use_sim_time: bool = True, overrides_file: Path | None = None) \
+            -> list[str]:
+        """The command line. The overrides go in ``overrides_file`` (written by :meth:`write_overrides`), a
+        node-specific params file given last: rcl lets a node-specific section of a params file win over
+        ``-p``, so ``-p`` would lose against ros2_ws/params/<node>.yaml."""
         exe = root / 'ros2_ws' / 'install' / self.package / 'lib' / self.package / self.executable
         cmd = [str(exe), '--ros-args', '-r', f'__node:={self.name}']
         for f in self.params_files:
             cmd += ['--params-file', str(root / f)]
+        if overrides_file is not None:
+            cmd += ['--params-file', str(overrides_file)]
         cmd += ['-p', f'use_sim_time:={"true" if use_sim_time else "false"}']
-        for key, value in self.overrides.items():
-            cmd += ['-p', f'{key}:={_yaml(value)}']
         return cmd
 
+    def write_overrides(self, directory: str | Path) -> Path | None:
+        if not self.overrides:
+            return None
+        path = Path(directory) / f'{self.name}.overrides.yaml'
+        path.write_text(yaml.safe_dump({self.name: {'ros__parameters': dict(self.overrides)}}))
+        return path
 
-def _yaml(value: Any) -> str:
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, float):
-        return '.inf' if value == float('inf') else repr(value)
-    if isinstance(value, list | tuple):
-        return '[' + ', '.join(_yaml(v) for v in value) + ']'
-    return str(value)
+
+NODES = ('diff_drive_sim', 'sensor_gate', 'pure_pursuit', 'left_wheel_controller', 'right_wheel_controller')
 
 
 def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dict[str, Any]] | None = None,
-          nodes: tuple[str, ...] = ('diff_drive_sim', 'sensor_gate', 'pure_pursuit', 'left_wheel_controller',
-                                    'right_wheel_controller')) -> list[NodeSpec]:
+          nodes: tuple[str, ...] = NODES, probe: str | None = 'probe') -> list[NodeSpec]:
     """The standard graph with ``strategy`` on both wheels. N defaults to 1 for ``fast`` (the paper's
     single-rate loop measures every period) and 3 otherwise; it is set on every node. ``overrides`` maps
-    a node name to extra -p values; ``nodes`` selects which of the five to start."""
+    a node name to extra -p values; ``nodes`` selects which of the five to start. The simulator waits
+    before t_0 for the other nodes and for the ``probe`` node (None: no probe)."""
     N = N if N is not None else (1 if strategy == 'fast' else 3)
     common = 'ros2_ws/params/common.yaml'
     table = {
@@ -120,6 +133,9 @@ def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dic
         table[f'{wheel}_wheel_controller'] = NodeSpec(
             'dr_ugv_control', 'wheel_controller', f'{wheel}_wheel_controller',
             [common, 'ros2_ws/params/wheel_controller.yaml'], {'strategy': strategy})
+    wait = [n for n in nodes if n != 'diff_drive_sim'] + ([probe] if probe else [])
+    if wait:
+        table['diff_drive_sim'].overrides['wait_for_nodes'] = wait
     specs = []
     for name in nodes:
         spec = table[name]
@@ -139,14 +155,14 @@ class Graph:
     """Start node processes on one domain; stop them with SIGINT (context manager)."""
 
     def __init__(self, specs: list[NodeSpec], domain: int | None = None, root: Path = ROOT,
-                 use_sim_time: bool = True, last: str | None = 'diff_drive_sim'):
+                 use_sim_time: bool = True):
         self.specs = specs
         self.domain = domain_id() if domain is None else domain
         self.root = root
         self.use_sim_time = use_sim_time
-        self.last = last
         self.procs: dict[str, tuple[subprocess.Popen, Any]] = {}
         self.results: dict[str, NodeResult] = {}
+        self.tmp = tempfile.TemporaryDirectory(prefix='dr-ugv-graph-')
 
     def env(self) -> dict[str, str]:
         env = dict(os.environ)
@@ -157,28 +173,15 @@ class Graph:
 
     def _spawn(self, spec: NodeSpec) -> None:
         err = tempfile.TemporaryFile(mode='w+')
-        proc = subprocess.Popen(spec.command(self.root, self.use_sim_time), cwd=self.root, env=self.env(),
+        command = spec.command(self.root, self.use_sim_time, spec.write_overrides(self.tmp.name))
+        proc = subprocess.Popen(command, cwd=self.root, env=self.env(),
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
         self.procs[spec.name] = (proc, err)
 
-    def start(self, probe: Probe | None = None, timeout: float = 30.0) -> Graph:
-        """Start every node; the ``last`` one (the simulator) only once the probe sees all the others."""
-        first = [s for s in self.specs if s.name != self.last]
-        for spec in first:
-            self._spawn(spec)
-        if probe is not None and len(first) < len(self.specs):
-            names = {s.name for s in first}
-            deadline = time.monotonic() + timeout
-            while not names <= set(probe.node.get_node_names()):
-                self._check_alive()
-                if time.monotonic() > deadline:
-                    missing = sorted(names - set(probe.node.get_node_names()))
-                    raise TimeoutError(f'nodes not discovered: {missing}')
-                time.sleep(0.05)
-            time.sleep(0.2)
+    def start(self) -> Graph:
+        """Start every node at once (the simulator waits for the others before t_0, see :func:`stack`)."""
         for spec in self.specs:
-            if spec.name not in self.procs:
-                self._spawn(spec)
+            self._spawn(spec)
         return self
 
     def _check_alive(self) -> None:
@@ -210,6 +213,7 @@ class Graph:
             self.results[name] = NodeResult(name, proc.returncode, self.stderr(name))
             err.close()
         self.procs.clear()
+        self.tmp.cleanup()
         return self.results
 
     def __enter__(self) -> Graph:
@@ -240,15 +244,14 @@ class Probe:
         self.publishers: dict[str, Any] = {}
         for topic in topics:
             self.subscribe(topic)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        self.executor = LeanExecutor(self.node)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
 
     def _spin(self) -> None:
         try:
             self.executor.spin()
-        except (ExternalShutdownException, rclpy.executors.ShutdownException):
+        except ExternalShutdownException:
             pass
 
     def subscribe(self, topic: str, on_message: Callable[[Any], None] | None = None) -> None:
@@ -280,6 +283,17 @@ class Probe:
         with self.lock:
             return [m for _, m in self.messages[topic]]
 
+    def by_period(self, topic: str, period: float = 0.1) -> dict[int, Any]:
+        """The messages of ``topic`` keyed by the period k of their header stamp (ValueError on a repeat)."""
+        clock = PeriodClock(period)
+        out: dict[int, Any] = {}
+        for msg in self.get(topic):
+            k = clock.index(msg.header.stamp)
+            if k in out:
+                raise ValueError(f'{topic}: period {k} published twice')
+            out[k] = msg
+        return out
+
     def wait_for(self, predicate: Callable[[], bool], timeout: float, graph: Graph | None = None,
                  what: str = 'condition') -> None:
         """Wait until ``predicate()``; TimeoutError after ``timeout`` s (or RuntimeError if a node died)."""
@@ -292,10 +306,10 @@ class Probe:
             time.sleep(0.02)
 
     def close(self) -> None:
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
         self.thread.join(timeout=2.0)
+        self.executor.shutdown()
+        self.node.destroy_node()
 
     def __enter__(self) -> Probe:
         return self

@@ -15,10 +15,11 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.exceptions import InvalidHandle, InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerGuardCondition
 
@@ -111,6 +112,15 @@ class Params:
     def boolean(self, name: str, default: bool, description: str) -> bool:
         return self._declare(name, bool(default), ParameterDescriptor(description=description),
                              'true or false')
+
+    def strings(self, name: str, description: str) -> list[str]:
+        """A list of strings, empty when not given."""
+        descriptor = ParameterDescriptor(name=name, description=description, read_only=True)
+        try:
+            value = self.node.declare_parameter(name, Parameter.Type.STRING_ARRAY, descriptor).value
+        except InvalidParameterTypeException as err:
+            raise self.error(name, f'must be a list of strings ({description}); {err}') from None
+        return list(value or [])
 
     def doubles(self, name: str, default: Sequence[float], description: str) -> list[float]:
         """A non-empty list of finite doubles."""
@@ -304,8 +314,8 @@ class LeanExecutor:
                         request, header = srv.handle.service_take_request(srv.srv_type.Request)
                         if header is not None:
                             srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
-        except _rclpy.RCLError:
-            if ctx.ok():
+        except (_rclpy.RCLError, RuntimeError, InvalidHandle):
+            if ctx.ok():   # not a shutdown race (SIGINT while taking a message): a real error
                 raise
         raise ExternalShutdownException()
 

@@ -5,9 +5,9 @@ It follows the path of ``path_file`` (default: the H path of sec. 7), published 
 the paper: one ``PurePursuit.update`` per sample, whose wheel-speed references go out on
 ``/wheel_speed_ref`` (sensor_msgs/JointState, velocity, rad/s) stamped with the sample's t_k, with the
 carrot on ``/pursuit/lookahead_point`` and the tracking feedback on ``/pursuit/tracking``
-(diagnostic_msgs/DiagnosticStatus: cross_track_error m (+ left), heading_error rad, path_index, progress m,
-remaining_length m, mode, v, omega). Between samples it publishes nothing: the wheel controllers hold
-the last references.
+(diagnostic_msgs/DiagnosticStatus: stamp_s, cross_track_error m (+ left), heading_error rad, progress m,
+remaining_length m, v m/s, omega rad/s, path_index (segment), mode track|rotate|goal, goal_reached).
+Between samples it publishes nothing: the wheel controllers hold the last references.
 
 Every sample gets an answer stamped t_k, because the controllers wait for it: a NaN/inf pose is
 rejected and counted and the last references are repeated; a pose older than ``max_pose_age`` by the
@@ -141,11 +141,13 @@ class PurePursuitNode(Node):
             self.pub_carrot.publish(carrot)
             self.pub_tracking.publish(DiagnosticStatus(
                 level=DiagnosticStatus.OK, name=f'{self.get_name()}/tracking', hardware_id='dr_ugv',
-                message=cmd.mode.value, values=[KeyValue(key=key, value=repr(value)) for key, value in (
+                message=cmd.mode.value, values=[KeyValue(key=key, value=repr(float(x))) for key, x in (
                     ('stamp_s', self.clock_.seconds(k)), ('cross_track_error', cmd.cross_track_error),
-                    ('heading_error', cmd.heading_error), ('path_index', cmd.segment),
-                    ('progress', cmd.progress), ('remaining_length', cmd.remaining_length),
-                    ('v', cmd.v), ('omega', cmd.omega))] + [KeyValue(key='mode', value=cmd.mode.value)]))
+                    ('heading_error', cmd.heading_error), ('progress', cmd.progress),
+                    ('remaining_length', cmd.remaining_length), ('v', cmd.v), ('omega', cmd.omega))] + [
+                    KeyValue(key='path_index', value=str(int(cmd.segment))),
+                    KeyValue(key='mode', value=cmd.mode.value),
+                    KeyValue(key='goal_reached', value='true' if cmd.goal_reached else 'false')]))
         self.counters.tick(k)
 
     def publish_ref(self, k: int, wheels: list[float]) -> None:

@@ -10,9 +10,10 @@ Commands: ``left/voltage_cmd`` and ``right/voltage_cmd`` (sensor_msgs/JointState
 stamped with the period they were computed for.
 
 * lockstep (default): before t_0 the node waits (a steady-clock poll, outside the simulation) until both
-  command topics have a publisher and ``/wheel_encoders`` and ``/odom`` each have ``wait_for_subscribers``
-  subscriptions; then it publishes period 0 and integrates [t_k, t_k+1) as soon as both commands stamped
-  t_k are in, then publishes period k+1. A NaN/inf command counts and applies 0 V for that period.
+  command topics have a publisher, ``/wheel_encoders`` and ``/odom`` each have ``wait_for_subscribers``
+  subscriptions and the nodes ``wait_for_nodes`` are discovered, for 0.2 s in a row; then it publishes
+  period 0 and integrates [t_k, t_k+1) as soon as both commands stamped t_k are in, then publishes
+  period k+1. A NaN/inf command counts and applies 0 V for that period.
 * real time (``lockstep: false``): a timer on the node clock (wall, or /clock from elsewhere with
   use_sim_time) steps every period with the newest commands held (ZOH); a command older than
   ``command_timeout`` is replaced by 0 V (0 disables). Periods the timer missed are stepped too.
@@ -55,6 +56,7 @@ from dr_ugv_sim.servo import BATTERY, DEAD_ZONE, GAIN, RESISTANCE, TAU, ServoPar
 __all__ = ['DiffDriveSimNode', 'main']
 
 WHEELS = ('left', 'right')
+SETTLE_POLLS = 10     # x 20 ms
 
 
 class DiffDriveSimNode(Node):
@@ -68,6 +70,7 @@ class DiffDriveSimNode(Node):
                                                      'or on a timer with held commands (false)')
         self.wait_subs = p.integer('wait_for_subscribers', 1, 'lockstep: subscriptions /odom and '
                                    '/wheel_encoders must each have before t_0', 0, 100)
+        self.wait_nodes = p.strings('wait_for_nodes', 'lockstep: nodes to discover before t_0')
         self.duration = p.double('duration', 0.0, 'stop after this simulated time, s (0: never)', 0.0, 1e7)
         timeout = p.double('command_timeout', 0.5, 'real time: a command older than this (s) gives 0 V '
                                                    '(0 disables)', 0.0, 3600.0)
@@ -132,6 +135,7 @@ class DiffDriveSimNode(Node):
             self.create_subscription(JointState, f'{w}/voltage_cmd', lambda m, w=w: self.on_command(w, m),
                                      LOCKSTEP_QOS)
         self.started = False
+        self.ready_polls = 0
         self.wall: list[float] = []
         if self.lockstep:
             self.poll = self.create_timer(0.02, self.try_start, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -142,8 +146,11 @@ class DiffDriveSimNode(Node):
     # -- lockstep ----------------------------------------------------------------------------------
     def try_start(self) -> None:
         ready = all(self.count_publishers(self.resolve_topic_name(f'{w}/voltage_cmd')) for w in WHEELS) and \
-            all(self.count_subscribers(t) >= self.wait_subs for t in ('/wheel_encoders', '/odom'))
-        if ready and not self.started:
+            all(self.count_subscribers(t) >= self.wait_subs for t in ('/wheel_encoders', '/odom')) and \
+            set(self.wait_nodes) <= set(self.get_node_names())
+        # ready on SETTLE_POLLS polls in a row: endpoints match a little after their nodes are seen
+        self.ready_polls = self.ready_polls + 1 if ready else 0
+        if self.ready_polls >= SETTLE_POLLS and not self.started:
             self.poll.cancel()
             self.started = True
             self.wall.append(time.perf_counter())

@@ -5,7 +5,8 @@ wheel speeds), and asks the core gate whether sample k passes (every N-th period
 or bursts). A passed sample goes out on ``/sensor/pose`` (geometry_msgs/PoseStamped) and
 ``/sensor/wheel_speeds`` (sensor_msgs/JointState, velocity), stamped t_k, the time it was sampled. Then,
 always, ``/sensor/schedule`` (sensor_msgs/TimeReference, source ``sample`` or ``none``) and
-``/sensor/energy`` (diagnostic_msgs/DiagnosticStatus: samples taken, lost, triggered, sensor energy J).
+``/sensor/energy`` (diagnostic_msgs/DiagnosticStatus, cumulative: stamp_s, samples (taken), lost,
+triggered (taken + lost: the sensor fired), energy_J).
 
 A state with a NaN/inf value is rejected by the core and counted; its period still gets a schedule
 (``none``) so that the controllers can go on. If the state of a later period arrives while period k is
@@ -131,7 +132,7 @@ class SensorGateNode(Node):
             level=DiagnosticStatus.OK, name=f'{self.get_name()}/energy', hardware_id='dr_ugv',
             message=f't = {self.clock_.seconds(k):.3f} s',
             values=[KeyValue(key='stamp_s', value=repr(self.clock_.seconds(k))),
-                    KeyValue(key='taken', value=str(g.taken)), KeyValue(key='lost', value=str(g.lost)),
+                    KeyValue(key='samples', value=str(g.taken)), KeyValue(key='lost', value=str(g.lost)),
                     KeyValue(key='triggered', value=str(g.triggered)),
                     KeyValue(key='energy_J', value=repr(g.energy))]))
         self.counters.inc('periods')
