@@ -28,7 +28,7 @@ __all__ = ['SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS'
 
 # Sensor-data topics: keep last 5 like rclpy's qos_profile_sensor_data, but reliable and transient local
 # so that no lockstep period is lost and a late subscriber still gets the first ones (docs/architecture.md).
-SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.RELIABLE,
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # The rest of the lockstep chain: schedule, references, commands.
 LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -320,7 +320,10 @@ class LeanExecutor:
         raise ExternalShutdownException()
 
     def shutdown(self) -> None:
-        self._sigint.destroy()
+        """Unregister and destroy the signal guard condition (before the node and the context go)."""
+        if self._sigint is not None:
+            self._sigint.destroy()
+            self._sigint = None
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
@@ -331,10 +334,11 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     with KeyboardInterrupt or ExternalShutdownException, both a clean exit (code 0).
     """
     rclpy.init(args=args if args is not None else sys.argv)
-    node = None
+    node = executor = None
     try:
         node = factory()
-        LeanExecutor(node).spin()
+        executor = LeanExecutor(node)
+        executor.spin()
     except ConfigError as err:
         rclpy.logging.get_logger(err.node).fatal(str(err))
         return 2
@@ -345,6 +349,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
             closing = getattr(node, 'on_shutdown', None)
             if closing:
                 closing()
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -9,10 +9,10 @@ Inputs, all stamped t_k = k T and buffered by k (docs/architecture.md, lockstep 
   the planner on every position sample, i.e. on the same periods; held in between.
 
 Period k is computed exactly once, in order, when its schedule is there and, for a ``sample`` period,
-the sample and the reference stamped t_k too. If an input of a later period arrives first (real time: a
-message lost), the pending periods are closed with what they have (a missing sample is a lost sample,
-a missing reference is held) and counted as ``incomplete``. The strategy's ``update(r, y_or_None)``
-computes u(k); the node only translates messages.
+the sample and the reference stamped t_k too. If a missing input's topic has already delivered a later
+period (each topic arrives in order, so the message was lost: real time only), period k is computed with
+what it has (a missing sample is a lost sample, a missing reference is held), counted ``incomplete``.
+The strategy's ``update(r, y_or_None)`` computes u(k); the node only translates messages.
 
 Outputs: ``<wheel>/voltage_cmd`` (effort = u(k), V) and ``<wheel>/controller_state`` (name[i] = signal,
 position[i] = value: r, y (NaN when no sample), u, running (1/0) and the strategy's own signals, e.g.
@@ -117,6 +117,7 @@ class WheelControllerNode(Node):
         self.schedule: dict[int, bool] = {}
         self.samples: dict[int, float | None] = {}
         self.refs: dict[int, float | None] = {}
+        self.latest: dict[str, int] = {}      # per input topic: the latest period received
         self.r = 0.0
         self.last_sample: int | None = None
         self.start: int | None = None
@@ -161,37 +162,53 @@ class WheelControllerNode(Node):
         k = self._period(msg.header.stamp, self.schedule)
         if k is not None:
             self.schedule[k] = msg.source == 'sample'
-            self.advance()
+            self._arrived('schedule', k)
 
     def on_sample(self, msg: JointState) -> None:
         k = self._period(msg.header.stamp, self.samples)
         if k is not None:
             self.samples[k] = self._value(msg, 'velocity')
-            self.advance()
+            self._arrived('sample', k)
 
     def on_reference(self, msg: JointState) -> None:
         k = self._period(msg.header.stamp, self.refs)
         if k is not None:
             self.refs[k] = self._value(msg, 'velocity')
-            self.advance()
+            self._arrived('ref', k)
 
     # -- periods -----------------------------------------------------------------------------------
-    def _complete(self, k: int) -> bool:
+    def _arrived(self, topic: str, k: int) -> None:
+        self.latest[topic] = max(k, self.latest.get(topic, k))
+        self.advance()
+
+    def _state(self, k: int) -> str:
+        """'ready', 'wait', or 'lost': a missing input's topic already delivered a later period (each
+        topic arrives in order, so that message was lost; real time only)."""
+        passed = lambda topic: self.latest.get(topic, -1) > k  # noqa: E731
         if k not in self.schedule:
-            return False
-        return not self.schedule[k] or (k in self.samples and k in self.refs)
+            return 'lost' if passed('schedule') else 'wait'
+        if not self.schedule[k]:
+            return 'ready'
+        missing = [t for t, buf in (('sample', self.samples), ('ref', self.refs)) if k not in buf]
+        if not missing:
+            return 'ready'
+        return 'lost' if all(passed(t) for t in missing) else 'wait'
 
     def advance(self) -> None:
-        """Compute every period that is complete, or overtaken by the schedule of a later period."""
-        while self.schedule:
-            k = min(self.schedule) if self.order.done is None else self.order.done + 1
-            if self._complete(k):
-                self.compute(k)
-            elif max(self.schedule) > k:
-                self.counters.inc('incomplete' if k in self.schedule else 'skipped')
-                self.compute(k)
+        """Compute every period that is complete, or whose missing inputs were lost."""
+        while self.schedule or self.latest:
+            if self.order.done is None:
+                if not self.schedule:
+                    return
+                k = min(self.schedule)
             else:
+                k = self.order.done + 1
+            state = self._state(k)
+            if state == 'wait':
                 return
+            if state == 'lost':
+                self.counters.inc('incomplete' if k in self.schedule else 'skipped')
+            self.compute(k)
 
     def compute(self, k: int) -> None:
         sampled = self.schedule.pop(k, False)

@@ -1,8 +1,9 @@
 """diff_drive_sim: the simulated robot (dr_ugv_sim.diff_drive) behind ROS topics.
 
 Every fast period t_k = k T it publishes, in this order: ``/clock`` = t_k (lockstep only), then the state at
-t_k: ``/wheel_encoders`` (the *measured* wheel speeds, true + output disturbance d(t_k), and angles, for
-the sensor gate), ``/odom`` and ``/tf`` odom -> base_link (ground truth), ``/joint_states`` (true angle,
+t_k: ``/wheel_encoders`` (the *measured* wheel speeds and angles, for the sensor gate: with the output
+disturbance d(t_k) of ``disturbance.*``, which by default also moves the wheels, see dr_ugv_sim.diff_drive),
+``/odom`` and ``/tf`` odom -> base_link (ground truth), ``/joint_states`` (true angle,
 speed, applied voltage in effort) and ``/wheel_currents`` (mean armature current of the last period in
 effort). All stamped t_k; no wall-clock time enters a message.
 
@@ -104,7 +105,9 @@ class DiffDriveSimNode(Node):
             disturbance = OutputDisturbance(
                 p.double('disturbance.amplitude', 0.0, 'output disturbance on the measured wheel speeds, '
                                                        'rad/s (paper: 2)'),
-                p.double('disturbance.omega', 0.2, 'its angular frequency, rad/s (paper: 0.2)'))
+                p.double('disturbance.omega', 0.2, 'its angular frequency, rad/s (paper: 0.2)'),
+                p.string('disturbance.acts_on', 'output', 'output: the wheels move with it (a load); '
+                         'measurement: a sensor error only', ('output', 'measurement')))
             params = DiffDriveParams(period=T, left=servos['left'], right=servos['right'], geometry=geometry,
                                      initial_pose=pose, disturbance=disturbance, command_timeout=timeout)
         self.odom_frame = p.string('odom_frame', 'odom', 'fixed frame (REP-105)')

@@ -9,8 +9,9 @@ always, ``/sensor/schedule`` (sensor_msgs/TimeReference, source ``sample`` or ``
 triggered (taken + lost: the sensor fired), energy_J).
 
 A state with a NaN/inf value is rejected by the core and counted; its period still gets a schedule
-(``none``) so that the controllers can go on. If the state of a later period arrives while period k is
-incomplete (real time: a message lost), k is closed as ``none`` (counted ``incomplete``).
+(``none``) so that the controllers can go on. If period k is incomplete and the missing input's topic
+has already delivered a later period (each topic arrives in order, so the missing message was lost: real
+time only), k is closed as ``none`` (counted ``incomplete``).
 """
 from __future__ import annotations
 
@@ -67,6 +68,7 @@ class SensorGateNode(Node):
         self.order = InOrder()
         self.odom: dict[int, Odometry] = {}
         self.enc: dict[int, JointState] = {}
+        self.latest: dict[int, int] = {}     # per input buffer: the latest period received
         self.counters = Counters(self, self.clock_, diag, [
             'periods', 'incomplete', 'rejected_off_grid', 'rejected_out_of_order', 'repeated'])
         self.pub_pose = self.create_publisher(PoseStamped, '/sensor/pose', SENSOR_QOS)
@@ -88,11 +90,14 @@ class SensorGateNode(Node):
             self.counters.inc('rejected_out_of_order' if verdict == 'old' else 'repeated')
             return
         buffer[k] = msg
+        latest = self.latest
+        latest[id(buffer)] = max(k, latest.get(id(buffer), k))
         while self.odom or self.enc:
             k = min([*self.odom, *self.enc]) if self.order.done is None else self.order.done + 1
             if k in self.odom and k in self.enc:
                 self.period(k, self.odom.pop(k), self.enc.pop(k))
-            elif max([*self.odom, *self.enc]) > k:
+            elif all(k in b or latest.get(id(b), -1) > k for b in (self.odom, self.enc)):
+                # each topic is in order: one that already delivered a later period lost this one
                 self.counters.inc('incomplete')
                 self.odom.pop(k, None)
                 self.enc.pop(k, None)
