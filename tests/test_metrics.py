@@ -85,6 +85,15 @@ def test_cross_track_l_path() -> None:
     np.testing.assert_allclose(head, [0, -np.pi / 2, 0, 0, -np.pi / 2])
 
 
+def test_heading_error_on_a_leg_driven_twice_uses_the_segment_driven() -> None:
+    there_and_back = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 0.0]])
+    xy = np.array([[0.5, 0.01], [1.5, -0.02], [1.0, 0.03]])
+    yaw = np.array([0.02, np.pi - 0.01, -np.pi + 0.05])     # out, back, back
+    dist, head = cross_track(xy, yaw, there_and_back)
+    np.testing.assert_allclose(dist, [0.01, 0.02, 0.03], atol=1e-12)
+    np.testing.assert_allclose(head, [0.02, -0.01, 0.05], atol=1e-12)
+
+
 def test_hand_made_run_known_answer(tmp_path: Path) -> None:
     """Straight path, 0.1 m offset, 0.05 rad heading error, 0.5 A; 7 V (saturated) for 2 s, then 2 V."""
     bag = tmp_path / 'straight'

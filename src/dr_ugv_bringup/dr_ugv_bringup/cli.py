@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from dr_ugv_bringup import bag_commands
+from dr_ugv_bringup import bag_commands, scenario_commands
 from dr_ugv_control import analysis_commands
 from dr_ugv_control import commands as control_commands
 from dr_ugv_control.commands import CORE_ERRORS
@@ -24,6 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     control_commands.add_subcommands(sub)
     analysis_commands.add_subcommands(sub)
+    scenario_commands.add_subcommands(sub)
     bag_commands.add_subcommands(sub)
     return parser
 

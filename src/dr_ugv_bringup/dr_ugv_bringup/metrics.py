@@ -268,13 +268,19 @@ def decode_topic(
 # ------------------------------------------------------------------------------------------- geometry
 
 
+# Segments whose distances to a pose differ by less than this (m) count as equally near.
+_TIE = 1e-6
+
+
 def cross_track(
     xy: np.ndarray, yaw: np.ndarray, path_xy: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Unsigned distance (m) of each position to the polyline; heading error (rad) vs the nearest segment.
 
     ``xy`` (n, 2) positions, ``yaw`` (n,) headings, ``path_xy`` (m + 1, 2) polyline with m >= 1 non-zero
-    segments. Every pose is projected on every segment (clipped to the segment), in blocks.
+    segments. Every pose is projected on every segment (clipped to the segment), in blocks. Where several
+    segments are equally near (within ``_TIE``: a leg the path drives twice, in opposite directions, as
+    the H does), the heading error is taken against the one whose direction is closest to the robot's.
     """
     a, d = path_xy[:-1], np.diff(path_xy, axis=0)
     keep = (d ** 2).sum(axis=1) > 0
@@ -289,11 +295,13 @@ def cross_track(
     for s in range(0, len(xy), step):
         p = xy[s:s + step, None, :] - a[None]
         t = np.clip((p * d[None]).sum(axis=2) / len2, 0.0, 1.0)
-        r2 = ((p - t[..., None] * d[None]) ** 2).sum(axis=2)
-        j = r2.argmin(axis=1)
-        dist[s:s + step] = np.sqrt(r2[np.arange(len(j)), j])
-        err[s:s + step] = yaw[s:s + step] - heading[j]
-    return dist, np.angle(np.exp(1j * err))
+        r = np.sqrt(((p - t[..., None] * d[None]) ** 2).sum(axis=2))
+        e = np.angle(np.exp(1j * (yaw[s:s + step, None] - heading[None])))
+        nearest = r.min(axis=1)
+        j = np.where(r <= nearest[:, None] + _TIE, np.abs(e), np.inf).argmin(axis=1)
+        dist[s:s + step] = nearest
+        err[s:s + step] = e[np.arange(len(j)), j]
+    return dist, err
 
 
 def motor_energy(t: np.ndarray, voltage: np.ndarray, current: np.ndarray) -> np.ndarray:

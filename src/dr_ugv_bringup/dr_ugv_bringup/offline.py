@@ -47,7 +47,7 @@ def run_offline(scenario: Scenario) -> OfflineRun:
     """Run ``scenario`` until the planner reaches the goal or the duration limit."""
     sim = DiffDriveSim(DiffDriveParams(period=scenario.T, left=scenario.servos['left'],
                                        right=scenario.servos['right'], geometry=scenario.geometry,
-                                       disturbance=scenario.disturbance))
+                                       initial_pose=scenario.initial_pose, disturbance=scenario.disturbance))
     gate = SensorGate(scenario.sensor)
     planner = PurePursuit(scenario.path, scenario.pursuit)
     wheels = [make_strategy(scenario.strategy, design(scenario.loops[w])) for w in WHEELS]

@@ -24,7 +24,7 @@ from dr_ugv_pursuit.path import PathFileError, Polyline, load_path
 from dr_ugv_pursuit.pursuit import PursuitParams
 from dr_ugv_sim.diff_drive import OutputDisturbance
 from dr_ugv_sim.gate import GateParams
-from dr_ugv_sim.kinematics import DiffDriveGeometry
+from dr_ugv_sim.kinematics import DiffDriveGeometry, Pose2D
 from dr_ugv_sim.servo import ServoParams
 
 __all__ = ['ScenarioError', 'Scenario', 'load_scenario', 'parse_scenario', 'grid']
@@ -58,6 +58,12 @@ class Scenario:
     loops: dict[str, LoopSpec]
     data: dict
     source: str
+
+    @property
+    def initial_pose(self) -> Pose2D:
+        """The robot starts on the first vertex of the path, heading along its first segment."""
+        x, y = self.path.points[0]
+        return Pose2D(float(x), float(y), self.path.heading(0))
 
     def with_overrides(self, **changes: Any) -> Scenario:
         """The same scenario with some top-level keys replaced (validated again)."""

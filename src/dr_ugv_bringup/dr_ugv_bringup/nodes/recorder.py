@@ -1,9 +1,11 @@
 """Recorder node: every topic of a run, as received (raw CDR), into a rosbag2 bag on MCAP.
 
 Parameters: ``output`` (bag folder, must not exist), ``topics`` (``name:pkg/msg/Type`` entries),
-``custom_data`` (``key=value`` entries, stored in metadata.yaml), ``flush_period`` (s, wall time).
-Subscriptions are reliable, volatile and keep-all, so they match every reliable publisher, durable
-or not, and the reader never drops what it has not taken. The offered QoS stored for each topic is
+``durable_topics`` (the topics whose publishers are transient local), ``custom_data`` (``key=value``
+entries, stored in metadata.yaml), ``flush_period`` (s, wall time). Subscriptions are reliable and
+keep-all, so the reader never drops what it has not taken; transient local for ``durable_topics``, so
+what was published before the recorder matched (a latched /path) is recorded too, volatile otherwise
+(a transient-local reader would not match a volatile publisher). The offered QoS stored for each topic is
 read from the graph when its first message arrives (or at close for a topic that stayed silent).
 SIGINT or SIGTERM first drains what the DDS readers still hold, then closes the bag completely
 (summary, footer, metadata.yaml); after a SIGKILL, ``dr-ugv bag salvage`` recovers every complete chunk.
@@ -24,8 +26,10 @@ from rclpy.signals import SignalHandlerOptions
 from dr_ugv_bringup.bagio import BagWriter
 from dr_ugv_bringup.rosio import bag_qos, message_class
 
-RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+RECORD_QOS = {durable: QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=durability)
+              for durable, durability in ((False, DurabilityPolicy.VOLATILE),
+                                          (True, DurabilityPolicy.TRANSIENT_LOCAL))}
 # On a stop signal, keep taking messages until none has arrived for this long (s).
 DRAIN_QUIET = 0.3
 
@@ -68,6 +72,8 @@ class Recorder(Node):
             description='bag folder to create (must not exist)', read_only=True)).value
         topic_entries = self.declare_parameter('topics', [''], ParameterDescriptor(
             description="topics to record, as '/name:pkg/msg/Type'", read_only=True)).value
+        durable = self.declare_parameter('durable_topics', [''], ParameterDescriptor(
+            description='topics whose publishers offer transient local durability', read_only=True)).value
         custom = self.declare_parameter('custom_data', [''], ParameterDescriptor(
             description="'key=value' entries stored in the bag's custom data", read_only=True)).value
         flush_period = self.declare_parameter('flush_period', 1.0, ParameterDescriptor(
@@ -81,8 +87,11 @@ class Recorder(Node):
             self.bag = BagWriter(output, custom_data=parse_custom_data([e for e in custom if e]))
         except (OSError, ValueError) as exc:
             raise RecorderError(f"parameter 'output': {exc}") from None
-        self._subs = [self.create_subscription(message_class(t), name, self._callback(name), RECORD_QOS,
-                                               raw=True)
+        unknown = sorted(set(durable) - set(self.topics) - {''})
+        if unknown:
+            raise RecorderError(f"parameter 'durable_topics': {unknown[0]} is not in 'topics'")
+        self._subs = [self.create_subscription(message_class(t), name, self._callback(name),
+                                               RECORD_QOS[name in durable], raw=True)
                       for name, t in self.topics.items()]
         self.create_timer(flush_period, self.bag.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'recording {len(self.topics)} topics to {output}')

@@ -1,0 +1,165 @@
+"""``dr-ugv scenario run | compare | replay``: the H-path runs through the node graph, recorded."""
+from __future__ import annotations
+
+import argparse
+import json
+import struct
+import sys
+from pathlib import Path
+
+import yaml
+
+from .bagio import BagError, open_bag, read_raw
+from .graph import ROOT
+from .metrics import analyze_bags, format_table, report_json, write_csv
+from .runner import RunError, run_scenario
+from .scenario import ScenarioError, grid, load_scenario, parse_scenario, run_name
+
+__all__ = ['add_subcommands', 'compare_bags']
+
+SCENARIO_ERRORS = (ScenarioError, RunError, BagError)
+
+
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    scenario = sub.add_parser('scenario', help='run the H-path scenario through the ROS 2 node graph')
+    verbs = scenario.add_subparsers(dest='verb', required=True, metavar='VERB')
+
+    p = verbs.add_parser(
+        'run', help='one run, recorded to a bag',
+        description='Start the simulator, the sensor gate, the planner, both wheel controllers and the '
+                    'recorder as separate processes (their own DDS domain), run them in lockstep on /clock '
+                    'as fast as the machine allows (or at wall-clock pace), stop at the goal or the '
+                    'duration limit, and report the run from its bag.')
+    p.add_argument('scenario', metavar='SCENARIO', help='scenario file (YAML)')
+    p.add_argument('--strategy', help='override the strategy (fast, ic, ic-realign, mbdr)')
+    p.add_argument('--N', type=int, help='override N')
+    p.add_argument('--out', metavar='BAG', help='bag folder (default bags/<scenario>/<run>)')
+    p.add_argument('--realtime', action='store_true', help='wall-clock pace instead of lockstep')
+    p.set_defaults(func=_run)
+
+    p = verbs.add_parser(
+        'compare', help='the strategy x N x case grid of the scenario, then the comparison table',
+        description="Run every run of the scenario's compare grid, then print the table of `bag report` "
+                    'with the first run as the baseline; writes report.json, report.csv and plots/.')
+    p.add_argument('scenario', metavar='SCENARIO', help='scenario file (YAML)')
+    p.add_argument('--out', metavar='DIR', help='bags and report folder (default bags/<scenario>)')
+    p.add_argument('--realtime', action='store_true', help='wall-clock pace instead of lockstep')
+    p.set_defaults(func=_compare)
+
+    p = verbs.add_parser(
+        'replay', help='re-run the scenario stored in a bag and check it reproduces the recorded messages',
+        description='Read the scenario from the bag, run it again for the same number of periods, and '
+                    'compare every topic message by message with the recording.')
+    p.add_argument('bag', metavar='BAG')
+    p.add_argument('--out', metavar='BAG', help='bag folder of the new run (default BAG.replay)')
+    p.set_defaults(func=_replay)
+
+
+def _overridden(args):
+    scn = load_scenario(args.scenario)
+    changes = {k: v for k, v in (('strategy', args.strategy), ('N', args.N)) if v is not None}
+    return scn.with_overrides(**changes) if changes else scn
+
+
+def _guard(verb: str, fn) -> int:
+    try:
+        return fn()
+    except SCENARIO_ERRORS as exc:
+        print(f'dr-ugv scenario {verb}: {exc}', file=sys.stderr)
+        return 1
+
+
+def _run(args) -> int:
+    def go() -> int:
+        scn = _overridden(args)
+        bag = Path(args.out) if args.out else ROOT / 'bags' / scn.name / run_name(scn, scn.name)
+        result = run_scenario(scn, bag, realtime=args.realtime)
+        goal = 'reached' if result.goal_reached else 'not reached'
+        print(f'{bag}: {result.periods} periods, {result.sim_time:.1f} s simulated in '
+              f'{result.wall_time:.1f} s ({result.sim_time / result.wall_time:.0f}x), goal {goal}')
+        return _report([bag], None)
+    return _guard('run', go)
+
+
+def _compare(args) -> int:
+    def go() -> int:
+        scn = load_scenario(args.scenario)
+        out = Path(args.out) if args.out else ROOT / 'bags' / scn.name
+        bags = []
+        for name, run in grid(scn):
+            bag = out / name
+            result = run_scenario(run, bag, realtime=args.realtime)
+            print(f'{name}: {result.sim_time:.1f} s simulated in {result.wall_time:.1f} s, goal '
+                  f"{'reached' if result.goal_reached else 'not reached'}", file=sys.stderr)
+            bags.append(bag)
+        return _report(bags, out)
+    return _guard('compare', go)
+
+
+def _report(bags: list[Path], out: Path | None) -> int:
+    runs, errors = analyze_bags(bags)
+    for err in errors:
+        print(f'dr-ugv scenario: {err}', file=sys.stderr)
+    reports = [r.report for r in runs]
+    print(format_table(reports, 0))
+    if out is not None and reports:
+        (out / 'report.json').write_text(json.dumps(report_json(reports, 0), indent=1))
+        write_csv(reports, out / 'report.csv', 0)
+        from .bagplots import plot_runs
+        plot_runs(runs, out / 'plots')
+        print(f'wrote {out / "report.json"}, {out / "report.csv"} and {out / "plots"}/', file=sys.stderr)
+    return 1 if errors else 0
+
+
+def _replay(args) -> int:
+    def go() -> int:
+        bag = open_bag(args.bag)
+        text = bag.custom_data.get('scenario_yaml')
+        if not text:
+            raise BagError(bag.path, 'no scenario in the custom data (not recorded by dr-ugv scenario run)')
+        base = Path(bag.custom_data.get('scenario_dir', ROOT / 'ros2_ws' / 'scenarios'))
+        scn = parse_scenario(yaml.safe_load(text), f'{bag.path} (custom data)', base=base)
+        last = _last_clock(bag)
+        out = Path(args.out) if args.out else bag.path.with_name(bag.path.name + '.replay')
+        run_scenario(scn, out, duration=last)
+        problems = compare_bags(bag.path, out)
+        for line in problems:
+            print(line)
+        print(f'{out}: {"reproduces" if not problems else "differs from"} {bag.path}')
+        return 1 if problems else 0
+    return _guard('replay', go)
+
+
+def _last_clock(bag) -> float:
+    clocks = read_raw(bag, ['/clock'])['/clock']
+    if not len(clocks):
+        raise BagError(bag.path, 'no /clock message: cannot tell how long the run was')
+    sec, nanosec = struct.unpack_from('<iI', bytes(clocks.message(len(clocks) - 1)), 4)
+    return sec + nanosec * 1e-9
+
+
+def compare_bags(original: Path, replayed: Path) -> list[str]:
+    """Message-by-message differences between two runs of a scenario (empty: identical).
+
+    Each topic must match on the messages both runs have; a run stopped by a signal may end one period
+    earlier than the other, so the longer one may have at most the messages of one more period.
+    """
+    a, b = open_bag(original), open_bag(replayed)
+    problems = []
+    names = sorted(set(a.topics) | set(b.topics))
+    raw_a = read_raw(a, [n for n in names if n in a.topics])
+    raw_b = read_raw(b, [n for n in names if n in b.topics])
+    periods = max(len(raw_a.get('/clock', ())), 1)
+    per_period = {n: max(1, round(len(raw_a.get(n, ())) / periods)) for n in names}
+    for n in names:
+        if n not in raw_a or n not in raw_b:
+            problems.append(f'{n}: only in {"the replay" if n in raw_b else "the original"}')
+            continue
+        ma, mb = raw_a[n], raw_b[n]
+        common = min(len(ma), len(mb))
+        first = next((i for i in range(common) if bytes(ma.message(i)) != bytes(mb.message(i))), None)
+        if first is not None:
+            problems.append(f'{n}: message {first} differs')
+        elif abs(len(ma) - len(mb)) > per_period[n] + 1:
+            problems.append(f'{n}: {len(ma)} messages recorded, {len(mb)} replayed')
+    return problems
