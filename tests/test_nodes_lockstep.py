@@ -1,0 +1,39 @@
+"""Lockstep determinism: two runs of one scenario give identical messages on every topic, and every fast
+period is published exactly once, in order, by every node that owns it."""
+from dr_ugv_bringup.graph import Graph, Probe, stack, topic_types
+
+K = 150
+PER_PERIOD = ['/odom', '/joint_states', '/wheel_currents', '/wheel_encoders', '/sensor/schedule',
+              '/left/voltage_cmd', '/right/voltage_cmd', '/left/controller_state', '/right/controller_state']
+
+
+def run() -> dict[str, list[str]]:
+    topics = [t for t in topic_types() if t != '/clock']
+    overrides = {'diff_drive_sim': {'duration': K * 0.1, 'wait_for_subscribers': 2,
+                                    'disturbance.amplitude': 2.0},
+                 # the paper's mismatch (sec. 7.2): model 0.2/(0.2 s + 1)
+                 'left_wheel_controller': {'model.num': [0.2], 'model.den': [0.2, 1.0]},
+                 'right_wheel_controller': {'model.num': [0.2], 'model.den': [0.2, 1.0]}}
+    with Probe(topics) as probe, Graph(stack('mbdr', overrides=overrides)) as graph:
+        graph.start()
+        probe.wait_for(lambda: len(probe.get('/joint_states')) > K, 60, graph, f'{K} periods')
+        probe.wait_for(lambda: len(probe.get('/left/controller_state')) >= K, 10, graph, 'the last period')
+        for topic in PER_PERIOD:
+            periods = sorted(probe.by_period(topic))          # raises on a period published twice
+            assert periods == list(range(len(periods))), topic
+        results = graph.stop()
+        assert {n: r.returncode for n, r in results.items()} == dict.fromkeys(results, 0)
+        # repr: every field, floats exactly (shortest round-trip repr), NaN equal to NaN; not the CDR
+        # bytes, whose alignment padding is not initialised
+        out = {t: [repr(m) for m in probe.get(t)] for t in topics}
+    # several nodes publish /diagnostics: their interleaving is DDS's, each one's sequence is ours
+    out['/diagnostics'].sort()
+    return out
+
+
+def test_two_runs_give_identical_messages():
+    first, second = run(), run()
+    for topic in first:
+        assert first[topic] == second[topic], topic
+    assert len(first['/sensor/pose']) == K // 3 + 1 and len(first['/odom']) == K + 1
+    assert first['/pursuit/tracking'] and first['/diagnostics']
