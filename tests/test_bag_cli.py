@@ -53,3 +53,13 @@ def test_salvage_of_a_healthy_bag_keeps_every_message(bags, tmp_path, capsys):
     saved = int(capsys.readouterr().out.split()[1])
     main(['bag', 'report', str(tmp_path / 'copy'), '--json'])
     assert saved > 0 and json.loads(capsys.readouterr().out)['runs'][0]['xte_rms_m'] == pytest.approx(0.02)
+
+
+def test_compare_bags_finds_a_changed_message_and_accepts_an_identical_run(tmp_path):
+    from dr_ugv_bringup.scenario_commands import compare_bags
+    for name, offset in (('a', 0.02), ('b', 0.02), ('c', 0.021)):
+        write_run(tmp_path / name, LINE, duration_s=3.0, offset=lambda t, o=offset: o)
+    assert compare_bags(tmp_path / 'a', tmp_path / 'b') == []
+    problems = compare_bags(tmp_path / 'a', tmp_path / 'c')
+    assert any(p.startswith('/odom: message 0 differs') for p in problems)
+    assert not any(p.startswith('/joint_states') for p in problems)

@@ -16,8 +16,10 @@ give the same figures):
 * ``/<wheel>/voltage_cmd`` JointState (optional): command u(k) in ``effort`` (V), for the dead-zone and
   saturation times.
 
-DiagnosticStatus has no header: its messages are placed at the stamp of the last ``/odom`` received
-before them (the simulator publishes the state at t_k first; the nodes answer it).
+DiagnosticStatus has no header: a ``/pursuit/tracking`` status is placed at its ``stamp_s`` value (the
+sample time the planner writes into it); other statuses, and tracking statuses without that key, at the
+stamp of the last ``/odom`` received before them (the simulator publishes the state at t_k first; the
+nodes answer it).
 
 Custom data of the bag (filled by the recorder): ``strategy`` (``fast``, ``IC``, ``MBDR``...), ``N``
 (integer, slow/fast period ratio), ``scenario`` (name), and optionally ``dead_zone_V`` and ``saturation_V``
@@ -84,7 +86,7 @@ TYPES = {
 REQUIRED = (ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS, WHEEL_SPEED_REF, TRACKING)
 VOLTAGE_CMD = re.compile(r'^/(\w+)/voltage_cmd$')
 WHEELS = ('left', 'right')
-GOAL_KEY, SAMPLES_KEY, ENERGY_KEY = 'goal_reached', 'samples', 'energy_J'
+GOAL_KEY, SAMPLES_KEY, ENERGY_KEY, STAMP_KEY = 'goal_reached', 'samples', 'energy_J', 'stamp_s'
 _TRUE = {'true', '1', 'yes', 'on'}
 _XTE_BLOCK = 1 << 21  # poses x segments per block of the projection
 ENERGY_SERIES_POINTS = 2000  # /sensor/energy messages decoded: evenly spaced, always the last of the run
@@ -474,6 +476,10 @@ def analyze(path: str | os.PathLike[str]) -> Run:
     goal = np.array([str(lab['values'].get(GOAL_KEY, '')).strip().lower() in _TRUE for lab in track_labels],
                     dtype=bool)
     t_track = place(raw[TRACKING].log_time_ns)
+    # The planner writes the sample's stamp into the status (key stamp_s): exact, whatever the arrival order.
+    stamp_s = [lab['values'].get(STAMP_KEY) for lab in track_labels]
+    if stamp_s and all(v is not None for v in stamp_s):
+        t_track = np.array([_float(v) for v in stamp_s]) - t0 * 1e-9
     reached = bool(goal.any())
     t_end = float(t_track[goal].min()) if reached else float(t_odom[-1])
     win = t_odom <= t_end + 1e-9

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import yaml
+from rosbags.typesys import Stores, get_typestore
 
 from .bagio import BagError, open_bag, read_raw
 from .graph import ROOT
@@ -141,25 +142,55 @@ def _last_clock(bag) -> float:
 def compare_bags(original: Path, replayed: Path) -> list[str]:
     """Message-by-message differences between two runs of a scenario (empty: identical).
 
-    Each topic must match on the messages both runs have; a run stopped by a signal may end one period
-    earlier than the other, so the longer one may have at most the messages of one more period.
+    Messages are compared by content: each is decoded and serialized again by rosbags, because DDS
+    leaves the CDR alignment padding uninitialized, so equal messages need not have equal bytes. Stamped
+    messages are compared up to the period before the last one both runs reached (its downstream
+messages may be cut by the stop), ordered by stamp (several nodes
+    publish /diagnostics, in any interleaving); messages without a header in the order they were
+    published, over the messages both runs have, and the counts may differ by one period's worth (a run
+    stopped by a signal may end a period before the other).
     """
     a, b = open_bag(original), open_bag(replayed)
+    store = get_typestore(Stores.ROS2_JAZZY)
+    decoded = {}
+    for bag in (a, b):
+        for n, raw in read_raw(bag, sorted(bag.topics)).items():
+            msgtype = bag.topics[n].msgtype
+            decoded[bag.path, n] = [store.deserialize_cdr(bytes(raw.message(i)), msgtype)
+                                    for i in range(len(raw))]
+    last = min(_last_stamp(decoded[bag.path, '/clock'], bag) for bag in (a, b))
     problems = []
-    names = sorted(set(a.topics) | set(b.topics))
-    raw_a = read_raw(a, [n for n in names if n in a.topics])
-    raw_b = read_raw(b, [n for n in names if n in b.topics])
-    periods = max(len(raw_a.get('/clock', ())), 1)
-    per_period = {n: max(1, round(len(raw_a.get(n, ())) / periods)) for n in names}
-    for n in names:
-        if n not in raw_a or n not in raw_b:
-            problems.append(f'{n}: only in {"the replay" if n in raw_b else "the original"}')
+    for n in sorted(set(a.topics) | set(b.topics)):
+        if n not in a.topics or n not in b.topics:
+            problems.append(f'{n}: only in {"the replay" if n in b.topics else "the original"}')
             continue
-        ma, mb = raw_a[n], raw_b[n]
-        common = min(len(ma), len(mb))
-        first = next((i for i in range(common) if bytes(ma.message(i)) != bytes(mb.message(i))), None)
+        msgtype = a.topics[n].msgtype
+        ma, mb = decoded[a.path, n], decoded[b.path, n]
+        if ma and hasattr(ma[0], 'header'):
+            ma, mb = (sorted((_ns(m.header.stamp), bytes(store.serialize_cdr(m, msgtype))) for m in ms
+                             if _ns(m.header.stamp) <= last) for ms in (ma, mb))
+            if ma != mb:
+                first = next((i for i, (x, y) in enumerate(zip(ma, mb, strict=False)) if x != y),
+                             min(len(ma), len(mb)))
+                problems.append(f'{n}: message {first} differs ({len(ma)} and {len(mb)} up to the last '
+                                'common period)')
+            continue
+        ca, cb = ([bytes(store.serialize_cdr(m, msgtype)) for m in ms] for ms in (ma, mb))
+        first = next((i for i, (x, y) in enumerate(zip(ca, cb, strict=False)) if x != y), None)
+        per_period = max(1, round(len(ca) / max(len(decoded[a.path, '/clock']), 1)))
         if first is not None:
             problems.append(f'{n}: message {first} differs')
-        elif abs(len(ma) - len(mb)) > per_period[n] + 1:
-            problems.append(f'{n}: {len(ma)} messages recorded, {len(mb)} replayed')
+        elif abs(len(ca) - len(cb)) > per_period + 1:
+            problems.append(f'{n}: {len(ca)} messages recorded, {len(cb)} replayed')
     return problems
+
+
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _last_stamp(clocks: list, bag) -> int:
+    """The stamp of the run's last complete period: the one before its last /clock."""
+    if len(clocks) < 2:
+        raise BagError(bag.path, 'fewer than two /clock messages: cannot tell how long the run was')
+    return _ns(clocks[-2].clock)

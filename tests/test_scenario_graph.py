@@ -1,0 +1,77 @@
+"""The scenario through the real node graph (separate processes over DDS), against the offline run.
+
+A small H (0.3 m legs) keeps each run to a few seconds of wall time.
+"""
+import numpy as np
+import pytest
+import yaml
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+from rosproc import ROOT
+
+from dr_ugv_bringup.bagio import open_bag
+from dr_ugv_bringup.metrics import analyze
+from dr_ugv_bringup.offline import run_offline
+from dr_ugv_bringup.runner import run_scenario
+from dr_ugv_bringup.scenario import parse_scenario
+from dr_ugv_bringup.scenario_commands import compare_bags
+
+PER_PERIOD = ['/clock', '/odom', '/joint_states', '/wheel_currents', '/wheel_encoders', '/sensor/schedule',
+              '/sensor/energy']
+
+
+@pytest.fixture(scope='module')
+def small_h(tmp_path_factory):
+    folder = tmp_path_factory.mktemp('scenario')
+    small = {'frame_id': 'odom', 'h_path': {'width': 0.3, 'height': 0.3}}
+    (folder / 'h.yaml').write_text(yaml.safe_dump(small))
+    data = yaml.safe_load((ROOT / 'ros2_ws' / 'scenarios' / 'h_path.yaml').read_text())
+    data.update(path='h.yaml', model='plant', duration_limit=200.0, name='small_h')
+    data.pop('compare')
+    return lambda **changes: parse_scenario({**data, **changes}, str(folder / 'small.yaml'), base=folder)
+
+
+def commands(bag):
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        out = {}
+        wanted = [c for c in reader.connections if c.topic.endswith('voltage_cmd')]
+        for conn, _, raw in reader.messages(wanted):
+            msg = reader.deserialize(raw, conn.msgtype)
+            k = round((msg.header.stamp.sec * 1e9 + msg.header.stamp.nanosec) / 1e8)
+            out[(conn.topic, k)] = msg.effort[0]
+        return out
+
+
+@pytest.mark.parametrize('strategy', ['fast', 'ic', 'mbdr'])
+def test_the_graph_drives_the_h_to_its_end_exactly_as_the_offline_run(small_h, strategy, tmp_path):
+    scn = small_h(strategy=strategy, N=1 if strategy == 'fast' else 3)
+    result = run_scenario(scn, tmp_path / 'bag')
+    offline = run_offline(scn)
+    assert result.goal_reached and offline.goal_reached
+    report = analyze(tmp_path / 'bag').report
+    assert report.goal_reached and report.xte_max_m < 0.05
+    assert report.completion_time_s == pytest.approx(offline.t[-1], abs=1e-6)
+    cmd = commands(tmp_path / 'bag')
+    for j, wheel in enumerate(('left', 'right')):
+        ros = np.array([cmd[(f'/{wheel}/voltage_cmd', k)] for k in range(len(offline.t))])
+        np.testing.assert_allclose(ros, offline.command[:, j], atol=1e-9)
+
+
+def test_every_period_is_recorded_once_and_a_rerun_reproduces_every_message(small_h, tmp_path):
+    scn = small_h(strategy='ic-realign', N=3, disturbance={'amplitude': 0.3, 'omega': 0.2},
+                  sensor={'kind': 'random', 'p_loss': 0.2})
+    first = run_scenario(scn, tmp_path / 'a')
+    bag = open_bag(tmp_path / 'a')
+    periods = bag.topics['/clock'].message_count
+    assert periods >= first.periods
+    for topic in PER_PERIOD:                     # nothing lost, nothing twice
+        assert bag.topics[topic].message_count == periods, topic
+    samples = bag.topics['/sensor/pose'].message_count
+    assert bag.topics['/sensor/wheel_speeds'].message_count == samples
+    assert bag.topics['/wheel_speed_ref'].message_count == samples
+    assert samples < periods / 3                 # every third period, minus the random losses
+    assert bag.topics['/path'].message_count == 1
+    second = run_scenario(scn, tmp_path / 'b', duration=(periods - 1) * scn.T)
+    assert second.periods == periods - 1
+    problems = compare_bags(tmp_path / "a", tmp_path / "b")
+    assert problems == [], problems
