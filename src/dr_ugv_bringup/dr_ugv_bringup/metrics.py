@@ -666,6 +666,31 @@ def format_table(reports: Sequence[RunReport], baseline: int = 0) -> str:
     return '\n'.join(lines)
 
 
+SUMMARY = ('strategy', 'N', 'goal_reached', 'completion_time_s', 'xte_rms_m', 'xte_max_m', 'heading_rms_rad',
+           'sensor_samples', 'sensor_energy_J', 'motor_energy_J', 'total_energy_J')
+# Figures whose relative change to the baseline the summary shows next to them.
+SUMMARY_CHANGES = ('xte_rms_m', 'sensor_energy_J', 'total_energy_J')
+
+
+def format_summary(reports: Sequence[RunReport], baseline: int = 0) -> str:
+    """One row per run with the key figures, relative changes against the baseline in brackets."""
+    rel = compare(reports, baseline)
+    rows = [['run', *SUMMARY]]
+    for i, r in enumerate(reports):
+        row = [Path(r.bag).name + (' (base)' if i == baseline else '')]
+        for k in SUMMARY:
+            cell = _fmt(getattr(r, k))
+            if k in SUMMARY_CHANGES and i != baseline and rel[i].get(k) is not None:
+                cell += f' ({rel[i][k]:+.0%})'
+            row.append(cell)
+        rows.append(row)
+    widths = [max(len(row[j]) for row in rows) for j in range(len(rows[0]))]
+    lines = ['  '.join(c.ljust(widths[j]) if j == 0 else c.rjust(widths[j]) for j, c in enumerate(row))
+             for row in rows]
+    lines.insert(1, '  '.join('-' * w for w in widths))
+    return '\n'.join(lines)
+
+
 def _plain(x: object) -> object:
     return None if isinstance(x, float) and not math.isfinite(x) else x
 

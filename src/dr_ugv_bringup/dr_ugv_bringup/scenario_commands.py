@@ -12,7 +12,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from .bagio import BagError, open_bag, read_raw
 from .graph import ROOT
-from .metrics import analyze_bags, format_table, report_json, write_csv
+from .metrics import analyze_bags, format_summary, format_table, report_json, write_csv
 from .runner import RunError, run_scenario
 from .scenario import ScenarioError, grid, load_scenario, parse_scenario, run_name
 
@@ -102,13 +102,14 @@ def _report(bags: list[Path], out: Path | None) -> int:
     for err in errors:
         print(f'dr-ugv scenario: {err}', file=sys.stderr)
     reports = [r.report for r in runs]
-    print(format_table(reports, 0))
+    print(format_summary(reports, 0) if len(reports) > 1 else format_table(reports, 0))
     if out is not None and reports:
+        (out / 'report.txt').write_text(format_table(reports, 0) + '\n')
         (out / 'report.json').write_text(json.dumps(report_json(reports, 0), indent=1))
         write_csv(reports, out / 'report.csv', 0)
         from .bagplots import plot_runs
         plot_runs(runs, out / 'plots')
-        print(f'wrote {out / "report.json"}, {out / "report.csv"} and {out / "plots"}/', file=sys.stderr)
+        print(f'wrote {out}/: report.txt (every figure), report.json, report.csv, plots/', file=sys.stderr)
     return 1 if errors else 0
 
 
