@@ -6,6 +6,7 @@ node until SIGINT/SIGTERM. The other packages import it from ``dr_ugv_control.no
 """
 from __future__ import annotations
 
+import gc
 import math
 import sys
 from collections.abc import Callable, Iterable, Sequence
@@ -262,6 +263,7 @@ class LeanExecutor:
     """
 
     WAKE_NS = 200_000_000   # re-check the context at least this often
+    REFRESH = 100           # wake-ups between re-reads of the node's entity lists
 
     def __init__(self, node: Node):
         self.node = node
@@ -271,13 +273,18 @@ class LeanExecutor:
     def spin(self) -> None:
         """Run until the context is shut down (SIGINT/SIGTERM): then ExternalShutdownException."""
         node, ctx = self.node, self.context
-        wait_set, shape = None, None
+        wait_set, shape, age = None, None, self.REFRESH
         try:
             while ctx.ok():
-                subs = list(node.subscriptions)
-                timers = [t for t in node.timers if not t.is_canceled()]
-                guards = [*node.guards, self._sigint]
-                services = list(node.services)
+                if age >= self.REFRESH:   # the entity lists, re-read now and then (nodes make them at start)
+                    age = 0
+                    subs = list(node.subscriptions)
+                    timers = [t for t in node.timers if not t.is_canceled()]
+                    guards = [*node.guards, self._sigint]
+                    services = list(node.services)
+                age += 1
+                if timers and any(t.is_canceled() for t in timers):
+                    timers = [t for t in timers if not t.is_canceled()]
                 if shape != (len(subs), len(guards), len(timers), len(services)):
                     shape = (len(subs), len(guards), len(timers), len(services))
                     wait_set = _rclpy.WaitSet(len(subs), len(guards), len(timers), 0, len(services), 0,
@@ -285,8 +292,8 @@ class LeanExecutor:
                 wait_set.clear_entities()
                 for sub in subs:
                     wait_set.add_subscription(sub.handle)
-                for gc in guards:
-                    wait_set.add_guard_condition(gc.handle)
+                for guard in guards:
+                    wait_set.add_guard_condition(guard.handle)
                 for tmr in timers:
                     wait_set.add_timer(tmr.handle)
                 for srv in services:
@@ -305,9 +312,9 @@ class LeanExecutor:
                         while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
                             sub.callback(taken[0])
                 ready = wait_set.get_ready_entities('guard_condition')
-                for gc in node.guards:
-                    if gc.handle.pointer in ready and gc.callback:
-                        gc.callback()
+                for guard in node.guards:
+                    if guard.handle.pointer in ready and guard.callback:
+                        guard.callback()
                 ready = wait_set.get_ready_entities('service')
                 for srv in services:
                     if srv.handle.pointer in ready:
@@ -337,6 +344,10 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     node = executor = None
     try:
         node = factory()
+        # Move everything made at start-up (numpy, scipy, python-control, the node) out of the collector's
+        # generations: a full collection would otherwise scan it, a pause of tens of ms in a lockstep hop.
+        gc.collect()
+        gc.freeze()
         executor = LeanExecutor(node)
         executor.spin()
     except ConfigError as err:

@@ -1,11 +1,12 @@
 """diff_drive_sim: the simulated robot (dr_ugv_sim.diff_drive) behind ROS topics.
 
-Every fast period t_k = k T it publishes, in this order: ``/clock`` = t_k (lockstep only), then the state at
-t_k: ``/wheel_encoders`` (the *measured* wheel speeds and angles, for the sensor gate: with the output
+Every fast period t_k = k T it publishes the state at t_k, the gate's inputs first (the critical path):
+``/wheel_encoders`` (the *measured* wheel speeds and angles, for the sensor gate: with the output
 disturbance d(t_k) of ``disturbance.*``, which by default also moves the wheels, see dr_ugv_sim.diff_drive),
 ``/odom`` and ``/tf`` odom -> base_link (ground truth), ``/joint_states`` (true angle,
 speed, applied voltage in effort) and ``/wheel_currents`` (mean armature current of the last period in
-effort). All stamped t_k; no wall-clock time enters a message.
+effort); then ``/clock`` = t_k (lockstep only; last, as no node's output depends on when its clock moves).
+All stamped t_k; no wall-clock time enters a message.
 
 Commands: ``left/voltage_cmd`` and ``right/voltage_cmd`` (sensor_msgs/JointState, effort[0] = u, V),
 stamped with the period they were computed for.
@@ -19,8 +20,9 @@ stamped with the period they were computed for.
   use_sim_time) steps every period with the newest commands held (ZOH); a command older than
   ``command_timeout`` is replaced by 0 V (0 disables). Periods the timer missed are stepped too.
 
-``duration`` > 0 stops the simulation after t = duration (the node keeps running, idle). At shutdown the
-node logs the lockstep speed (simulated s per wall s).
+In lockstep the node publishes /clock and ignores ``use_sim_time`` for itself (it never reads its clock
+there). ``duration`` > 0 stops the simulation after t = duration (the node keeps running, idle). At
+shutdown the node logs the lockstep speed (simulated s per wall s).
 """
 from __future__ import annotations
 
@@ -31,6 +33,7 @@ from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
@@ -69,6 +72,10 @@ class DiffDriveSimNode(Node):
         T = p.double('period', 0.1, 'fast period T, s', 0.0, 10.0, low_open=True)
         self.lockstep = p.boolean('lockstep', True, 'step when both commands of the period are in (true) '
                                                      'or on a timer with held commands (false)')
+        if self.lockstep and self.get_parameter('use_sim_time').value:
+            # In lockstep this node *is* the clock and never reads its own: following /clock would only
+            # cost a callback per period on the critical path.
+            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
         self.wait_subs = p.integer('wait_for_subscribers', 1, 'lockstep: subscriptions /odom and '
                                    '/wheel_encoders must each have before t_0', 0, 100)
         self.wait_nodes = p.strings('wait_for_nodes', 'lockstep: nodes to discover before t_0')
@@ -218,8 +225,6 @@ class DiffDriveSimNode(Node):
         st = self.sim.state()
         k = self.k0 + st.k
         stamp = self.clock_.stamp(k)
-        if self.pub_clock is not None:
-            self.pub_clock.publish(ClockMsg(clock=stamp))
         wheels = (st.left, st.right)
         enc = JointState(name=self.joints, position=[w.angle for w in wheels],
                          velocity=[w.measured_speed for w in wheels])
@@ -248,6 +253,8 @@ class DiffDriveSimNode(Node):
         currents = JointState(name=self.joints, effort=[w.current for w in wheels])
         currents.header.stamp = stamp
         self.pub_currents.publish(currents)
+        if self.pub_clock is not None:
+            self.pub_clock.publish(ClockMsg(clock=stamp))
         self.counters.inc('periods')
         self.counters.tick(k, lambda: self._wheel_figures(st), force=not self._running())
         if not self._running():
