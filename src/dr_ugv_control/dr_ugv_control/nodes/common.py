@@ -6,6 +6,7 @@ node until SIGINT/SIGTERM. The other packages import it from ``dr_ugv_control.no
 """
 from __future__ import annotations
 
+import faulthandler
 import gc
 import math
 import sys
@@ -356,6 +357,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        # A clean-up that hangs (DDS teardown) must not keep the process: after 5 s dump the stacks to
+        # stderr and exit.
+        faulthandler.dump_traceback_later(5.0, exit=True)
         if node is not None:
             closing = getattr(node, 'on_shutdown', None)
             if closing:
@@ -365,4 +369,5 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()
     return 0
