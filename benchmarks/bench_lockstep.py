@@ -45,8 +45,8 @@ def run(strategy: str, duration: float) -> dict:
     graph = Graph(stack(strategy, overrides={'diff_drive_sim': {'duration': duration}}))
     gc.freeze()      # no collector pauses in the probe's receive times (it keeps every message)
     gc.disable()
-    with Probe(topics) as probe, graph:
-        graph.start()
+    with Probe(topics, announce=False) as probe, graph:
+        graph.start(probe)
         probe.wait_for(lambda: len(probe.messages['/left/voltage_cmd']) > 0, 60, graph, 'the first period')
         cpu0 = {name: cpu_seconds(proc.pid) for name, (proc, _) in graph.procs.items()}
         wall0 = time.perf_counter()

@@ -41,9 +41,9 @@ def closed_loop(strategies: dict[str, str], N: int, K: int, r: dict[str, float])
                  'left_wheel_controller': {'strategy': strategies['left']},
                  'right_wheel_controller': {'strategy': strategies['right']}}
     topics = ['/left/voltage_cmd', '/right/voltage_cmd', '/joint_states']
-    with Probe(topics) as probe, Graph(stack(N=N, overrides=overrides, nodes=nodes)) as graph:
+    with Probe(topics, announce=False) as probe, Graph(stack(N=N, overrides=overrides, nodes=nodes)) as graph:
         answer_references(probe, r)
-        graph.start()
+        graph.start(probe)
         probe.wait_for(lambda: len(probe.get('/joint_states')) > K, 60, graph, f'{K} periods')
         results = graph.stop()
         assert {name: res.returncode for name, res in results.items()} == dict.fromkeys(results, 0)
@@ -96,7 +96,8 @@ def test_nan_sample_is_a_lost_sample_and_a_stale_sensor_stops_the_loop(strategy)
     topics = ['/left/voltage_cmd', '/left/controller_state', '/diagnostics']
     nodes = ('left_wheel_controller',)
     overrides = {'left_wheel_controller': {'strategy': strategy, 'max_sample_age': 1.0}}
-    with Probe(topics) as probe, Graph(stack(overrides=overrides, nodes=nodes, probe=None)) as graph:
+    with Probe(topics, announce=False) as probe, \
+            Graph(stack(overrides=overrides, nodes=nodes, probe=None)) as graph:
         inputs = ('/sensor/schedule', '/sensor/wheel_speeds', '/wheel_speed_ref')
         pubs = {t: probe.publisher(t) for t in inputs}
 
@@ -118,7 +119,7 @@ def test_nan_sample_is_a_lost_sample_and_a_stale_sensor_stops_the_loop(strategy)
             if k + 1 < K:
                 send(k + 1)
         probe.subscribe('/left/voltage_cmd', on_command)
-        graph.start()
+        graph.start(probe)
         probe.wait_for(lambda: pubs['/sensor/schedule'].get_subscription_count() > 0, 30, graph, 'controller')
         send(0)
         probe.wait_for(lambda: len(probe.get('/left/voltage_cmd')) >= K, 30, graph, 'all periods')

@@ -14,8 +14,8 @@ def run() -> dict[str, list[str]]:
                  # the paper's mismatch (sec. 7.2): model 0.2/(0.2 s + 1)
                  'left_wheel_controller': {'model.num': [0.2], 'model.den': [0.2, 1.0]},
                  'right_wheel_controller': {'model.num': [0.2], 'model.den': [0.2, 1.0]}}
-    with Probe(topics) as probe, Graph(stack('mbdr', overrides=overrides)) as graph:
-        graph.start()
+    with Probe(topics, announce=False) as probe, Graph(stack('mbdr', overrides=overrides)) as graph:
+        graph.start(probe)
         probe.wait_for(lambda: len(probe.get('/joint_states')) > K, 60, graph, f'{K} periods')
         probe.wait_for(lambda: len(probe.get('/left/controller_state')) >= K, 10, graph, 'the last period')
         for topic in PER_PERIOD:

@@ -32,8 +32,8 @@ def test_the_robot_follows_the_h_path_to_its_end(strategy):
     topics = ['/odom', '/wheel_encoders', '/pursuit/tracking', '/left/voltage_cmd', '/wheel_speed_ref']
     overrides = {'diff_drive_sim': {'duration': 600.0, 'wait_for_subscribers': 2}}
     goal = lambda m: any(kv.key == 'goal_reached' and kv.value == 'true' for kv in m.values)  # noqa: E731
-    with Probe(topics) as probe, Graph(stack(strategy, overrides=overrides)) as graph:
-        graph.start()
+    with Probe(topics, announce=False) as probe, Graph(stack(strategy, overrides=overrides)) as graph:
+        graph.start(probe)
         probe.wait_for(lambda: any(goal(m) for m in probe.get('/pursuit/tracking')), 120, graph, 'the goal')
         odom = probe.by_period('/odom')
         cmds = probe.by_period('/left/voltage_cmd')
@@ -59,9 +59,9 @@ def test_nan_and_stale_poses():
     """pure_pursuit alone; the probe plays /clock and the sensor. A good pose is answered with the core's
     references; a NaN pose with the last references again; a pose 2 s older than the clock with zero."""
     path = load_path(ROOT / 'ros2_ws/paths/h_path.yaml')
-    with Probe(['/wheel_speed_ref', '/diagnostics', '/pursuit/tracking']) as probe, \
+    with Probe(['/wheel_speed_ref', '/diagnostics', '/pursuit/tracking'], announce=False) as probe, \
             Graph(stack(nodes=('pure_pursuit',), probe=None)) as graph:
-        graph.start()
+        graph.start(probe)
         pose_pub, clock_pub = probe.publisher('/sensor/pose'), probe.publisher('/clock')
         probe.wait_for(lambda: min(pose_pub.get_subscription_count(), clock_pub.get_subscription_count()) > 0,
                        30, graph, 'the planner')

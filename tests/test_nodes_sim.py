@@ -43,10 +43,11 @@ def test_wheel_speed_follows_a_voltage_step_as_eq12_with_dead_zone_and_saturatio
     # left: 0.3 V (inside the 0.5 V dead zone) for 10 periods, then 6 V; right: 20 V, clipped to 11.1 V
     volts = lambda k: (0.3 if k < 10 else 6.0, 20.0)  # noqa: E731
     topics = ['/joint_states', '/odom', '/wheel_encoders', '/diagnostics']
-    with Probe(topics) as probe, Graph(stack(nodes=('diff_drive_sim',), overrides={'diff_drive_sim': {
-            'duration': K * T, 'wait_for_subscribers': 1}})) as graph:
+    sim = {'duration': K * T, 'wait_for_subscribers': 1}
+    with Probe(topics, announce=False) as probe, \
+            Graph(stack(nodes=('diff_drive_sim',), overrides={'diff_drive_sim': sim})) as graph:
         drive(probe, volts)
-        graph.start()
+        graph.start(probe)
         probe.wait_for(lambda: len(probe.get('/joint_states')) > K, 30, graph, 'the step response')
         probe.wait_for(lambda: 'left.time_dead_zone_s' in diagnostics(probe, 'diff_drive_sim') and
                        float(diagnostics(probe, 'diff_drive_sim')['periods']) > K, 10, graph, 'diagnostics')
@@ -87,10 +88,10 @@ def test_output_disturbance(acts_on):
     K = 20
     sim = {'duration': K * T, 'disturbance.amplitude': 2.0, 'disturbance.omega': 0.2,
            'disturbance.acts_on': acts_on, 'wait_for_subscribers': 0}
-    with Probe(['/joint_states', '/wheel_encoders']) as probe, \
+    with Probe(['/joint_states', '/wheel_encoders'], announce=False) as probe, \
             Graph(stack(nodes=('diff_drive_sim',), overrides={'diff_drive_sim': sim})) as g:
         drive(probe, lambda k: (3.0, 3.0))
-        g.start()
+        g.start(probe)
         probe.wait_for(lambda: len(probe.get('/joint_states')) > K, 30, g, 'periods')
         joints, enc = probe.by_period('/joint_states'), probe.by_period('/wheel_encoders')
         g.stop()
@@ -106,9 +107,9 @@ def test_output_disturbance(acts_on):
 def test_stale_commands_give_zero_volts_in_real_time():
     """lockstep: false, wall clock: one 5 V command, then silence; after command_timeout (0.3 s) the sim
     holds 0 V (diff_drive.held_command)."""
-    with Probe(['/joint_states']) as probe, Graph(stack(nodes=('diff_drive_sim',), overrides={
+    with Probe(['/joint_states'], announce=False) as probe, Graph(stack(nodes=('diff_drive_sim',), overrides={
             'diff_drive_sim': {'lockstep': False, 'command_timeout': 0.3}}), use_sim_time=False) as graph:
-        graph.start()
+        graph.start(probe)
         probe.wait_for(lambda: len(probe.get('/joint_states')) > 5, 30, graph, 'real-time states')
         k_cmd = CLOCK.index(probe.get('/joint_states')[-1].header.stamp)
         for w in ('left', 'right'):
@@ -154,10 +155,10 @@ def test_gate_passes_the_scheduled_samples_stamped_and_counts_their_energy():
     overrides = {'diff_drive_sim': {'duration': K * T, 'wait_for_subscribers': 2},
                  'sensor_gate': {'pattern.kind': 'random', 'pattern.p_loss': p_loss, 'pattern.seed': seed,
                                  'energy.per_sample': 0.004, 'energy.idle_power': 0.02}}
-    with Probe([*GATE_TOPICS, '/odom', '/wheel_encoders']) as probe, \
+    with Probe([*GATE_TOPICS, '/odom', '/wheel_encoders'], announce=False) as probe, \
             Graph(stack(N=N, nodes=('diff_drive_sim', 'sensor_gate'), overrides=overrides)) as graph:
         drive(probe, lambda k: (2.0 + 0.1 * k, 4.0))
-        graph.start()
+        graph.start(probe)
         probe.wait_for(lambda: len(probe.get('/sensor/schedule')) > K, 30, graph, 'the schedule')
         probe.wait_for(lambda: len(probe.get('/sensor/energy')) > K, 10, graph, 'energy')
         sched = probe.by_period('/sensor/schedule')
@@ -184,8 +185,9 @@ def test_gate_passes_the_scheduled_samples_stamped_and_counts_their_energy():
 def test_gate_rejects_nan_and_out_of_order_states():
     """The probe plays the simulator: a NaN wheel speed at k = 3 (a scheduled sample) is rejected and its
     period is 'none'; an old stamp (k = 2 after k = 7) is rejected as out of order; both counted."""
-    with Probe(GATE_TOPICS) as probe, Graph(stack(N=3, nodes=('sensor_gate',), probe=None)) as graph:
-        graph.start()
+    with Probe(GATE_TOPICS, announce=False) as probe, \
+            Graph(stack(N=3, nodes=('sensor_gate',), probe=None)) as graph:
+        graph.start(probe)
         probe.wait_for(lambda: probe.publisher('/odom').get_subscription_count() > 0 and
                        probe.publisher('/wheel_encoders').get_subscription_count() > 0, 30, graph, 'the gate')
         feed_gate(probe, [(k, math.nan if k == 3 else 0.1 * k) for k in range(8)], graph)
@@ -234,8 +236,8 @@ def test_a_wrong_parameter_stops_the_node_with_one_message_naming_it(tmp_path):
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_every_node_exits_cleanly_on_sigint_and_sigterm(sig):
-    with Probe(['/sensor/schedule']) as probe, Graph(stack('ic')) as graph:
-        graph.start()
+    with Probe(['/sensor/schedule'], announce=False) as probe, Graph(stack('ic')) as graph:
+        graph.start(probe)
         probe.wait_for(lambda: len(probe.get('/sensor/schedule')) > 20, 60, graph, 'a running graph')
         results = graph.stop(sig)
     assert {n: r.returncode for n, r in results.items()} == dict.fromkeys(results, 0), \

@@ -38,7 +38,8 @@ from dr_ugv_control.nodes.common import (
     PeriodClock,
 )
 
-__all__ = ['ROOT', 'NODES', 'NodeSpec', 'NodeResult', 'Graph', 'Probe', 'stack', 'domain_id', 'topic_types']
+__all__ = ['ROOT', 'NODES', 'PUBLISHERS', 'NodeSpec', 'NodeResult', 'Graph', 'Probe', 'stack', 'domain_id',
+           'topic_types']
 
 ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
 
@@ -110,6 +111,17 @@ class NodeSpec:
 
 
 NODES = ('diff_drive_sim', 'sensor_gate', 'pure_pursuit', 'left_wheel_controller', 'right_wheel_controller')
+# Which node publishes each topic (topics not listed: every node, e.g. /diagnostics).
+PUBLISHERS = {
+    **dict.fromkeys(('/clock', '/odom', '/tf', '/joint_states', '/wheel_currents', '/wheel_encoders'),
+                    ['diff_drive_sim']),
+    **dict.fromkeys(('/sensor/pose', '/sensor/wheel_speeds', '/sensor/schedule', '/sensor/energy'),
+                    ['sensor_gate']),
+    **dict.fromkeys(('/wheel_speed_ref', '/path', '/pursuit/lookahead_point', '/pursuit/tracking'),
+                    ['pure_pursuit']),
+    **{f'/{w}/{t}': [f'{w}_wheel_controller'] for w in ('left', 'right') for t in ('voltage_cmd',
+                                                                                   'controller_state')},
+}
 
 
 def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dict[str, Any]] | None = None,
@@ -178,10 +190,25 @@ class Graph:
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
         self.procs[spec.name] = (proc, err)
 
-    def start(self) -> Graph:
-        """Start every node at once (the simulator waits for the others before t_0, see :func:`stack`)."""
+    def start(self, probe: Probe | None = None, timeout: float = 60.0) -> Graph:
+        """Start every node at once; the simulator waits for the others (and the probe) before t_0.
+
+        With a ``probe`` made with ``announce=False``, the probe's node appears (so the simulator may start)
+        only once every probe subscription has matched the publisher of each graph node that publishes
+        its topic: then no subscription of the probe misses a period, even a volatile one.
+        """
         for spec in self.specs:
             self._spawn(spec)
+        if probe is not None and not probe.announced:
+            names = {spec.name for spec in self.specs}
+            want = {topic: len(names & set(PUBLISHERS.get(topic, names))) for topic in probe.subscriptions}
+            deadline = time.monotonic() + timeout
+            while not probe.matched(want):
+                self._check_alive()
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f'probe subscriptions not matched: {probe.unmatched(want)}')
+                time.sleep(0.02)
+            probe.announce()
         return self
 
     def _check_alive(self) -> None:
@@ -231,12 +258,17 @@ class Probe:
     Subscriptions keep every message (KEEP_ALL) and ask for the publisher's durability.
     """
 
-    def __init__(self, topics: list[str] = (), domain: int | None = None, name: str = 'probe'):
+    def __init__(self, topics: list[str] = (), domain: int | None = None, name: str = 'probe',
+                 announce: bool = True):
         os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id() if domain is None else domain,
                    signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-        self.node = rclpy.create_node(name, context=self.context)
+        self.name = name
+        self.announced = announce
+        self.marker = None
+        self.node = rclpy.create_node(name if announce else f'{name}_listener', context=self.context)
+        self.subscriptions: dict[str, Any] = {}
         self.lock = threading.Lock()
         self.messages: dict[str, list[tuple[int, Any]]] = {}
         self.types = topic_types()
@@ -271,7 +303,20 @@ class Probe:
                 self.messages[topic].append((time.perf_counter_ns(), msg))
             for handler in self.handlers.get(topic, ()):
                 handler(msg)
-        self.node.create_subscription(msg_type, topic, record, sub_qos)
+        self.subscriptions[topic] = self.node.create_subscription(msg_type, topic, record, sub_qos)
+
+    def matched(self, want: dict[str, int]) -> bool:
+        """Every subscription has matched at least ``want[topic]`` publishers."""
+        return not self.unmatched(want)
+
+    def unmatched(self, want: dict[str, int]) -> list[str]:
+        return [t for t, n in want.items() if self.subscriptions[t].get_publisher_count() < n]
+
+    def announce(self) -> None:
+        """Make the node named ``name`` appear (the simulator waits for it before t_0)."""
+        if not self.announced:
+            self.marker = rclpy.create_node(self.name, context=self.context)
+            self.announced = True
 
     def publisher(self, topic: str):
         if topic not in self.publishers:
@@ -309,6 +354,8 @@ class Probe:
         rclpy.try_shutdown(context=self.context)
         self.thread.join(timeout=2.0)
         self.executor.shutdown()
+        if self.marker is not None:
+            self.marker.destroy_node()
         self.node.destroy_node()
 
     def __enter__(self) -> Probe:

@@ -341,6 +341,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     rclpy.init installs handlers for SIGINT and SIGTERM that shut the context down; spinning then ends
     with KeyboardInterrupt or ExternalShutdownException, both a clean exit (code 0).
     """
+    faulthandler.enable()    # a crash in the DDS layer leaves a Python stack on stderr
     rclpy.init(args=args if args is not None else sys.argv)
     node = executor = None
     try:
