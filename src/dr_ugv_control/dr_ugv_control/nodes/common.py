@@ -9,7 +9,9 @@ from __future__ import annotations
 import faulthandler
 import gc
 import math
+import os
 import sys
+import threading
 from collections.abc import Callable, Iterable, Sequence
 from contextlib import contextmanager
 
@@ -358,9 +360,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        # A clean-up that hangs (DDS teardown) must not keep the process: after 5 s dump the stacks to
-        # stderr and exit.
-        faulthandler.dump_traceback_later(5.0, exit=True)
+        watchdog = _teardown_watchdog()
         if node is not None:
             closing = getattr(node, 'on_shutdown', None)
             if closing:
@@ -370,5 +370,22 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        faulthandler.cancel_dump_traceback_later()
+        watchdog.cancel()
     return 0
+
+
+TEARDOWN_S = 5.0
+
+
+def _teardown_watchdog() -> threading.Timer:
+    """The node's work is over; if the DDS teardown (rcl_node_fini) hangs, which it rarely does when every
+    node of the graph stops at once, print the stacks and end the process after ``TEARDOWN_S``."""
+    def expire() -> None:
+        sys.stderr.write(f'WARN: DDS teardown did not finish in {TEARDOWN_S} s; exiting. Stacks:\n')
+        faulthandler.dump_traceback(all_threads=True)
+        sys.stderr.flush()
+        os._exit(0)
+    timer = threading.Timer(TEARDOWN_S, expire)
+    timer.daemon = True
+    timer.start()
+    return timer
