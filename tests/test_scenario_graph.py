@@ -10,9 +10,10 @@ from rosbags.typesys import Stores, get_typestore
 from rosproc import ROOT
 
 from dr_ugv_bringup.bagio import open_bag
+from dr_ugv_bringup.cli import main
 from dr_ugv_bringup.metrics import analyze
 from dr_ugv_bringup.offline import run_offline
-from dr_ugv_bringup.runner import run_scenario
+from dr_ugv_bringup.runner import RunError, run_scenario
 from dr_ugv_bringup.scenario import parse_scenario
 from dr_ugv_bringup.scenario_commands import compare_bags
 
@@ -71,7 +72,17 @@ def test_every_period_is_recorded_once_and_a_rerun_reproduces_every_message(smal
     assert bag.topics['/wheel_speed_ref'].message_count == samples
     assert samples < periods / 3                 # every third period, minus the random losses
     assert bag.topics['/path'].message_count == 1
-    second = run_scenario(scn, tmp_path / 'b', duration=(periods - 1) * scn.T)
-    assert second.periods == periods - 1
-    problems = compare_bags(tmp_path / "a", tmp_path / "b")
-    assert problems == [], problems
+    # `dr-ugv scenario replay` re-runs the scenario stored in the bag for as many periods, and compares.
+    assert main(['scenario', 'replay', str(tmp_path / 'a'), '--out', str(tmp_path / 'b')]) == 0
+    assert open_bag(tmp_path / 'b').custom_data['scenario_yaml'] == bag.custom_data['scenario_yaml']
+    assert compare_bags(tmp_path / 'a', tmp_path / 'b') == []
+
+
+def test_a_node_that_fails_stops_the_run_with_its_message(small_h, tmp_path, capsys):
+    scn = small_h(strategy='mbdr')
+    scn.path_file.rename(scn.path_file.with_suffix('.gone'))     # the planner cannot read its path
+    try:
+        with pytest.raises(RunError, match="pure_pursuit exited with 2: .*parameter 'path_file'"):
+            run_scenario(scn, tmp_path / 'bag')
+    finally:
+        scn.path_file.with_suffix('.gone').rename(scn.path_file)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import sys
 import time
 from dataclasses import dataclass, fields
 from importlib.metadata import version
@@ -22,7 +23,7 @@ from rclpy.qos import DurabilityPolicy
 from dr_ugv_control.loopfile import PID
 from dr_ugv_pursuit.pursuit import PursuitParams
 
-from .graph import ROOT, Graph, NodeSpec, Probe, stack, topic_types
+from .graph import PUBLISHERS, ROOT, Graph, NodeSpec, Probe, stack, topic_types
 from .scenario import WHEELS, Scenario, ScenarioError
 
 __all__ = ['RunError', 'RunResult', 'run_scenario', 'scenario_overrides', 'recorded_topics']
@@ -119,10 +120,14 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False,
     overrides = scenario_overrides(scn, duration)
     specs = stack(scn.strategy, scn.N, overrides, probe='scenario_runner')
     topics, durable = recorded_topics()
+    names = {spec.name for spec in specs}
+    expect = [f'{t.split(":")[0]}={len(names & set(PUBLISHERS.get(t.split(":")[0], names)))}' for t in topics]
     recorder = NodeSpec('dr_ugv_bringup', 'recorder', 'recorder', [], {
-        'output': str(bag), 'topics': topics, 'durable_topics': durable, 'custom_data': custom_data(scn)})
+        'output': str(bag), 'topics': topics, 'durable_topics': durable, 'custom_data': custom_data(scn),
+        'expect_publishers': expect, 'ready_node': 'recorder_ready'})
     sim = specs[0]
-    sim.overrides['wait_for_nodes'] = [*sim.overrides.get('wait_for_nodes', []), 'recorder']
+    # The simulator starts period 0 only once the recorder listens to every publisher of the graph.
+    sim.overrides['wait_for_nodes'] = [*sim.overrides.get('wait_for_nodes', []), 'recorder_ready']
     sim.overrides['lockstep'] = not realtime
     graph = Graph([recorder, *specs], use_sim_time=not realtime)
     started = time.monotonic()
@@ -134,9 +139,15 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False,
             graph.stop()
             raise
         results = _ordered_stop(graph)
-    failed = [r for r in results.values() if r.returncode not in (0, -signal.SIGINT)]
-    if failed:
-        raise RunError(f'{failed[0].name} exited with {failed[0].returncode}: {_last_line(failed[0].stderr)}')
+    # The run's work is done once the nodes are told to stop; a node whose DDS teardown then fails (rare,
+    # in rcl_node_fini) loses nothing, so it is reported, not fatal. The bag must be closed, though.
+    for r in results.values():
+        if r.returncode not in (0, -signal.SIGINT):
+            print(f'warning: {r.name} ended with {r.returncode} while shutting down: {_last_line(r.stderr)}',
+                  file=sys.stderr)
+    if not (bag / 'metadata.yaml').is_file():
+        raise RunError(f'recorder: the bag {bag} was not closed ({_last_line(results["recorder"].stderr)}); '
+                       'try dr-ugv bag salvage')
     return RunResult(bag, goal, periods * scn.T, time.monotonic() - started, periods)
 
 

@@ -2,12 +2,14 @@
 
 Parameters: ``output`` (bag folder, must not exist), ``topics`` (``name:pkg/msg/Type`` entries),
 ``durable_topics`` (the topics whose publishers are transient local), ``custom_data`` (``key=value``
-entries, stored in metadata.yaml), ``flush_period`` (s, wall time). Subscriptions are reliable and
-keep-all, so the reader never drops what it has not taken; transient local for ``durable_topics``, so
-what was published before the recorder matched (a latched /path) is recorded too, volatile otherwise
-(a transient-local reader would not match a volatile publisher). The offered QoS stored for each topic is
-read from the graph when its first message arrives (or at close for a topic that stayed silent).
-SIGINT or SIGTERM first drains what the DDS readers still hold, then closes the bag completely
+entries, stored in metadata.yaml), ``flush_period`` (s, wall time), and for a graph that must not start
+before the recorder listens: ``expect_publishers`` (``topic=count`` entries) and ``ready_node``, a node
+name the recorder makes appear once every subscription has matched its expected publishers. Subscriptions
+are reliable and keep-all, so the reader never drops what it has not taken; transient local for
+``durable_topics``, so what was published before the recorder matched (a latched /path) is recorded too,
+volatile otherwise (a transient-local reader would not match a volatile publisher). The offered QoS stored
+for each topic is read from the graph when its first message arrives (or at close for a topic that stayed
+silent). SIGINT or SIGTERM first drains what the DDS readers still hold, then closes the bag completely
 (summary, footer, metadata.yaml); after a SIGKILL, ``dr-ugv bag salvage`` recovers every complete chunk.
 """
 from __future__ import annotations
@@ -55,6 +57,17 @@ def parse_topics(entries: list[str]) -> dict[str, str]:
     return topics
 
 
+def parse_expected(entries: list[str], topics: dict[str, str]) -> dict[str, int]:
+    expected = {}
+    for entry in entries:
+        name, sep, count = entry.partition('=')
+        if not sep or name not in topics or not count.isdigit():
+            raise RecorderError(f"parameter 'expect_publishers': expected 'topic=count' with a recorded "
+                                f'topic, got {entry!r}')
+        expected[name] = int(count)
+    return expected
+
+
 def parse_custom_data(entries: list[str]) -> dict[str, str]:
     data = {}
     for entry in entries:
@@ -76,6 +89,12 @@ class Recorder(Node):
             description='topics whose publishers offer transient local durability', read_only=True)).value
         custom = self.declare_parameter('custom_data', [''], ParameterDescriptor(
             description="'key=value' entries stored in the bag's custom data", read_only=True)).value
+        expect = self.declare_parameter('expect_publishers', [''], ParameterDescriptor(
+            description="'topic=count': publishers each subscription must match before ready_node appears",
+            read_only=True)).value
+        self.ready_node = self.declare_parameter('ready_node', '', ParameterDescriptor(
+            description='node name to create once the expected publishers are matched (empty: none)',
+            read_only=True)).value
         flush_period = self.declare_parameter('flush_period', 1.0, ParameterDescriptor(
             description='wall-clock period (s) at which the chunk in progress reaches the file')).value
         if not output:
@@ -93,8 +112,27 @@ class Recorder(Node):
         self._subs = [self.create_subscription(message_class(t), name, self._callback(name),
                                                RECORD_QOS[name in durable], raw=True)
                       for name, t in self.topics.items()]
-        self.create_timer(flush_period, self.bag.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(flush_period, self.bag.flush, clock=steady)
+        self.expected = parse_expected([e for e in expect if e], self.topics)
+        self.marker = None
+        self._polls = 0
+        if self.ready_node:
+            self._poll = self.create_timer(0.02, self._announce_when_matched, clock=steady)
         self.get_logger().info(f'recording {len(self.topics)} topics to {output}')
+
+    def _announce_when_matched(self) -> None:
+        subs = dict(zip(self.topics, self._subs, strict=True))
+        missing = [f'{t} ({subs[t].get_publisher_count()}/{n})' for t, n in self.expected.items()
+                   if subs[t].get_publisher_count() < n]
+        self._polls += 1
+        if not missing:
+            self._poll.cancel()
+            # not remapped by the command line's __node:= (that names the recorder itself)
+            self.marker = rclpy.create_node(self.ready_node, use_global_arguments=False)
+            self.get_logger().info(f'every expected publisher matched: {self.ready_node} is up')
+        elif self._polls % 250 == 0:
+            self.get_logger().warn(f'still waiting for publishers: {", ".join(missing)}')
 
     def _callback(self, name: str):
         def record(data: bytes) -> None:
@@ -115,6 +153,8 @@ class Recorder(Node):
             self._declare(name)
         self.bag.close()
         self.get_logger().info(f'closed {self.bag.path}: {self.bag.message_count} messages')
+        if self.marker is not None:
+            self.marker.destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
