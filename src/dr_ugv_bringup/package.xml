@@ -12,6 +12,8 @@
   <exec_depend>dr_ugv_sim</exec_depend>
   <exec_depend>dr_ugv_pursuit</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
