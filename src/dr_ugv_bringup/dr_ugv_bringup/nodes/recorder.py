@@ -27,7 +27,6 @@ from rclpy.signals import SignalHandlerOptions
 
 from dr_ugv_bringup.bagio import BagWriter
 from dr_ugv_bringup.rosio import bag_qos, message_class
-from dr_ugv_control.nodes.common import exit_without_teardown
 
 RECORD_QOS = {durable: QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                                   durability=durability)
@@ -179,7 +178,9 @@ def main(args: list[str] | None = None) -> int:
             rclpy.spin_once(node, timeout_sec=DRAIN_QUIET)
     finally:
         node.close()
-    return exit_without_teardown(0)        # the bag is closed: skip the DDS teardown
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
 
 
 if __name__ == '__main__':

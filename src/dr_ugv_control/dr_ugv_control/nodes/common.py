@@ -11,6 +11,7 @@ import gc
 import math
 import os
 import sys
+import threading
 from collections.abc import Callable, Iterable, Sequence
 from contextlib import contextmanager
 
@@ -27,8 +28,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerGuardCondition
 
 __all__ = ['SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS', 'CLOCK_QOS', 'ConfigError',
-           'Params', 'PeriodClock', 'Counters', 'InOrder', 'LeanExecutor', 'quaternion_to_yaw', 'run_node',
-           'exit_without_teardown']
+           'Params', 'PeriodClock', 'Counters', 'InOrder', 'LeanExecutor', 'quaternion_to_yaw', 'run_node']
 
 # Sensor-data topics: keep last 5 like rclpy's qos_profile_sensor_data, but reliable and transient local
 # so that no lockstep period is lost and a late subscriber still gets the first ones (docs/architecture.md).
@@ -337,44 +337,55 @@ class LeanExecutor:
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """init, build the node, spin until SIGINT/SIGTERM, finish the node's work; the exit code.
+    """init, build the node, spin until SIGINT/SIGTERM, clean up; the exit code for ``sys.exit``.
 
     A :class:`ConfigError` at start-up is logged as one FATAL line naming the parameter (exit code 2).
     rclpy.init installs handlers for SIGINT and SIGTERM that shut the context down; spinning then ends
-    with KeyboardInterrupt or ExternalShutdownException, both a clean exit (code 0). Once the node's own
-    work is finished (``on_shutdown``), the process ends without the DDS teardown
-    (:func:`exit_without_teardown`).
+    with KeyboardInterrupt or ExternalShutdownException, both a clean exit (code 0).
     """
     faulthandler.enable()    # a crash in the DDS layer leaves a Python stack on stderr
     rclpy.init(args=args if args is not None else sys.argv)
-    node = None
-    code = 0
+    node = executor = None
     try:
         node = factory()
         # Move everything made at start-up (numpy, scipy, python-control, the node) out of the collector's
         # generations: a full collection would otherwise scan it, a pause of tens of ms in a lockstep hop.
         gc.collect()
         gc.freeze()
-        LeanExecutor(node).spin()
+        executor = LeanExecutor(node)
+        executor.spin()
     except ConfigError as err:
         rclpy.logging.get_logger(err.node).fatal(str(err))
-        code = 2
+        return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        closing = getattr(node, 'on_shutdown', None)
-        if closing:
-            closing()
-    return exit_without_teardown(code)
+        watchdog = _teardown_watchdog()
+        if node is not None:
+            closing = getattr(node, 'on_shutdown', None)
+            if closing:
+                closing()
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        watchdog.cancel()
+    return 0
 
 
-def exit_without_teardown(code: int) -> int:
-    """End the process now. The teardown of rclpy's node and Fast DDS participant in these wheels
-    (rcl_node_fini) now and then hangs or crashes with SIGSEGV when a whole graph stops at once (seen in
-    about 1 of 40 exits); the node's work is over and the OS releases its sockets and memory, so the
-    process exits with its own code instead of running it."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+TEARDOWN_S = 5.0
 
 
+def _teardown_watchdog() -> threading.Timer:
+    """The node's work is over; if the DDS teardown (rcl_node_fini) hangs, which it rarely does when every
+    node of the graph stops at once, print the stacks and end the process after ``TEARDOWN_S``."""
+    def expire() -> None:
+        sys.stderr.write(f'WARN: DDS teardown did not finish in {TEARDOWN_S} s; exiting. Stacks:\n')
+        faulthandler.dump_traceback(all_threads=True)
+        sys.stderr.flush()
+        os._exit(0)
+    timer = threading.Timer(TEARDOWN_S, expire)
+    timer.daemon = True
+    timer.start()
+    return timer
