@@ -24,7 +24,7 @@ def test_replay_publishes_every_recorded_message_unchanged(tmp_path):
     topics = [f'{name}:{msgtype}' for name, (msgtype, _) in TOPICS.items() if name != '/tf']
     rec = start('dr_ugv_bringup', 'recorder', env, '-p', f'output:={copy}', '-p', f'topics:={topics}')
     time.sleep(1.0)
-    out = subprocess.run([str(DR_UGV), 'bag', 'replay', str(original), '--rate', '20', '--wait', '2'],
+    out = subprocess.run([str(DR_UGV), 'bag', 'replay', str(original), '--rate', '20', '--wait', '30'],
                          env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     rec.send_signal(signal.SIGINT)

@@ -45,8 +45,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument('bag', metavar='BAG')
     p.add_argument('--rate', type=float, default=1.0, help='pace factor (inf: as fast as possible)')
     p.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
-    p.add_argument('--wait', type=float, default=1.0, metavar='S',
-                   help='seconds to let subscribers discover the player first (default 1)')
+    p.add_argument('--wait', type=float, default=2.0, metavar='S',
+                   help='wait at most this long for every topic to have a subscriber (default 2 s)')
     p.set_defaults(func=_replay)
 
 

@@ -31,11 +31,21 @@ class ReplayResult:
     skipped: tuple[str, ...]   # topics whose message type is not installed
 
 
-def replay(path: str, rate: float = 1.0, topics: Sequence[str] | None = None, discovery_wait: float = 1.0,
+def _wait_for_subscribers(publishers: list, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if all(p.get_subscription_count() for p in publishers):
+            time.sleep(0.2)     # the subscribers' side of the match settles a little after ours
+            return
+        time.sleep(0.02)
+
+
+def replay(path: str, rate: float = 1.0, topics: Sequence[str] | None = None, discovery_wait: float = 2.0,
            args: list[str] | None = None) -> ReplayResult:
     """Replay the bag at ``path`` at ``rate`` times its recorded pace (``inf``: as fast as possible).
 
-    ``discovery_wait`` (s) lets subscribers match before the first message. Raises ``BagError``.
+    Before the first message it waits until every topic has a subscriber, at most ``discovery_wait`` (s)
+    (topics nobody listens to are published all the same). Raises ``BagError``.
     """
     if not rate > 0:
         raise ValueError(f'--rate must be > 0, got {rate}')
@@ -61,7 +71,7 @@ def replay(path: str, rate: float = 1.0, topics: Sequence[str] | None = None, di
     try:
         pubs = [node.create_publisher(classes[n], n, ros_qos(bag.topics[n].qos)) for n in names]
         clock = None if '/clock' in bag.topics else node.create_publisher(Clock, '/clock', 10)
-        time.sleep(discovery_wait)
+        _wait_for_subscribers(pubs + ([clock] if clock else []), discovery_wait)
         start_wall, start_bag = time.monotonic(), int(stamps[sequence[0]]) if len(sequence) else 0
         last_clock = None
         for j in sequence:
