@@ -1,10 +1,25 @@
 """Lockstep determinism: two runs of one scenario give identical messages on every topic, and every fast
 period is published exactly once, in order, by every node that owns it."""
+import time
+
 from dr_ugv_bringup.graph import Graph, Probe, stack, topic_types
 
 K = 150
 PER_PERIOD = ['/odom', '/joint_states', '/wheel_currents', '/wheel_encoders', '/sensor/schedule',
               '/left/voltage_cmd', '/right/voltage_cmd', '/left/controller_state', '/right/controller_state']
+
+
+def wait_until_quiet(probe: Probe, topics: list[str], quiet: float = 0.5, timeout: float = 10.0) -> None:
+    """Until no topic has received anything for ``quiet`` s."""
+    deadline, last, since = time.monotonic() + timeout, None, time.monotonic()
+    while time.monotonic() < deadline:
+        count = sum(len(probe.get(t)) for t in topics)
+        if count != last:
+            last, since = count, time.monotonic()
+        elif time.monotonic() - since >= quiet:
+            return
+        time.sleep(0.05)
+    raise TimeoutError(f'messages still arriving after {timeout} s')
 
 
 def run() -> dict[str, list[str]]:
@@ -18,6 +33,7 @@ def run() -> dict[str, list[str]]:
         graph.start(probe)
         probe.wait_for(lambda: len(probe.get('/joint_states')) > K, 60, graph, f'{K} periods')
         probe.wait_for(lambda: len(probe.get('/left/controller_state')) >= K, 10, graph, 'the last period')
+        wait_until_quiet(probe, topics)   # the last period's messages come on several topics, in any order
         for topic in PER_PERIOD:
             periods = sorted(probe.by_period(topic))          # raises on a period published twice
             assert periods == list(range(len(periods))), topic
