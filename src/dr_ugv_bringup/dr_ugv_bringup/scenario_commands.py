@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import struct
 import sys
 from pathlib import Path
 
@@ -133,11 +132,13 @@ def _replay(args) -> int:
 
 
 def _last_clock(bag) -> float:
+    """The run's last simulated time (s): its last /clock message."""
     clocks = read_raw(bag, ['/clock'])['/clock']
     if not len(clocks):
         raise BagError(bag.path, 'no /clock message: cannot tell how long the run was')
-    sec, nanosec = struct.unpack_from('<iI', bytes(clocks.message(len(clocks) - 1)), 4)
-    return sec + nanosec * 1e-9
+    store = get_typestore(Stores.ROS2_JAZZY)
+    last = store.deserialize_cdr(bytes(clocks.message(len(clocks) - 1)), 'rosgraph_msgs/msg/Clock')
+    return _ns(last.clock) * 1e-9
 
 
 def compare_bags(original: Path, replayed: Path) -> list[str]:
