@@ -12,6 +12,7 @@ node on the same domain that records topics and can publish, for tests and the b
 """
 from __future__ import annotations
 
+import itertools
 import os
 import signal
 import subprocess
@@ -39,9 +40,18 @@ from dr_ugv_control.nodes.common import (
 )
 
 __all__ = ['ROOT', 'NODES', 'PUBLISHERS', 'NodeSpec', 'NodeResult', 'Graph', 'Probe', 'stack', 'domain_id',
-           'topic_types']
+           'fresh_domain_id', 'topic_types']
 
 ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
+
+
+_runs = itertools.count(1)
+
+
+def fresh_domain_id() -> int:
+    """A domain no earlier graph of this process used lately: the participants of a graph that just
+    stopped linger in discovery for a while, and would satisfy the next graph's start checks."""
+    return 1 + (domain_id() - 1 + 37 * next(_runs)) % 100
 
 
 def domain_id() -> int:

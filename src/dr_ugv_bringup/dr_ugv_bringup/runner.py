@@ -23,7 +23,7 @@ from rclpy.qos import DurabilityPolicy
 from dr_ugv_control.loopfile import PID
 from dr_ugv_pursuit.pursuit import PursuitParams
 
-from .graph import PUBLISHERS, ROOT, Graph, NodeSpec, Probe, stack, topic_types
+from .graph import PUBLISHERS, ROOT, Graph, NodeSpec, Probe, fresh_domain_id, stack, topic_types
 from .scenario import WHEELS, Scenario, ScenarioError
 
 __all__ = ['RunError', 'RunResult', 'run_scenario', 'scenario_overrides', 'recorded_topics']
@@ -129,7 +129,7 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False,
     # The simulator starts period 0 only once the recorder listens to every publisher of the graph.
     sim.overrides['wait_for_nodes'] = [*sim.overrides.get('wait_for_nodes', []), 'recorder_ready']
     sim.overrides['lockstep'] = not realtime
-    graph = Graph([recorder, *specs], use_sim_time=not realtime)
+    graph = Graph([recorder, *specs], domain=fresh_domain_id(), use_sim_time=not realtime)
     started = time.monotonic()
     with Probe(['/pursuit/tracking', '/clock'], domain=graph.domain, name='scenario_runner') as probe:
         graph.start()
