@@ -1,7 +1,8 @@
-"""Shared fixtures: the paper's loops as loop-file dictionaries."""
+"""Shared fixtures: the paper's loops as loop-file dictionaries; a DDS domain of its own for each test."""
 import numpy as np
 import pytest
 
+from dr_ugv_bringup.graph import fresh_domain_id
 from dr_ugv_control.loopfile import parse_loop
 
 EX1_MODEL = {'num': [1.5], 'den': [1, 2, 0.75]}                      # 1.5/((s+0.5)(s+1.5))
@@ -34,3 +35,11 @@ def ex1():
 @pytest.fixture
 def ex2():
     return {'T': 1, 'N': 4, 'plant': EX2_MODEL, 'controller': {'num': [3.5, -3], 'den': [1, -1], 'dt': 1}}
+
+
+@pytest.fixture(autouse=True)
+def own_dds_domain(monkeypatch):
+    """Each test gets a domain no recent test of this process used: participants of a graph that just
+    stopped linger in discovery and would otherwise satisfy the next test's start checks."""
+    monkeypatch.delenv('DR_UGV_DOMAIN_ID', raising=False)
+    monkeypatch.setenv('DR_UGV_DOMAIN_ID', str(fresh_domain_id()))

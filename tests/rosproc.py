@@ -1,20 +1,19 @@
 """Running the installed ROS 2 executables as separate processes in tests, isolated on DDS."""
 from __future__ import annotations
 
-import itertools
 import os
 import subprocess
 from pathlib import Path
 
+from dr_ugv_bringup.graph import domain_id
+
 ROOT = Path(__file__).resolve().parents[1]
 INSTALL = ROOT / 'ros2_ws' / 'install'
-_domains = itertools.count()
 
 
 def ros_env() -> dict[str, str]:
-    """A fresh ROS_DOMAIN_ID (from the pid, so parallel runs differ) and localhost-only discovery."""
-    domain = 1 + (os.getpid() * 7 + next(_domains)) % 100
-    return {**os.environ, 'ROS_DOMAIN_ID': str(domain), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    """The test's own ROS_DOMAIN_ID (conftest) and localhost-only discovery."""
+    return {**os.environ, 'ROS_DOMAIN_ID': str(domain_id()), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
 
 
 def executable(pkg: str, exe: str) -> Path:

@@ -44,7 +44,8 @@ def closed_loop(strategies: dict[str, str], N: int, K: int, r: dict[str, float])
     with Probe(topics, announce=False) as probe, Graph(stack(N=N, overrides=overrides, nodes=nodes)) as graph:
         answer_references(probe, r)
         graph.start(probe)
-        probe.wait_for(lambda: len(probe.get('/joint_states')) > K, 60, graph, f'{K} periods')
+        probe.wait_periods(['/joint_states'], K + 1, 60, graph)
+        probe.wait_periods(['/left/voltage_cmd', '/right/voltage_cmd'], K, 10, graph)
         results = graph.stop()
         assert {name: res.returncode for name, res in results.items()} == dict.fromkeys(results, 0)
         joints = probe.by_period('/joint_states')
@@ -122,7 +123,7 @@ def test_nan_sample_is_a_lost_sample_and_a_stale_sensor_stops_the_loop(strategy)
         graph.start(probe)
         probe.wait_for(lambda: pubs['/sensor/schedule'].get_subscription_count() > 0, 30, graph, 'controller')
         send(0)
-        probe.wait_for(lambda: len(probe.get('/left/voltage_cmd')) >= K, 30, graph, 'all periods')
+        probe.wait_periods(['/left/voltage_cmd', '/left/controller_state'], K, 30, graph)
         probe.wait_for(lambda: any(m.header.stamp.sec >= 3 for m in probe.get('/diagnostics')), 10, graph,
                        'diagnostics')
         u = [probe.by_period('/left/voltage_cmd')[k].effort[0] for k in range(K)]

@@ -35,6 +35,9 @@ def test_the_robot_follows_the_h_path_to_its_end(strategy):
     with Probe(topics, announce=False) as probe, Graph(stack(strategy, overrides=overrides)) as graph:
         graph.start(probe)
         probe.wait_for(lambda: any(goal(m) for m in probe.get('/pursuit/tracking')), 120, graph, 'the goal')
+        # and stops there: the references after the goal are zero (they may come in after its feedback)
+        probe.wait_for(lambda: list(probe.get('/wheel_speed_ref')[-1].velocity) == [0.0, 0.0], 10, graph,
+                       'zero references')
         odom = probe.by_period('/odom')
         cmds = probe.by_period('/left/voltage_cmd')
         refs = probe.by_period('/wheel_speed_ref')
@@ -51,8 +54,6 @@ def test_the_robot_follows_the_h_path_to_its_end(strategy):
     assert distance_to_polyline(xy, H_VERTICES).max() < 0.05
     gaps = np.min(np.linalg.norm(xy[:, None, :] - H_VERTICES[None], axis=2), axis=0)
     assert gaps.max() < 0.06, gaps
-    # and stops there: the last references are zero
-    assert list(refs[max(refs)].velocity) == [0.0, 0.0]
 
 
 def test_nan_and_stale_poses():

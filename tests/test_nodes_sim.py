@@ -48,7 +48,7 @@ def test_wheel_speed_follows_a_voltage_step_as_eq12_with_dead_zone_and_saturatio
             Graph(stack(nodes=('diff_drive_sim',), overrides={'diff_drive_sim': sim})) as graph:
         drive(probe, volts)
         graph.start(probe)
-        probe.wait_for(lambda: len(probe.get('/joint_states')) > K, 30, graph, 'the step response')
+        probe.wait_periods(['/joint_states', '/odom'], K + 1, 30, graph)
         probe.wait_for(lambda: 'left.time_dead_zone_s' in diagnostics(probe, 'diff_drive_sim') and
                        float(diagnostics(probe, 'diff_drive_sim')['periods']) > K, 10, graph, 'diagnostics')
         joints, odom = probe.by_period('/joint_states'), probe.by_period('/odom')
@@ -92,7 +92,7 @@ def test_output_disturbance(acts_on):
             Graph(stack(nodes=('diff_drive_sim',), overrides={'diff_drive_sim': sim})) as g:
         drive(probe, lambda k: (3.0, 3.0))
         g.start(probe)
-        probe.wait_for(lambda: len(probe.get('/joint_states')) > K, 30, g, 'periods')
+        probe.wait_periods(['/joint_states', '/wheel_encoders'], K + 1, 30, g)
         joints, enc = probe.by_period('/joint_states'), probe.by_period('/wheel_encoders')
         g.stop()
     a = math.exp(-T / TAU_EQ12)
@@ -159,8 +159,11 @@ def test_gate_passes_the_scheduled_samples_stamped_and_counts_their_energy():
             Graph(stack(N=N, nodes=('diff_drive_sim', 'sensor_gate'), overrides=overrides)) as graph:
         drive(probe, lambda k: (2.0 + 0.1 * k, 4.0))
         graph.start(probe)
-        probe.wait_for(lambda: len(probe.get('/sensor/schedule')) > K, 30, graph, 'the schedule')
+        probe.wait_periods(['/sensor/schedule', '/odom', '/wheel_encoders'], K + 1, 30, graph)
         probe.wait_for(lambda: len(probe.get('/sensor/energy')) > K, 10, graph, 'energy')
+        sampled = lambda: sum(m.source == 'sample' for m in probe.get('/sensor/schedule'))  # noqa: E731
+        probe.wait_for(lambda: len(probe.get('/sensor/pose')) == len(probe.get('/sensor/wheel_speeds'))
+                       == sampled(), 10, graph, 'the samples of the schedule')
         sched = probe.by_period('/sensor/schedule')
         pose, speeds = probe.by_period('/sensor/pose'), probe.by_period('/sensor/wheel_speeds')
         odom, enc = probe.by_period('/odom'), probe.by_period('/wheel_encoders')
@@ -193,7 +196,8 @@ def test_gate_rejects_nan_and_out_of_order_states():
         feed_gate(probe, [(k, math.nan if k == 3 else 0.1 * k) for k in range(8)], graph)
         feed_gate(probe, [(2, None)], graph)           # an old stamp again: rejected, no schedule
         feed_gate(probe, [(k, 0.1 * k) for k in range(8, 11)], graph)
-        probe.wait_for(lambda: len(probe.get('/sensor/schedule')) >= 11, 10, graph, 'the schedule')
+        probe.wait_periods(['/sensor/schedule'], 11, 10, graph)
+        probe.wait_for(lambda: len(probe.get('/sensor/wheel_speeds')) >= 3, 10, graph, 'the samples')
         probe.wait_for(lambda: any(m.header.stamp.sec >= 1 for m in probe.get('/diagnostics')), 10, graph,
                        'diagnostics')
         sched = probe.by_period('/sensor/schedule')

@@ -46,17 +46,19 @@ ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
 
 
 _runs = itertools.count(1)
+BLOCK = 10      # domains per process: 10 blocks in 1..100, the ids valid for Fast DDS on Linux
 
 
 def fresh_domain_id() -> int:
-    """A domain no earlier graph of this process used lately: the participants of a graph that just
+    """The next domain of this process's block of ``BLOCK``: the participants of a graph that just
     stopped linger in discovery for a while, and would satisfy the next graph's start checks."""
-    return 1 + (domain_id() - 1 + 37 * next(_runs)) % 100
+    base = domain_id() - 1
+    return 1 + base - base % BLOCK + (base + next(_runs)) % BLOCK
 
 
 def domain_id() -> int:
-    """This process's DDS domain: $DR_UGV_DOMAIN_ID, else 1 + pid mod 100 (valid for Fast DDS on Linux)."""
-    return int(os.environ.get('DR_UGV_DOMAIN_ID', 1 + os.getpid() % 100))
+    """This process's DDS domain: $DR_UGV_DOMAIN_ID, else the first of the block 1 + BLOCK·(pid mod 10)."""
+    return int(os.environ.get('DR_UGV_DOMAIN_ID', 1 + BLOCK * (os.getpid() % 10)))
 
 
 def topic_types() -> dict[str, tuple[type, QoSProfile]]:
@@ -359,6 +361,13 @@ class Probe:
             if time.monotonic() > deadline:
                 raise TimeoutError(f'timed out after {timeout} s waiting for {what}')
             time.sleep(0.02)
+
+    def wait_periods(self, topics: list[str], K: int, timeout: float, graph: Graph | None = None,
+                     period: float = 0.1) -> None:
+        """Wait until every topic has a message for each period 0…K−1: one period's messages come on
+        several topics, from several publishers, in any order."""
+        self.wait_for(lambda: all(set(range(K)) <= self.by_period(t, period).keys() for t in topics), timeout,
+                      graph, f'periods 0…{K - 1} on {", ".join(topics)}')
 
     def close(self) -> None:
         rclpy.try_shutdown(context=self.context)
