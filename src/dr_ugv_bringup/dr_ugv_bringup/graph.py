@@ -372,7 +372,6 @@ class Probe:
     def close(self) -> None:
         rclpy.try_shutdown(context=self.context)
         self.thread.join(timeout=2.0)
-        self.executor.shutdown()
         if self.marker is not None:
             self.marker.destroy_node()
         self.node.destroy_node()

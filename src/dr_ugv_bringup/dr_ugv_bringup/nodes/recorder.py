@@ -14,9 +14,7 @@ silent). SIGINT or SIGTERM first drains what the DDS readers still hold, then cl
 """
 from __future__ import annotations
 
-import signal
 import sys
-import threading
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
@@ -27,6 +25,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from dr_ugv_bringup.bagio import BagWriter
 from dr_ugv_bringup.rosio import bag_qos, message_class
+from dr_ugv_control.nodes.common import StopSignal
 
 RECORD_QOS = {durable: QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                                   durability=durability)
@@ -160,9 +159,7 @@ class Recorder(Node):
 def main(args: list[str] | None = None) -> int:
     # Our own signal handling: rclpy's would shut the context down before the readers are drained.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop = StopSignal()
     try:
         node = Recorder()
     except RecorderError as exc:
@@ -170,7 +167,7 @@ def main(args: list[str] | None = None) -> int:
         rclpy.try_shutdown()
         return 2
     try:
-        while not stop.is_set():
+        while not stop.requested:
             rclpy.spin_once(node, timeout_sec=0.1)
         before = -1
         while before != node.bag.message_count:

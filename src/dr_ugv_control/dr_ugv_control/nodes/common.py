@@ -10,6 +10,7 @@ import faulthandler
 import gc
 import math
 import os
+import signal
 import sys
 import threading
 from collections.abc import Callable, Iterable, Sequence
@@ -25,10 +26,11 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerGuardCondition
+from rclpy.signals import SignalHandlerOptions
 
 __all__ = ['SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS', 'CLOCK_QOS', 'ConfigError',
-           'Params', 'PeriodClock', 'Counters', 'InOrder', 'LeanExecutor', 'quaternion_to_yaw', 'run_node']
+           'Params', 'PeriodClock', 'Counters', 'InOrder', 'LeanExecutor', 'StopSignal', 'quaternion_to_yaw',
+           'run_node']
 
 # Sensor-data topics: keep last 5 like rclpy's qos_profile_sensor_data, but reliable and transient local
 # so that no lockstep period is lost and a late subscriber still gets the first ones (docs/architecture.md).
@@ -263,27 +265,28 @@ class LeanExecutor:
     It serves subscriptions, timers, guard conditions and services (the parameter services, so
     ``ros2 param`` works); waitables (QoS event handlers: incompatible-QoS warnings) are not served.
     Callbacks run in arrival order per topic, which is all the nodes rely on (they buffer by stamp).
+    With a :class:`StopSignal`, a signal ends the spin between callbacks, never inside one.
     """
 
     WAKE_NS = 200_000_000   # re-check the context at least this often
     REFRESH = 100           # wake-ups between re-reads of the node's entity lists
 
-    def __init__(self, node: Node):
+    def __init__(self, node: Node, stop: StopSignal | None = None):
         self.node = node
         self.context = node.context
-        self._sigint = SignalHandlerGuardCondition(self.context)
+        self.stop = stop
 
     def spin(self) -> None:
-        """Run until the context is shut down (SIGINT/SIGTERM): then ExternalShutdownException."""
-        node, ctx = self.node, self.context
+        """Run until a stop is requested or the context is shut down: then ExternalShutdownException."""
+        node, ctx, stop = self.node, self.context, self.stop
         wait_set, shape, age = None, None, self.REFRESH
         try:
-            while ctx.ok():
+            while ctx.ok() and not (stop and stop.requested):
                 if age >= self.REFRESH:   # the entity lists, re-read now and then (nodes make them at start)
                     age = 0
                     subs = list(node.subscriptions)
                     timers = [t for t in node.timers if not t.is_canceled()]
-                    guards = [*node.guards, self._sigint]
+                    guards = list(node.guards)
                     services = list(node.services)
                 age += 1
                 if timers and any(t.is_canceled() for t in timers):
@@ -302,7 +305,7 @@ class LeanExecutor:
                 for srv in services:
                     wait_set.add_service(srv.handle)
                 wait_set.wait(self.WAKE_NS)
-                if not ctx.ok():
+                if not ctx.ok() or (stop and stop.requested):
                     break
                 ready = wait_set.get_ready_entities('timer')
                 for tmr in timers:
@@ -329,22 +332,35 @@ class LeanExecutor:
                 raise
         raise ExternalShutdownException()
 
-    def shutdown(self) -> None:
-        """Unregister and destroy the signal guard condition (before the node and the context go)."""
-        if self._sigint is not None:
-            self._sigint.destroy()
-            self._sigint = None
+
+class StopSignal:
+    """SIGINT and SIGTERM as a stop request that the executor serves between callbacks.
+
+    rclpy's own handlers shut the context down from another thread at once, possibly while a callback is
+    halfway through a period's messages (the simulator's odometry out, its /clock not) or inside a DDS
+    call. Here the Python handler (run in the main thread, between bytecodes) only sets a flag; the
+    callback running then completes, the spin ends at its next wake-up (within ``LeanExecutor.WAKE_NS``),
+    and the node is torn down in order.
+    """
+
+    def __init__(self):
+        self.requested = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._request)
+
+    def _request(self, *_) -> None:
+        self.requested = True
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """init, build the node, spin until SIGINT/SIGTERM, clean up; the exit code for ``sys.exit``.
 
     A :class:`ConfigError` at start-up is logged as one FATAL line naming the parameter (exit code 2).
-    rclpy.init installs handlers for SIGINT and SIGTERM that shut the context down; spinning then ends
-    with KeyboardInterrupt or ExternalShutdownException, both a clean exit (code 0).
+    SIGINT and SIGTERM are a :class:`StopSignal`: the spin ends between callbacks, a clean exit (code 0).
     """
     faulthandler.enable()    # a crash in the DDS layer leaves a Python stack on stderr
-    rclpy.init(args=args if args is not None else sys.argv)
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopSignal()
     node = executor = None
     try:
         node = factory()
@@ -352,12 +368,12 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         # generations: a full collection would otherwise scan it, a pause of tens of ms in a lockstep hop.
         gc.collect()
         gc.freeze()
-        executor = LeanExecutor(node)
+        executor = LeanExecutor(node, stop)
         executor.spin()
     except ConfigError as err:
         rclpy.logging.get_logger(err.node).fatal(str(err))
         return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     finally:
         watchdog = _teardown_watchdog()
@@ -365,8 +381,6 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
             closing = getattr(node, 'on_shutdown', None)
             if closing:
                 closing()
-        if executor is not None:
-            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
