@@ -5,7 +5,7 @@ import os
 import subprocess
 from pathlib import Path
 
-from dr_ugv_bringup.graph import domain_id
+from dr_ugv_bringup.graph import die_with_parent, domain_id
 
 ROOT = Path(__file__).resolve().parents[1]
 INSTALL = ROOT / 'ros2_ws' / 'install'
@@ -25,4 +25,5 @@ def start(pkg: str, exe: str, env: dict[str, str], *ros_args: str) -> subprocess
     cmd = [str(executable(pkg, exe))]
     if ros_args:
         cmd += ['--ros-args', *ros_args]
-    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=die_with_parent)

@@ -12,6 +12,7 @@ node on the same domain that records topics and can publish, for tests and the b
 """
 from __future__ import annotations
 
+import ctypes
 import itertools
 import os
 import signal
@@ -46,6 +47,8 @@ ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
 
 
 _runs = itertools.count(1)
+PR_SET_PDEATHSIG = 1
+_prctl = ctypes.CDLL(None, use_errno=True).prctl
 BLOCK = 10      # domains per process: 10 blocks in 1..100, the ids valid for Fast DDS on Linux
 
 
@@ -54,6 +57,14 @@ def fresh_domain_id() -> int:
     stopped linger in discovery for a while, and would satisfy the next graph's start checks."""
     base = domain_id() - 1
     return 1 + base - base % BLOCK + (base + next(_runs)) % BLOCK
+
+
+def die_with_parent() -> None:
+    """In a node's child process before exec (Linux): SIGTERM when the runner dies, so that a killed run or
+    test never leaves its graph behind, publishing on a domain a later graph may use. Only a call of a
+    function resolved beforehand: nothing that could wait on a lock another thread held at the fork."""
+    if _prctl(PR_SET_PDEATHSIG, signal.SIGTERM) != 0:
+        raise OSError(ctypes.get_errno(), 'prctl(PR_SET_PDEATHSIG)')
 
 
 def domain_id() -> int:
@@ -198,7 +209,7 @@ class Graph:
     def _spawn(self, spec: NodeSpec) -> None:
         err = tempfile.TemporaryFile(mode='w+')
         command = spec.command(self.root, self.use_sim_time, spec.write_overrides(self.tmp.name))
-        proc = subprocess.Popen(command, cwd=self.root, env=self.env(),
+        proc = subprocess.Popen(command, cwd=self.root, env=self.env(), preexec_fn=die_with_parent,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
         self.procs[spec.name] = (proc, err)
 
