@@ -18,7 +18,8 @@ from dr_ugv_bringup.scenario import parse_scenario
 from dr_ugv_bringup.scenario_commands import compare_bags
 
 PER_PERIOD = ['/clock', '/odom', '/joint_states', '/wheel_currents', '/wheel_encoders', '/sensor/schedule',
-              '/sensor/energy']
+              '/sensor/energy', '/left/voltage_cmd', '/right/voltage_cmd', '/left/controller_state',
+              '/right/controller_state']
 
 
 @pytest.fixture(scope='module')

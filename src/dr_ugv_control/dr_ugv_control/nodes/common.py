@@ -32,23 +32,27 @@ __all__ = ['SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS'
            'Params', 'PeriodClock', 'Counters', 'InOrder', 'LeanExecutor', 'StopSignal', 'quaternion_to_yaw',
            'run_node']
 
-# Sensor-data topics: keep last 5 like rclpy's qos_profile_sensor_data, but reliable and transient local
-# so that no lockstep period is lost and a late subscriber still gets the first ones (docs/architecture.md).
-SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Every topic is reliable, and its depth is also the slack of its slowest reader (the recorder): a reliable
+# KEEP_LAST writer drops a sample its readers have not acknowledged once `depth` newer ones are queued.
+# Durable topics keep it at 100 periods (what a late subscriber is handed), volatile ones at 1000.
+DURABLE_DEPTH, VOLATILE_DEPTH = 100, 1000
+# Sensor-data topics: not rclpy's qos_profile_sensor_data (best effort, keep last 5) but reliable and
+# transient local, so that no lockstep period is lost and a late subscriber still gets the first ones.
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DURABLE_DEPTH,
+                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # The rest of the lockstep chain: schedule, references, commands.
-LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DURABLE_DEPTH,
+                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # Outputs for analysis (internal signals, tracking feedback, energy, diagnostics).
-RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
+RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=VOLATILE_DEPTH,
+                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 # Published once and kept for late subscribers (/path).
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=VOLATILE_DEPTH,
+                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=VOLATILE_DEPTH,
+                       reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 # A stamp counts as period k when it is within this of k T (ns); stamps made by PeriodClock are exact.
 STAMP_TOLERANCE_NS = 1000
