@@ -17,20 +17,12 @@ import sys
 import time
 
 import rclpy
+from bench_lockstep import cpu_seconds, percentile
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
 from dr_ugv_bringup.graph import die_with_parent, fresh_domain_id
 from dr_ugv_control.nodes.common import LOCKSTEP_QOS, LeanExecutor, StopSignal
-
-
-def cpu_seconds(pid: int) -> float:
-    fields = open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
-def percentile(ordered: list[float], q: float) -> float:
-    return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
 
 
 def echo(domain: int) -> None:
