@@ -143,8 +143,10 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False,
     # in rcl_node_fini) loses nothing, so it is reported, not fatal. The bag must be closed, though.
     for r in results.values():
         if r.returncode not in (0, -signal.SIGINT):
-            print(f'warning: {r.name} ended with {r.returncode} while shutting down: {_last_line(r.stderr)}',
-                  file=sys.stderr)
+            log = bag.with_name(f'{bag.name}.{r.name}.log')
+            log.write_text(r.stderr)
+            print(f'warning: {r.name} ended with {r.returncode} while shutting down (its stderr: {log}): '
+                  f'{_last_line(r.stderr)}', file=sys.stderr)
     if not (bag / 'metadata.yaml').is_file():
         raise RunError(f'recorder: the bag {bag} was not closed ({_last_line(results["recorder"].stderr)}); '
                        'try dr-ugv bag salvage')
