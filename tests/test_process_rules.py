@@ -1,0 +1,87 @@
+"""How node processes stop: a signal ends the spin between callbacks, never inside one; the teardown
+watchdog ends a process whose teardown hangs even holding the GIL; a graph's processes die with their
+runner. Each case runs a small script in a child process, as the nodes run."""
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+from dr_ugv_bringup.graph import Graph
+
+NODE = textwrap.dedent('''
+    import ctypes, os, signal, sys, time
+    from rclpy.node import Node
+    from dr_ugv_control.nodes.common import run_node
+
+    class Node_(Node):
+        def __init__(self):
+            super().__init__('stop_probe')
+            self.create_timer(0.05, self.period)
+
+        def period(self):
+            print('start', flush=True)
+            os.kill(os.getpid(), signal.SIGINT)     # the signal comes in the middle of the callback
+            time.sleep(0.3)
+            print('end', flush=True)
+
+        def on_shutdown(self):
+            if sys.argv[1] == 'hang':
+                ctypes.PyDLL(None).sleep(60)        # a C call that keeps the GIL, as a hung rcl teardown
+
+    sys.exit(run_node(Node_, [sys.argv[0]]))
+''')
+
+
+def run_script(tmp_path, mode: str) -> tuple[subprocess.CompletedProcess, float]:
+    script = tmp_path / 'node.py'
+    script.write_text(NODE)
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, str(script), mode], env=Graph([]).env(), capture_output=True,
+                          text=True, timeout=60)
+    return proc, time.monotonic() - t0
+
+
+def test_a_signal_inside_a_callback_lets_it_finish_and_the_node_exits_cleanly(tmp_path):
+    proc, _ = run_script(tmp_path, 'clean')
+    assert proc.returncode == 0, proc.stderr
+    # the callback that received SIGINT completed, and no other callback ran after it
+    assert proc.stdout.split() == ['start', 'end'], proc.stdout
+
+
+def test_a_teardown_that_hangs_holding_the_gil_ends_after_the_watchdog_with_its_stack(tmp_path):
+    proc, took = run_script(tmp_path, 'hang')
+    assert proc.returncode == 1 and 5.0 <= took < 30.0, (proc.returncode, took)
+    assert 'Timeout (0:00:05)!' in proc.stderr and 'in on_shutdown' in proc.stderr, proc.stderr
+
+
+PARENT = textwrap.dedent('''
+    import subprocess, sys, time
+    from dr_ugv_bringup.graph import die_with_parent
+    child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(120)'],
+                             preexec_fn=die_with_parent)
+    print(child.pid, flush=True)
+    time.sleep(120)
+''')
+
+
+def alive(pid: int) -> bool:
+    """Running, not a zombie (an orphan whose new parent does not reap it stays one)."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except FileNotFoundError:
+        return False
+
+
+def test_a_node_process_dies_with_its_runner():
+    parent = subprocess.Popen([sys.executable, '-c', PARENT], stdout=subprocess.PIPE, text=True)
+    child = int(parent.stdout.readline())
+    assert alive(child)
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 10
+    while alive(child) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not alive(child)
