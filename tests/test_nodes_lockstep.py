@@ -2,7 +2,7 @@
 period is published exactly once, in order, by every node that owns it."""
 import time
 
-from dr_ugv_bringup.graph import Graph, Probe, stack, topic_types
+from dr_ugv_bringup.graph import Graph, Probe, fresh_domain_id, stack, topic_types
 
 K = 150
 PER_PERIOD = ['/odom', '/joint_states', '/wheel_currents', '/wheel_encoders', '/sensor/schedule',
@@ -29,7 +29,9 @@ def run() -> dict[str, list[str]]:
                  # the paper's mismatch (sec. 7.2): model 0.2/(0.2 s + 1)
                  'left_wheel_controller': {'model.num': [0.2], 'model.den': [0.2, 1.0]},
                  'right_wheel_controller': {'model.num': [0.2], 'model.den': [0.2, 1.0]}}
-    with Probe(topics, announce=False) as probe, Graph(stack('mbdr', overrides=overrides)) as graph:
+    domain = fresh_domain_id()     # each run its own: the first run's participants may linger
+    with Probe(topics, domain=domain, announce=False) as probe, \
+            Graph(stack('mbdr', overrides=overrides), domain=domain) as graph:
         graph.start(probe)
         probe.wait_for(lambda: len(probe.get('/joint_states')) > K, 60, graph, f'{K} periods')
         probe.wait_for(lambda: len(probe.get('/left/controller_state')) >= K, 10, graph, 'the last period')
