@@ -341,8 +341,8 @@ class StopSignal:
     rclpy's own handlers shut the context down from another thread at once, possibly while a callback is
     halfway through a period's messages (the simulator's odometry out, its /clock not) or inside a DDS
     call. Here the Python handler (run in the main thread, between bytecodes) only sets a flag; the
-    callback running then completes, the spin ends at its next wake-up (within ``LeanExecutor.WAKE_NS``),
-    and the node is torn down in order.
+    callbacks of the executor's current wake-up complete, the spin ends there (or at the next wake-up,
+    within ``LeanExecutor.WAKE_NS``), and the node is torn down in order.
     """
 
     def __init__(self):
@@ -363,15 +363,14 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     faulthandler.enable()    # a crash in the DDS layer leaves a Python stack on stderr
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopSignal()
-    node = executor = None
+    node = None
     try:
         node = factory()
         # Move everything made at start-up (numpy, scipy, python-control, the node) out of the collector's
         # generations: a full collection would otherwise scan it, a pause of tens of ms in a lockstep hop.
         gc.collect()
         gc.freeze()
-        executor = LeanExecutor(node, stop)
-        executor.spin()
+        LeanExecutor(node, stop).spin()
     except ConfigError as err:
         rclpy.logging.get_logger(err.node).fatal(str(err))
         return 2
