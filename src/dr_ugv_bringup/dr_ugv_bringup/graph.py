@@ -48,7 +48,7 @@ ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
 
 _runs = itertools.count(1)
 PR_SET_PDEATHSIG = 1
-_prctl = ctypes.CDLL(None, use_errno=True).prctl
+_prctl = getattr(ctypes.CDLL(None, use_errno=True), 'prctl', None)     # Linux only
 BLOCK = 10      # domains per process: 10 blocks in 1..100, the ids valid for Fast DDS on Linux
 
 
@@ -63,7 +63,7 @@ def die_with_parent() -> None:
     """In a node's child process before exec (Linux): SIGTERM when the runner dies, so that a killed run or
     test never leaves its graph behind, publishing on a domain a later graph may use. Only a call of a
     function resolved beforehand: nothing that could wait on a lock another thread held at the fork."""
-    if _prctl(PR_SET_PDEATHSIG, signal.SIGTERM) != 0:
+    if _prctl is not None and _prctl(PR_SET_PDEATHSIG, signal.SIGTERM) != 0:
         raise OSError(ctypes.get_errno(), 'prctl(PR_SET_PDEATHSIG)')
 
 
