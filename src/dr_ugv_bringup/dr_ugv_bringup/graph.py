@@ -40,8 +40,8 @@ from dr_ugv_control.nodes.common import (
     PeriodClock,
 )
 
-__all__ = ['ROOT', 'NODES', 'PUBLISHERS', 'NodeSpec', 'NodeResult', 'Graph', 'Probe', 'stack', 'domain_id',
-           'fresh_domain_id', 'topic_types']
+__all__ = ['ROOT', 'NODES', 'PUBLISHERS', 'publisher_count', 'NodeSpec', 'NodeResult', 'Graph', 'Probe',
+           'stack', 'domain_id', 'fresh_domain_id', 'topic_types']
 
 ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
 
@@ -147,6 +147,11 @@ PUBLISHERS = {
 }
 
 
+def publisher_count(topic: str, names: set[str]) -> int:
+    """How many of the nodes ``names`` publish ``topic``."""
+    return len(names & set(PUBLISHERS.get(topic, names)))
+
+
 def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dict[str, Any]] | None = None,
           nodes: tuple[str, ...] = NODES, probe: str | None = 'probe') -> list[NodeSpec]:
     """The standard graph with ``strategy`` on both wheels. N defaults to 1 for ``fast`` (the paper's
@@ -224,7 +229,7 @@ class Graph:
             self._spawn(spec)
         if probe is not None and not probe.announced:
             names = {spec.name for spec in self.specs}
-            want = {topic: len(names & set(PUBLISHERS.get(topic, names))) for topic in probe.subscriptions}
+            want = {topic: publisher_count(topic, names) for topic in probe.subscriptions}
             deadline = time.monotonic() + timeout
             while not probe.matched(want):
                 self._check_alive()

@@ -23,7 +23,7 @@ from rclpy.qos import DurabilityPolicy
 from dr_ugv_control.loopfile import PID
 from dr_ugv_pursuit.pursuit import PursuitParams
 
-from .graph import PUBLISHERS, ROOT, Graph, NodeSpec, Probe, fresh_domain_id, stack, topic_types
+from .graph import ROOT, Graph, NodeSpec, Probe, fresh_domain_id, publisher_count, stack, topic_types
 from .scenario import WHEELS, Scenario, ScenarioError
 
 __all__ = ['RunError', 'RunResult', 'run_scenario', 'scenario_overrides', 'recorded_topics']
@@ -121,7 +121,7 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False,
     specs = stack(scn.strategy, scn.N, overrides, probe='scenario_runner')
     topics, durable = recorded_topics()
     names = {spec.name for spec in specs}
-    expect = [f'{t.split(":")[0]}={len(names & set(PUBLISHERS.get(t.split(":")[0], names)))}' for t in topics]
+    expect = [f'{name}={publisher_count(name, names)}' for name in (t.split(':')[0] for t in topics)]
     recorder = NodeSpec('dr_ugv_bringup', 'recorder', 'recorder', [], {
         'output': str(bag), 'topics': topics, 'durable_topics': durable, 'custom_data': custom_data(scn),
         'expect_publishers': expect, 'ready_node': 'recorder_ready'})
