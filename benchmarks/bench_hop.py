@@ -74,7 +74,6 @@ def ping(rounds: int) -> dict:
     cpu = (cpu_seconds(peer.pid) - cpu0[0], cpu_seconds(os.getpid()) - cpu0[1])
     peer.terminate()
     peer.wait(10)
-    trips.sort()
     return {'rounds': len(trips), 'round_trip_ms': {q: percentile(trips, p) * 1e3
                                                      for q, p in (('p10', .1), ('p50', .5), ('p90', .9))},
             'cpu_us_per_round_trip': {'echo': cpu[0] / len(trips) * 1e6, 'pinger': cpu[1] / len(trips) * 1e6}}

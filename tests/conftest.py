@@ -40,6 +40,6 @@ def ex2():
 @pytest.fixture(autouse=True)
 def own_dds_domain(monkeypatch):
     """Each test gets a domain no recent test of this process used: participants of a graph that just
-    stopped linger in discovery and would otherwise satisfy the next test's start checks."""
-    monkeypatch.delenv('DR_UGV_DOMAIN_ID', raising=False)
+    stopped linger in discovery and would otherwise satisfy the next test's start checks. The next of the
+    process's block, or of the block $DR_UGV_DOMAIN_ID chooses (monkeypatch restores it after the test)."""
     monkeypatch.setenv('DR_UGV_DOMAIN_ID', str(fresh_domain_id()))

@@ -33,8 +33,7 @@ def run() -> dict[str, list[str]]:
     with Probe(topics, domain=domain, announce=False) as probe, \
             Graph(stack('mbdr', overrides=overrides), domain=domain) as graph:
         graph.start(probe)
-        probe.wait_for(lambda: len(probe.get('/joint_states')) > K, 60, graph, f'{K} periods')
-        probe.wait_for(lambda: len(probe.get('/left/controller_state')) >= K, 10, graph, 'the last period')
+        probe.wait_periods(PER_PERIOD, K, 60, graph)
         wait_until_quiet(probe, topics)   # the last period's messages come on several topics, in any order
         for topic in PER_PERIOD:
             periods = sorted(probe.by_period(topic))          # raises on a period published twice
