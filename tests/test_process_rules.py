@@ -1,5 +1,5 @@
 """How node processes stop: a signal ends the spin between callbacks, never inside one; the teardown
-watchdog ends a process whose teardown hangs even holding the GIL; a graph's processes die with their
+watchdog ends a process whose teardown hangs, even one holding the GIL; a graph's processes die with their
 runner. Each case runs a small script in a child process, as the nodes run."""
 import os
 import signal
@@ -28,7 +28,9 @@ NODE = textwrap.dedent('''
 
         def on_shutdown(self):
             if sys.argv[1] == 'hang':
-                ctypes.PyDLL(None).sleep(60)        # a C call that keeps the GIL, as a hung rcl teardown
+                ctypes.CDLL(None).sleep(60)         # a C call that releases the GIL, as a hung rcl teardown
+            if sys.argv[1] == 'hang-gil':
+                ctypes.PyDLL(None).sleep(60)        # one that keeps it
 
     sys.exit(run_node(Node_, [sys.argv[0]]))
 ''')
@@ -50,10 +52,17 @@ def test_a_signal_inside_a_callback_lets_it_finish_and_the_node_exits_cleanly(tm
     assert proc.stdout.split() == ['start', 'end'], proc.stdout
 
 
-def test_a_teardown_that_hangs_holding_the_gil_ends_after_the_watchdog_with_its_stack(tmp_path):
+def test_a_teardown_that_hangs_ends_after_the_watchdog_with_its_stack(tmp_path):
     proc, took = run_script(tmp_path, 'hang')
-    assert proc.returncode == 1 and 5.0 <= took < 30.0, (proc.returncode, took)
-    assert 'Timeout (0:00:05)!' in proc.stderr and 'in on_shutdown' in proc.stderr, proc.stderr
+    assert proc.returncode == 0 and 5.0 <= took < 10.0, (proc.returncode, took)
+    assert 'DDS teardown did not finish in 5.0 s' in proc.stderr and 'in on_shutdown' in proc.stderr, \
+        proc.stderr
+
+
+def test_a_teardown_that_hangs_holding_the_gil_ends_after_twice_that_with_its_stack(tmp_path):
+    proc, took = run_script(tmp_path, 'hang-gil')
+    assert proc.returncode == 1 and 10.0 <= took < 30.0, (proc.returncode, took)
+    assert 'Timeout (0:00:10)!' in proc.stderr and 'in on_shutdown' in proc.stderr, proc.stderr
 
 
 PARENT = textwrap.dedent('''

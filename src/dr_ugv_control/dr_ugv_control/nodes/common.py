@@ -9,8 +9,10 @@ from __future__ import annotations
 import faulthandler
 import gc
 import math
+import os
 import signal
 import sys
+import threading
 from collections.abc import Callable, Iterable, Sequence
 from contextlib import contextmanager
 
@@ -377,18 +379,33 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     except ExternalShutdownException:
         pass
     finally:
-        # The node's work is over. If the DDS teardown (rcl_node_fini) hangs, as it rarely does when every
-        # node of a graph stops at once, and maybe holding the GIL: print every thread's stack and end the
-        # process (exit code 1) after TEARDOWN_S, from faulthandler's own C thread.
-        faulthandler.dump_traceback_later(TEARDOWN_S, exit=True)
+        watchdog = _teardown_watchdog()
         if node is not None:
             closing = getattr(node, 'on_shutdown', None)
             if closing:
                 closing()
             node.destroy_node()
         rclpy.try_shutdown()
+        watchdog.cancel()
         faulthandler.cancel_dump_traceback_later()
     return 0
 
 
 TEARDOWN_S = 5.0
+
+
+def _teardown_watchdog() -> threading.Timer:
+    """The node's work is over; if the DDS teardown (rcl_node_fini) hangs, as it rarely does when every
+    node of a graph stops at once, print the stacks and end the process after ``TEARDOWN_S`` (exit code 0:
+    nothing is lost). A hung call that holds the GIL keeps that timer thread from running: then
+    faulthandler's own C thread prints the stacks and ends the process with exit code 1 after twice that."""
+    def expire() -> None:
+        sys.stderr.write(f'WARN: DDS teardown did not finish in {TEARDOWN_S} s; exiting. Stacks:\n')
+        faulthandler.dump_traceback(all_threads=True)
+        sys.stderr.flush()
+        os._exit(0)
+    faulthandler.dump_traceback_later(2 * TEARDOWN_S, exit=True)
+    timer = threading.Timer(TEARDOWN_S, expire)
+    timer.daemon = True
+    timer.start()
+    return timer
