@@ -59,7 +59,9 @@ def run(strategy: str, duration: float) -> dict:
         with probe.lock:
             rec = {t: {clock.index(m.header.stamp): ns for ns, m in probe.messages[t]} for t in topics}
     gc.enable()
-    assert all(r.returncode == 0 for r in results.values()), {n: r.stderr[-500:] for n, r in results.items()}
+    failed = {n: (r.returncode, r.stderr[-800:]) for n, r in results.items() if r.returncode != 0}
+    if failed:
+        raise SystemExit(f'nodes did not exit cleanly (exit code, end of stderr): {failed}')
     left, right = rec['/left/voltage_cmd'], rec['/right/voltage_cmd']
     done = {k: max(left[k], right[k]) for k in left.keys() & right.keys()}
     k0, k1 = min(done), max(done)

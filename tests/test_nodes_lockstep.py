@@ -1,5 +1,7 @@
 """Lockstep determinism: two runs of one scenario give identical messages on every topic, and every fast
-period is published exactly once, in order, by every node that owns it."""
+period is published exactly once, in order, by every node that owns it. How a lockstep graph runs: its
+processes under SCHED_BATCH, and /clock followed only by the node that reads a clock."""
+import os
 import time
 
 from dr_ugv_bringup.graph import Graph, Probe, fresh_domain_id, stack, topic_types
@@ -33,7 +35,9 @@ def run() -> dict[str, list[str]]:
     with Probe(topics, domain=domain, announce=False) as probe, \
             Graph(stack('mbdr', overrides=overrides), domain=domain) as graph:
         graph.start(probe)
+        scheduling = {name: os.sched_getscheduler(proc.pid) for name, (proc, _) in graph.procs.items()}
         probe.wait_periods(PER_PERIOD, K, 60, graph)
+        clock_readers = {i.node_name for i in probe.node.get_subscriptions_info_by_topic('/clock')}
         wait_until_quiet(probe, topics)   # the last period's messages come on several topics, in any order
         for topic in PER_PERIOD:
             periods = sorted(probe.by_period(topic))          # raises on a period published twice
@@ -45,6 +49,9 @@ def run() -> dict[str, list[str]]:
         out = {t: [repr(m) for m in probe.get(t)] for t in topics}
     # several nodes publish /diagnostics: their interleaving is DDS's, each one's sequence is ours
     out['/diagnostics'].sort()
+    assert scheduling == dict.fromkeys(scheduling, os.SCHED_BATCH)
+    # the simulator is the clock, the gate and the controllers read none: only the planner follows /clock
+    assert clock_readers == {'pure_pursuit'}
     return out
 
 

@@ -1,6 +1,7 @@
 """diff_drive_sim and sensor_gate over DDS: eq. 12 with dead zone and saturation, the command timeout, the
 gate's schedule, energy and input hygiene, start-up errors and clean shutdown."""
 import math
+import os
 import signal
 import subprocess
 import time
@@ -110,6 +111,8 @@ def test_stale_commands_give_zero_volts_in_real_time():
     with Probe(['/joint_states'], announce=False) as probe, Graph(stack(nodes=('diff_drive_sim',), overrides={
             'diff_drive_sim': {'lockstep': False, 'command_timeout': 0.3}}), use_sim_time=False) as graph:
         graph.start(probe)
+        # paced by the wall clock: the default policy (SCHED_BATCH is for lockstep graphs only)
+        assert os.sched_getscheduler(graph.procs['diff_drive_sim'][0].pid) == os.SCHED_OTHER
         probe.wait_for(lambda: len(probe.get('/joint_states')) > 5, 30, graph, 'real-time states')
         k_cmd = CLOCK.index(probe.get('/joint_states')[-1].header.stamp)
         for w in ('left', 'right'):

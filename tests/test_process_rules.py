@@ -1,6 +1,7 @@
 """How node processes stop: a signal ends the spin between callbacks, never inside one; the teardown
 watchdog ends a process whose teardown hangs, even one holding the GIL; a graph's processes die with their
-runner. Each case runs a small script in a child process, as the nodes run."""
+runner; a process that ignores the stop is aborted with its stack. Each case runs a small script in a child
+process, as the nodes run."""
 import os
 import signal
 import subprocess
@@ -8,7 +9,7 @@ import sys
 import textwrap
 import time
 
-from dr_ugv_bringup.graph import Graph
+from dr_ugv_bringup.graph import ABORT_WAIT_S, Graph, NodeSpec
 
 NODE = textwrap.dedent('''
     import ctypes, os, signal, sys, time
@@ -94,3 +95,33 @@ def test_a_node_process_dies_with_its_runner():
     while alive(child) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not alive(child)
+
+
+HUNG = textwrap.dedent('''
+    import faulthandler, signal, sys, time
+    faulthandler.enable()                       # as run_node does
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def stuck():
+        print('ready', file=sys.stderr, flush=True)
+        while True:
+            time.sleep(0.01)
+
+    stuck()
+''')
+
+
+def test_a_process_that_ignores_the_stop_gets_sigabrt_and_leaves_its_stack(tmp_path):
+    exe = tmp_path / 'ros2_ws' / 'install' / 'fake' / 'lib' / 'fake' / 'hung'
+    exe.parent.mkdir(parents=True)
+    exe.write_text(f'#!{sys.executable}\n{HUNG}')
+    exe.chmod(0o755)
+    graph = Graph([NodeSpec('fake', 'hung', 'hung')], root=tmp_path, batch=False)
+    graph.start()
+    deadline = time.monotonic() + 20
+    while 'ready' not in graph.stderr('hung') and time.monotonic() < deadline:
+        time.sleep(0.05)
+    t0 = time.monotonic()
+    result = graph.stop(timeout=1.0)['hung']
+    assert result.returncode == -signal.SIGABRT and time.monotonic() - t0 < 1.0 + ABORT_WAIT_S
+    assert 'Fatal Python error: Aborted' in result.stderr and 'in stuck' in result.stderr, result.stderr

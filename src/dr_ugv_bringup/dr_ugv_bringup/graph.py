@@ -41,7 +41,7 @@ from dr_ugv_control.nodes.common import (
 )
 
 __all__ = ['ROOT', 'NODES', 'PUBLISHERS', 'publisher_count', 'NodeSpec', 'NodeResult', 'Graph', 'Probe',
-           'stack', 'domain_id', 'fresh_domain_id', 'topic_types']
+           'stack', 'domain_id', 'fresh_domain_id', 'die_with_parent', 'lockstep_child', 'topic_types']
 
 ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
 
@@ -49,6 +49,7 @@ ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
 _runs = itertools.count(1)
 PR_SET_PDEATHSIG = 1
 _prctl = getattr(ctypes.CDLL(None, use_errno=True), 'prctl', None)     # Linux only
+ABORT_WAIT_S = 5.0     # Graph.stop: from SIGABRT (stacks on stderr) to SIGKILL
 BLOCK = 10      # domains per process: 10 blocks in 1..100, the ids valid for Fast DDS on Linux
 
 
@@ -65,6 +66,17 @@ def die_with_parent() -> None:
     function resolved beforehand: nothing that could wait on a lock another thread held at the fork."""
     if _prctl is not None and _prctl(PR_SET_PDEATHSIG, signal.SIGTERM) != 0:
         raise OSError(ctypes.get_errno(), 'prctl(PR_SET_PDEATHSIG)')
+
+
+def lockstep_child() -> None:
+    """:func:`die_with_parent`, and SCHED_BATCH: a lockstep period is a chain of hand-offs between the
+    node processes, and under the default policy every reader a publish wakes preempts the publisher
+    in the middle of its period (≈ 9 involuntary switches per period in the simulator alone). A batch
+    task does not preempt on wake-up: the publisher finishes its period, the reader runs on the other
+    core or next. Throughput over latency, which is what a lockstep run wants (+15 % measured); not for
+    nodes paced by the wall clock."""
+    die_with_parent()
+    os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
 
 
 def domain_id() -> int:
@@ -192,14 +204,19 @@ class NodeResult:
 
 
 class Graph:
-    """Start node processes on one domain; stop them with SIGINT (context manager)."""
+    """Start node processes on one domain; stop them with SIGINT (context manager).
+
+    ``use_sim_time`` is passed to every node; ``batch`` (default: ``use_sim_time``, a lockstep graph) starts
+    them under SCHED_BATCH (:func:`lockstep_child`)."""
 
     def __init__(self, specs: list[NodeSpec], domain: int | None = None, root: Path = ROOT,
-                 use_sim_time: bool = True):
+                 use_sim_time: bool = True, batch: bool | None = None):
         self.specs = specs
         self.domain = domain_id() if domain is None else domain
         self.root = root
         self.use_sim_time = use_sim_time
+        # SCHED_BATCH (lockstep_child) for a lockstep graph, the one that runs on /clock
+        self.batch = use_sim_time if batch is None else batch
         self.procs: dict[str, tuple[subprocess.Popen, Any]] = {}
         self.results: dict[str, NodeResult] = {}
         self.tmp = tempfile.TemporaryDirectory(prefix='dr-ugv-graph-')
@@ -214,7 +231,8 @@ class Graph:
     def _spawn(self, spec: NodeSpec) -> None:
         err = tempfile.TemporaryFile(mode='w+')
         command = spec.command(self.root, self.use_sim_time, spec.write_overrides(self.tmp.name))
-        proc = subprocess.Popen(command, cwd=self.root, env=self.env(), preexec_fn=die_with_parent,
+        proc = subprocess.Popen(command, cwd=self.root, env=self.env(),
+                                preexec_fn=lockstep_child if self.batch else die_with_parent,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
         self.procs[spec.name] = (proc, err)
 
@@ -254,7 +272,10 @@ class Graph:
         return {name: proc.poll() for name, (proc, _) in self.procs.items()}
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> dict[str, NodeResult]:
-        """Send ``sig`` to every process, wait, kill the ones that hang; exit codes and stderr."""
+        """Send ``sig`` to every process, wait, kill the ones that hang; exit codes and stderr.
+
+        A process still running after ``timeout`` gets SIGABRT first, on which the nodes' faulthandler
+        writes every thread's Python stack to stderr (where it hung), and SIGKILL if that does not end it."""
         for proc, _ in self.procs.values():
             if proc.poll() is None:
                 proc.send_signal(sig)
@@ -263,8 +284,12 @@ class Graph:
             try:
                 proc.wait(max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+                proc.send_signal(signal.SIGABRT)
+                try:
+                    proc.wait(ABORT_WAIT_S)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
             self.results[name] = NodeResult(name, proc.returncode, self.stderr(name))
             err.close()
         self.procs.clear()

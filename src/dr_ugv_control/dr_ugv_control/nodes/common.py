@@ -29,8 +29,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 __all__ = ['SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS', 'CLOCK_QOS', 'ConfigError',
-           'Params', 'PeriodClock', 'Counters', 'InOrder', 'LeanExecutor', 'StopSignal', 'quaternion_to_yaw',
-           'run_node']
+           'Params', 'PeriodClock', 'Counters', 'InOrder', 'LeanExecutor', 'StopSignal', 'follow_no_clock',
+           'quaternion_to_yaw', 'run_node']
 
 # Every topic is reliable, and its depth is also the slack of its slowest reader (the recorder): a reliable
 # KEEP_LAST writer drops a sample its readers have not acknowledged once `depth` newer ones are queued.
@@ -253,6 +253,17 @@ class Counters:
 
 def _fmt(value) -> str:
     return repr(value) if isinstance(value, float) else str(value)
+
+
+def follow_no_clock(node: Node, why: str) -> None:
+    """For a node that never reads its clock: set ``use_sim_time`` false, so that it does not follow /clock.
+
+    With use_sim_time, rclpy subscribes the node to /clock and wakes it every period to move a clock
+    nothing reads: in lockstep, a callback per period per node in the middle of the critical path.
+    """
+    if node.get_parameter('use_sim_time').value:
+        node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+        node.get_logger().info(f'use_sim_time set to false: {why}')
 
 
 def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:

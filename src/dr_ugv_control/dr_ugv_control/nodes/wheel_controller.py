@@ -22,6 +22,8 @@ Safe behaviour: a NaN/inf sample or reference is rejected and counted, the sampl
 the reference held. When the newest valid sample is older than ``max_sample_age`` the loop stops: u = 0 V
 and the strategy is reset; it restarts on the first slow-grid period (k mod N = 0) with a fresh sample,
 which is also how it starts, so that the MBDR slow grid of the strategy is the gate's k mod N = 0.
+The sample age is counted in stamps; the node reads no clock, so it sets its ``use_sim_time`` false (it
+would only wake it on every /clock).
 """
 from __future__ import annotations
 
@@ -44,6 +46,7 @@ from .common import (
     InOrder,
     Params,
     PeriodClock,
+    follow_no_clock,
     run_node,
 )
 
@@ -66,6 +69,7 @@ class WheelControllerNode(Node):
 
     def __init__(self):
         super().__init__('wheel_controller')
+        follow_no_clock(self, 'the controller reads no clock: its time is the stamps of its inputs')
         p = Params(self)
         wheel = p.string('wheel', 'left', 'which wheel this controller drives', ('left', 'right'))
         self.joint = p.string('joint', f'{wheel}_wheel_joint', 'the wheel in JointState messages')

@@ -20,7 +20,7 @@ stamped with the period they were computed for.
   use_sim_time) steps every period with the newest commands held (ZOH); a command older than
   ``command_timeout`` is replaced by 0 V (0 disables). Periods the timer missed are stepped too.
 
-In lockstep the node publishes /clock and ignores ``use_sim_time`` for itself (it never reads its clock
+In lockstep the node publishes /clock and sets its own ``use_sim_time`` false (it never reads its clock
 there). ``duration`` > 0 stops the simulation after t = duration (the node keeps running, idle). At
 shutdown the node logs the lockstep speed (simulated s per wall s).
 """
@@ -33,7 +33,6 @@ from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
@@ -51,6 +50,7 @@ from dr_ugv_control.nodes.common import (
     InOrder,
     Params,
     PeriodClock,
+    follow_no_clock,
     run_node,
 )
 from dr_ugv_sim.diff_drive import DiffDriveParams, DiffDriveSim, OutputDisturbance, held_command
@@ -72,10 +72,8 @@ class DiffDriveSimNode(Node):
         T = p.double('period', 0.1, 'fast period T, s', 0.0, 10.0, low_open=True)
         self.lockstep = p.boolean('lockstep', True, 'step when both commands of the period are in (true) '
                                                      'or on a timer with held commands (false)')
-        if self.lockstep and self.get_parameter('use_sim_time').value:
-            # In lockstep this node *is* the clock and never reads its own: following /clock would only
-            # cost a callback per period on the critical path.
-            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+        if self.lockstep:
+            follow_no_clock(self, 'in lockstep this node is the clock (it publishes /clock)')
         self.wait_subs = p.integer('wait_for_subscribers', 1, 'lockstep: subscriptions /odom and '
                                    '/wheel_encoders must each have before t_0', 0, 100)
         self.wait_nodes = p.strings('wait_for_nodes', 'lockstep: nodes to discover before t_0')

@@ -12,6 +12,8 @@ A state with a NaN/inf value is rejected by the core and counted; its period sti
 (``none``) so that the controllers can go on. If period k is incomplete and the missing input's topic
 has already delivered a later period (each topic arrives in order, so the missing message was lost: real
 time only), k is closed as ``none`` (counted ``incomplete``).
+
+The gate reads no clock, so it sets its ``use_sim_time`` false (it would only wake it on every /clock).
 """
 from __future__ import annotations
 
@@ -29,6 +31,7 @@ from dr_ugv_control.nodes.common import (
     InOrder,
     Params,
     PeriodClock,
+    follow_no_clock,
     run_node,
 )
 from dr_ugv_control.patterns import KINDS
@@ -42,6 +45,7 @@ class SensorGateNode(Node):
 
     def __init__(self):
         super().__init__('sensor_gate')
+        follow_no_clock(self, 'the gate reads no clock: its time is the stamps of /odom and /wheel_encoders')
         p = Params(self)
         defaults = GateParams()
         T = p.double('period', defaults.period, 'fast period T, s', 0.0, 10.0, low_open=True)
