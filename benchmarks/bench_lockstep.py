@@ -10,6 +10,10 @@ little as possible). Reported:
   commands stamped t_k (measurement -> gate -> planner -> controllers -> command), ms;
 * period: the wall time of one fast period (1 / rate), ms; CPU of every process, % of one core.
 
+The graph runs as every lockstep graph does (dr_ugv_bringup.graph: SCHED_BATCH, Fast DDS writers without
+positive ACKs). This process runs under SCHED_BATCH too: under the default policy the probe, woken ~2.3
+times a period, would preempt the graph it measures (-9 % measured).
+
 Run: .venv/bin/python benchmarks/bench_lockstep.py [--strategy mbdr] [--duration 120] [--json]
 Target: >= 50x real time on the 2-core CI machine.
 """
@@ -82,6 +86,7 @@ def main() -> None:
     parser.add_argument('--duration', type=float, default=120.0, help='simulated seconds (default 120)')
     parser.add_argument('--json', action='store_true', help='print the result as JSON')
     args = parser.parse_args()
+    os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
     r = run(args.strategy, args.duration)
     if args.json:
         print(json.dumps(r, indent=2))

@@ -1,8 +1,14 @@
 """Lockstep determinism: two runs of one scenario give identical messages on every topic, and every fast
 period is published exactly once, in order, by every node that owns it. How a lockstep graph runs: its
-processes under SCHED_BATCH, and /clock followed only by the node that reads a clock."""
+processes under SCHED_BATCH and with writers that do not wait for positive ACKs, and /clock followed only
+by the node that reads a clock."""
 import os
+import subprocess
+import sys
+import textwrap
 import time
+
+import pytest
 
 from dr_ugv_bringup.graph import Graph, Probe, fresh_domain_id, stack, topic_types
 
@@ -61,3 +67,44 @@ def test_two_runs_give_identical_messages():
         assert first[topic] == second[topic], topic
     assert len(first['/sensor/pose']) == K // 3 + 1 and len(first['/odom']) == K + 1
     assert first['/pursuit/tracking'] and first['/diagnostics']
+
+
+READER_PROFILE = '''<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"><profiles>
+  <data_reader profile_name="r" is_default_profile="true">
+    <qos><disablePositiveAcks><enabled>true</enabled></disablePositiveAcks></qos>
+  </data_reader>
+</profiles></dds>
+'''
+
+ROSOUT_READER = textwrap.dedent('''
+    import sys, time
+    import rclpy
+    from rcl_interfaces.msg import Log
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    rclpy.init()
+    node = rclpy.create_node('positive_acks_off_reader')
+    names = set()
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(Log, '/rosout', lambda m: names.add(m.name), qos)
+    deadline = time.monotonic() + 10
+    while sys.argv[1] not in names and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    print(sys.argv[1] in names)
+''')
+
+
+@pytest.mark.parametrize('lockstep', [True, False])
+def test_a_lockstep_graphs_writers_do_not_wait_for_positive_acks(tmp_path, lockstep):
+    """Observed from outside: a reader with positive ACKs disabled matches only writers that have them
+    disabled too, so it gets the gate's start-up log from /rosout only in a lockstep graph."""
+    profile = tmp_path / 'reader.xml'
+    profile.write_text(READER_PROFILE)
+    with Graph(stack(nodes=('sensor_gate',)), use_sim_time=lockstep) as graph:
+        graph.start()
+        env = {**graph.env(), 'FASTRTPS_DEFAULT_PROFILES_FILE': str(profile)}
+        out = subprocess.run([sys.executable, '-c', ROSOUT_READER, 'sensor_gate'], env=env,
+                             capture_output=True, text=True, timeout=60)
+        assert graph.stop()['sensor_gate'].returncode == 0
+    assert out.stdout.split()[-1] == str(lockstep), out.stderr

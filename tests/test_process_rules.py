@@ -116,7 +116,7 @@ def test_a_process_that_ignores_the_stop_gets_sigabrt_and_leaves_its_stack(tmp_p
     exe.parent.mkdir(parents=True)
     exe.write_text(f'#!{sys.executable}\n{HUNG}')
     exe.chmod(0o755)
-    graph = Graph([NodeSpec('fake', 'hung', 'hung')], root=tmp_path, batch=False)
+    graph = Graph([NodeSpec('fake', 'hung', 'hung')], root=tmp_path, lockstep=False)
     graph.start()
     deadline = time.monotonic() + 20
     while 'ready' not in graph.stderr('hung') and time.monotonic() < deadline:

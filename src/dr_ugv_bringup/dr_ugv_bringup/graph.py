@@ -40,8 +40,9 @@ from dr_ugv_control.nodes.common import (
     PeriodClock,
 )
 
-__all__ = ['ROOT', 'NODES', 'PUBLISHERS', 'publisher_count', 'NodeSpec', 'NodeResult', 'Graph', 'Probe',
-           'stack', 'domain_id', 'fresh_domain_id', 'die_with_parent', 'lockstep_child', 'topic_types']
+__all__ = ['ROOT', 'LOCKSTEP_PROFILE', 'NODES', 'PUBLISHERS', 'publisher_count', 'NodeSpec', 'NodeResult',
+           'Graph', 'Probe', 'stack', 'domain_id', 'fresh_domain_id', 'die_with_parent', 'lockstep_child',
+           'topic_types']
 
 ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
 
@@ -49,6 +50,8 @@ ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
 _runs = itertools.count(1)
 PR_SET_PDEATHSIG = 1
 _prctl = getattr(ctypes.CDLL(None, use_errno=True), 'prctl', None)     # Linux only
+# Fast DDS profile of lockstep graphs: writers do not wait for positive ACKs (see the file)
+LOCKSTEP_PROFILE = 'ros2_ws/dds/fastdds_lockstep.xml'
 ABORT_WAIT_S = 5.0     # Graph.stop: from SIGABRT (stacks on stderr) to SIGKILL
 BLOCK = 10      # domains per process: 10 blocks in 1..100, the ids valid for Fast DDS on Linux
 
@@ -206,17 +209,17 @@ class NodeResult:
 class Graph:
     """Start node processes on one domain; stop them with SIGINT (context manager).
 
-    ``use_sim_time`` is passed to every node; ``batch`` (default: ``use_sim_time``, a lockstep graph) starts
-    them under SCHED_BATCH (:func:`lockstep_child`)."""
+    ``use_sim_time`` is passed to every node. A ``lockstep`` graph (default: ``use_sim_time``) is tuned for
+    throughput: its processes run under SCHED_BATCH (:func:`lockstep_child`) with the Fast DDS profile
+    :data:`LOCKSTEP_PROFILE` (unless FASTRTPS_DEFAULT_PROFILES_FILE is set already)."""
 
     def __init__(self, specs: list[NodeSpec], domain: int | None = None, root: Path = ROOT,
-                 use_sim_time: bool = True, batch: bool | None = None):
+                 use_sim_time: bool = True, lockstep: bool | None = None):
         self.specs = specs
         self.domain = domain_id() if domain is None else domain
         self.root = root
         self.use_sim_time = use_sim_time
-        # SCHED_BATCH (lockstep_child) for a lockstep graph, the one that runs on /clock
-        self.batch = use_sim_time if batch is None else batch
+        self.lockstep = use_sim_time if lockstep is None else lockstep
         self.procs: dict[str, tuple[subprocess.Popen, Any]] = {}
         self.results: dict[str, NodeResult] = {}
         self.tmp = tempfile.TemporaryDirectory(prefix='dr-ugv-graph-')
@@ -226,13 +229,15 @@ class Graph:
         env.update(ROS_DOMAIN_ID=str(self.domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                    PYTHONUNBUFFERED='1')
         env.pop('ROS_STATIC_PEERS', None)
+        if self.lockstep:
+            env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(self.root / LOCKSTEP_PROFILE))
         return env
 
     def _spawn(self, spec: NodeSpec) -> None:
         err = tempfile.TemporaryFile(mode='w+')
         command = spec.command(self.root, self.use_sim_time, spec.write_overrides(self.tmp.name))
         proc = subprocess.Popen(command, cwd=self.root, env=self.env(),
-                                preexec_fn=lockstep_child if self.batch else die_with_parent,
+                                preexec_fn=lockstep_child if self.lockstep else die_with_parent,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
         self.procs[spec.name] = (proc, err)
 

@@ -1,0 +1,23 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  Fast DDS profile of a lockstep graph (dr_ugv_bringup.graph sets FASTRTPS_DEFAULT_PROFILES_FILE to it for
+  lockstep runs, unless the variable is already set). Every writer treats a sample as acknowledged 10 s
+  after it is sent instead of waiting for each reader's positive ACK: a lockstep period is ~14 reliable
+  deliveries, and the ACK traffic (a message back, a timer restarted on both sides) is a large part of
+  their cost. Readers still NACK a sample they miss, and the writer resends it while it is in its history
+  (KEEP_LAST depth, as with positive ACKs). Writers only: a reader with positive ACKs disabled would not
+  match a writer that has them (any publisher outside the graph); a writer that has them disabled matches
+  every reader. docs/architecture.md has the measurements.
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <data_writer profile_name="dr_ugv_lockstep_writer" is_default_profile="true">
+      <qos>
+        <disablePositiveAcks>
+          <enabled>true</enabled>
+          <duration><sec>10</sec></duration>
+        </disablePositiveAcks>
+      </qos>
+    </data_writer>
+  </profiles>
+</dds>
