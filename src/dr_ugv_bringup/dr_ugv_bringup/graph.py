@@ -76,7 +76,7 @@ def lockstep_child() -> None:
     node processes, and under the default policy every reader a publish wakes preempts the publisher
     in the middle of its period (≈ 9 involuntary switches per period in the simulator alone). A batch
     task does not preempt on wake-up: the publisher finishes its period, the reader runs on the other
-    core or next. Throughput over latency, which is what a lockstep run wants (+15 % measured); not for
+    core or next. Throughput over latency, which is what a lockstep run wants (+10–15 % measured); not for
     nodes paced by the wall clock."""
     die_with_parent()
     os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))

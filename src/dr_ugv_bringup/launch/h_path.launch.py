@@ -3,9 +3,9 @@
 The same five nodes and parameter files that `dr-ugv scenario run` starts (there without `launch`,
 which is not available as pip wheels). Arguments: strategy (fast | ic | ic-realign | mbdr), N,
 params_dir (the workspace's ros2_ws/params), path_file, use_sim_time, lockstep. Record with
-`ros2 bag record -s mcap --use-sim-time -a`, or the dr-ugv recorder node. For lockstep speed start it
-under SCHED_BATCH, which the node processes inherit: `chrt -b 0 ros2 launch dr_ugv_bringup h_path.launch.py …`
-(docs/architecture.md).
+`ros2 bag record -s mcap --use-sim-time -a`, or the dr-ugv recorder node. For lockstep speed, start it as
+`dr-ugv scenario run` starts its nodes (docs/architecture.md); the node processes inherit both:
+`FASTRTPS_DEFAULT_PROFILES_FILE=ros2_ws/dds/fastdds_lockstep.xml chrt -b 0 ros2 launch dr_ugv_bringup …`.
 """
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
