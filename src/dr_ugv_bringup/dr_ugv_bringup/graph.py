@@ -13,7 +13,6 @@ node on the same domain that records topics and can publish, for tests and the b
 from __future__ import annotations
 
 import ctypes
-import functools
 import itertools
 import os
 import signal
@@ -42,8 +41,8 @@ from dr_ugv_control.nodes.common import (
 )
 
 __all__ = ['ROOT', 'LOCKSTEP_PROFILE', 'NODES', 'PUBLISHERS', 'publisher_count', 'NodeSpec', 'NodeResult',
-           'Graph', 'Probe', 'stack', 'domain_id', 'fresh_domain_id', 'die_with_parent', 'LOCKSTEP_SLOTS',
-           'lockstep_cpu', 'lockstep_child', 'topic_types']
+           'Graph', 'Probe', 'stack', 'domain_id', 'fresh_domain_id', 'die_with_parent', 'lockstep_child',
+           'topic_types']
 
 ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
 
@@ -72,37 +71,15 @@ def die_with_parent() -> None:
         raise OSError(ctypes.get_errno(), 'prctl(PR_SET_PDEATHSIG)')
 
 
-# Where a lockstep graph's nodes run: slot i on CPU i mod (CPUs of the runner). A period's hand-offs go
-# sim -> gate -> (planner) -> both controllers -> sim; consecutive stages get different CPUs and the two
-# controllers, which run in parallel, too. On 2 CPUs: sim, planner, left controller on one, gate and right
-# controller on the other.
-LOCKSTEP_SLOTS = {'diff_drive_sim': 0, 'sensor_gate': 1, 'pure_pursuit': 2, 'right_wheel_controller': 3,
-                  'left_wheel_controller': 4}
-_BATCH = os.sched_param(0)
-
-
-def lockstep_cpu(name: str) -> int | None:
-    """The CPU a lockstep graph pins node ``name`` to (:data:`LOCKSTEP_SLOTS`), None: not pinned (a node
-    not in the table, or a runner with one CPU)."""
-    cpus = sorted(os.sched_getaffinity(0))
-    slot = LOCKSTEP_SLOTS.get(name)
-    return None if slot is None or len(cpus) < 2 else cpus[slot % len(cpus)]
-
-
-def lockstep_child(cpu: int | None = None) -> None:
-    """:func:`die_with_parent`, SCHED_BATCH and, given ``cpu``, pinned to it (with every thread it makes).
-
-    A lockstep period is a chain of hand-offs between the node processes. Under the default policy every
-    reader a publish wakes preempts the publisher in the middle of its period (≈ 9 involuntary switches
-    per period in the simulator alone); a batch task does not preempt on wake-up (+10–15 % measured).
-    Unpinned, the woken reader is often queued behind the publisher on its CPU while the other CPU idles
-    (≈ 25 % idle with runnable tasks); pinned by :data:`LOCKSTEP_SLOTS`, the next stage runs on the other
-    CPU at once (+10–26 % more). Throughput over latency, for lockstep runs; not for nodes paced by the
-    wall clock."""
+def lockstep_child() -> None:
+    """:func:`die_with_parent`, and SCHED_BATCH: a lockstep period is a chain of hand-offs between the
+    node processes, and under the default policy every reader a publish wakes preempts the publisher
+    in the middle of its period (≈ 9 involuntary switches per period in the simulator alone). A batch
+    task does not preempt on wake-up: the publisher finishes its period, the reader runs on the other
+    core or next. Throughput over latency, which is what a lockstep run wants (+10–15 % measured); not for
+    nodes paced by the wall clock."""
     die_with_parent()
-    os.sched_setscheduler(0, os.SCHED_BATCH, _BATCH)
-    if cpu is not None:
-        os.sched_setaffinity(0, (cpu,))
+    os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
 
 
 def domain_id() -> int:
@@ -233,9 +210,8 @@ class Graph:
     """Start node processes on one domain; stop them with SIGINT (context manager).
 
     ``use_sim_time`` is passed to every node. A ``lockstep`` graph (default: ``use_sim_time``) is tuned for
-    throughput: its processes run under SCHED_BATCH, the nodes of the stack pinned to CPUs
-    (:func:`lockstep_child`), with the Fast DDS profile :data:`LOCKSTEP_PROFILE` (unless
-    FASTRTPS_DEFAULT_PROFILES_FILE is set already)."""
+    throughput: its processes run under SCHED_BATCH (:func:`lockstep_child`) with the Fast DDS profile
+    :data:`LOCKSTEP_PROFILE` (unless FASTRTPS_DEFAULT_PROFILES_FILE is set already)."""
 
     def __init__(self, specs: list[NodeSpec], domain: int | None = None, root: Path = ROOT,
                  use_sim_time: bool = True, lockstep: bool | None = None):
@@ -260,9 +236,8 @@ class Graph:
     def _spawn(self, spec: NodeSpec) -> None:
         err = tempfile.TemporaryFile(mode='w+')
         command = spec.command(self.root, self.use_sim_time, spec.write_overrides(self.tmp.name))
-        setup = functools.partial(lockstep_child, lockstep_cpu(spec.name)) if self.lockstep \
-            else die_with_parent
-        proc = subprocess.Popen(command, cwd=self.root, env=self.env(), preexec_fn=setup,
+        proc = subprocess.Popen(command, cwd=self.root, env=self.env(),
+                                preexec_fn=lockstep_child if self.lockstep else die_with_parent,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
         self.procs[spec.name] = (proc, err)
 
