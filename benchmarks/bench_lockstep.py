@@ -63,7 +63,7 @@ def run(strategy: str, duration: float) -> dict:
         with probe.lock:
             rec = {t: {clock.index(m.header.stamp): ns for ns, m in probe.messages[t]} for t in topics}
     gc.enable()
-    failed = {n: (r.returncode, r.stderr[-800:]) for n, r in results.items() if r.returncode != 0}
+    failed = {n: (r.returncode, r.stderr[-8000:]) for n, r in results.items() if r.returncode != 0}
     if failed:
         raise SystemExit(f'nodes did not exit cleanly (exit code, end of stderr): {failed}')
     left, right = rec['/left/voltage_cmd'], rec['/right/voltage_cmd']
