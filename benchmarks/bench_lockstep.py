@@ -26,7 +26,7 @@ import os
 import statistics
 import time
 
-from dr_ugv_bringup.graph import Graph, Probe, stack
+from dr_ugv_bringup.graph import Graph, Probe, batch_scheduling, stack
 from dr_ugv_control.nodes.common import PeriodClock
 
 T = 0.1
@@ -86,7 +86,7 @@ def main() -> None:
     parser.add_argument('--duration', type=float, default=120.0, help='simulated seconds (default 120)')
     parser.add_argument('--json', action='store_true', help='print the result as JSON')
     args = parser.parse_args()
-    os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+    batch_scheduling()
     r = run(args.strategy, args.duration)
     if args.json:
         print(json.dumps(r, indent=2))

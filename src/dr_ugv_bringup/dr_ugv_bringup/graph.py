@@ -41,8 +41,8 @@ from dr_ugv_control.nodes.common import (
 )
 
 __all__ = ['ROOT', 'LOCKSTEP_PROFILE', 'NODES', 'PUBLISHERS', 'publisher_count', 'NodeSpec', 'NodeResult',
-           'Graph', 'Probe', 'stack', 'domain_id', 'fresh_domain_id', 'die_with_parent', 'lockstep_child',
-           'topic_types']
+           'Graph', 'Probe', 'stack', 'domain_id', 'fresh_domain_id', 'die_with_parent', 'batch_scheduling',
+           'lockstep_child', 'topic_types']
 
 ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
 
@@ -71,15 +71,23 @@ def die_with_parent() -> None:
         raise OSError(ctypes.get_errno(), 'prctl(PR_SET_PDEATHSIG)')
 
 
+_BATCH = os.sched_param(0)     # made here, not in a forked child (see die_with_parent)
+
+
+def batch_scheduling() -> None:
+    """This process under SCHED_BATCH: a lockstep period is a chain of hand-offs between the node
+    processes, and under the default policy every reader a publish wakes preempts the publisher in the
+    middle of its period (≈ 9 involuntary switches per period in the simulator alone). A batch task does
+    not preempt on wake-up: the publisher finishes its period, the reader runs on the other core or next.
+    Throughput over latency, which is what a lockstep run wants (+10–15 % measured); not for nodes paced
+    by the wall clock."""
+    os.sched_setscheduler(0, os.SCHED_BATCH, _BATCH)
+
+
 def lockstep_child() -> None:
-    """:func:`die_with_parent`, and SCHED_BATCH: a lockstep period is a chain of hand-offs between the
-    node processes, and under the default policy every reader a publish wakes preempts the publisher
-    in the middle of its period (≈ 9 involuntary switches per period in the simulator alone). A batch
-    task does not preempt on wake-up: the publisher finishes its period, the reader runs on the other
-    core or next. Throughput over latency, which is what a lockstep run wants (+10–15 % measured); not for
-    nodes paced by the wall clock."""
+    """A lockstep graph's node process before exec: :func:`die_with_parent` and :func:`batch_scheduling`."""
     die_with_parent()
-    os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+    batch_scheduling()
 
 
 def domain_id() -> int:
