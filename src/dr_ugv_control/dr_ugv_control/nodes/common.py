@@ -32,26 +32,27 @@ __all__ = ['SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS'
            'Params', 'PeriodClock', 'Counters', 'InOrder', 'LeanExecutor', 'StopSignal', 'follow_no_clock',
            'quaternion_to_yaw', 'run_node']
 
-# Every topic is reliable, and its depth is also the slack of its slowest reader (the recorder): a reliable
-# KEEP_LAST writer drops a sample its readers have not acknowledged once `depth` newer ones are queued.
-# Durable topics keep it at 100 periods (what a late subscriber is handed), volatile ones at 1000.
-DURABLE_DEPTH, VOLATILE_DEPTH = 100, 1000
+# Every topic is reliable, and its depth is also the slack of its slowest reader (the recorder, a test's
+# probe): a reliable KEEP_LAST writer drops a sample its readers have not acknowledged once `depth` newer
+# ones are queued. 1000 periods are 1.25 s of wall time at 80x real time; 100 were not enough for a Python
+# probe sharing its process with a test (bursts of ~50 periods lost).
+DEPTH = 1000
 # Sensor-data topics: not rclpy's qos_profile_sensor_data (best effort, keep last 5) but reliable and
 # transient local, so that no lockstep period is lost and a late subscriber still gets the first ones.
-SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DURABLE_DEPTH,
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # The rest of the lockstep chain: schedule, references, commands.
-LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DURABLE_DEPTH,
+LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                           reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # Outputs for analysis (internal signals, tracking feedback, energy, diagnostics).
-RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=VOLATILE_DEPTH,
+RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                           reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 # Published once and kept for late subscribers (/path).
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=VOLATILE_DEPTH,
+TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=VOLATILE_DEPTH,
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 # A stamp counts as period k when it is within this of k T (ns); stamps made by PeriodClock are exact.
