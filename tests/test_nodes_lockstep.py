@@ -1,7 +1,7 @@
 """Lockstep determinism: two runs of one scenario give identical messages on every topic, and every fast
 period is published exactly once, in order, by every node that owns it. How a lockstep graph runs: its
-processes under SCHED_BATCH and with writers that do not wait for positive ACKs, and /clock followed only
-by the node that reads a clock."""
+processes under SCHED_BATCH, pinned to CPUs, with writers that do not wait for positive ACKs, and /clock
+followed only by the node that reads a clock."""
 import os
 import subprocess
 import sys
@@ -42,6 +42,7 @@ def run() -> dict[str, list[str]]:
             Graph(stack('mbdr', overrides=overrides), domain=domain) as graph:
         graph.start(probe)
         scheduling = {name: os.sched_getscheduler(proc.pid) for name, (proc, _) in graph.procs.items()}
+        cpus = {name: os.sched_getaffinity(proc.pid) for name, (proc, _) in graph.procs.items()}
         probe.wait_periods(PER_PERIOD, K, 60, graph)
         clock_readers = {i.node_name for i in probe.node.get_subscriptions_info_by_topic('/clock')}
         wait_until_quiet(probe, topics)   # the last period's messages come on several topics, in any order
@@ -56,6 +57,11 @@ def run() -> dict[str, list[str]]:
     # several nodes publish /diagnostics: their interleaving is DDS's, each one's sequence is ours
     out['/diagnostics'].sort()
     assert scheduling == dict.fromkeys(scheduling, os.SCHED_BATCH)
+    if len(os.sched_getaffinity(0)) > 1:   # each node on one CPU; a hand-off goes to another CPU
+        assert all(len(c) == 1 for c in cpus.values()), cpus
+        for a, b in [('diff_drive_sim', 'sensor_gate'), ('sensor_gate', 'pure_pursuit'),
+                     ('left_wheel_controller', 'right_wheel_controller')]:
+            assert cpus[a] != cpus[b], (a, b, cpus)
     # the simulator is the clock, the gate and the controllers read none: only the planner follows /clock
     assert clock_readers == {'pure_pursuit'}
     return out

@@ -13,6 +13,7 @@ node on the same domain that records topics and can publish, for tests and the b
 from __future__ import annotations
 
 import ctypes
+import functools
 import itertools
 import os
 import signal
@@ -42,7 +43,7 @@ from dr_ugv_control.nodes.common import (
 
 __all__ = ['ROOT', 'LOCKSTEP_PROFILE', 'NODES', 'PUBLISHERS', 'publisher_count', 'NodeSpec', 'NodeResult',
            'Graph', 'Probe', 'stack', 'domain_id', 'fresh_domain_id', 'die_with_parent', 'batch_scheduling',
-           'lockstep_child', 'topic_types']
+           'LOCKSTEP_SLOTS', 'lockstep_cpu', 'lockstep_child', 'topic_types']
 
 ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
 
@@ -84,10 +85,30 @@ def batch_scheduling() -> None:
     os.sched_setscheduler(0, os.SCHED_BATCH, _BATCH)
 
 
-def lockstep_child() -> None:
-    """A lockstep graph's node process before exec: :func:`die_with_parent` and :func:`batch_scheduling`."""
+# Where a lockstep graph's nodes run: slot i on CPU i mod (CPUs of the runner). A period's hand-offs go
+# sim -> gate -> (planner) -> both controllers -> sim; consecutive stages get different CPUs, and so do the
+# two controllers, which run in parallel. On 2 CPUs: sim, planner and left controller on one, gate and right
+# controller on the other. Unpinned under SCHED_BATCH, a woken reader often waited behind its publisher on
+# the same CPU while the other idled (≈ 25 % idle time with runnable tasks).
+LOCKSTEP_SLOTS = {'diff_drive_sim': 0, 'sensor_gate': 1, 'pure_pursuit': 2, 'right_wheel_controller': 3,
+                  'left_wheel_controller': 4}
+
+
+def lockstep_cpu(name: str) -> int | None:
+    """The CPU a lockstep graph pins node ``name`` to (:data:`LOCKSTEP_SLOTS`); None: not pinned (a node
+    not in the table, or a runner allowed only one CPU)."""
+    cpus = sorted(os.sched_getaffinity(0))
+    slot = LOCKSTEP_SLOTS.get(name)
+    return None if slot is None or len(cpus) < 2 else cpus[slot % len(cpus)]
+
+
+def lockstep_child(cpu: int | None = None) -> None:
+    """A lockstep graph's node process before exec: :func:`die_with_parent`, :func:`batch_scheduling` and,
+    given ``cpu``, pinned to it (with every thread it will make)."""
     die_with_parent()
     batch_scheduling()
+    if cpu is not None:
+        os.sched_setaffinity(0, (cpu,))
 
 
 def domain_id() -> int:
@@ -218,8 +239,9 @@ class Graph:
     """Start node processes on one domain; stop them with SIGINT (context manager).
 
     ``use_sim_time`` is passed to every node. A ``lockstep`` graph (default: ``use_sim_time``) is tuned for
-    throughput: its processes run under SCHED_BATCH (:func:`lockstep_child`) with the Fast DDS profile
-    :data:`LOCKSTEP_PROFILE` (unless FASTRTPS_DEFAULT_PROFILES_FILE is set already)."""
+    throughput: its processes run under SCHED_BATCH, the stack's nodes pinned to CPUs
+    (:func:`lockstep_child`), with the Fast DDS profile :data:`LOCKSTEP_PROFILE` (unless
+    FASTRTPS_DEFAULT_PROFILES_FILE is set already)."""
 
     def __init__(self, specs: list[NodeSpec], domain: int | None = None, root: Path = ROOT,
                  use_sim_time: bool = True, lockstep: bool | None = None):
@@ -244,8 +266,9 @@ class Graph:
     def _spawn(self, spec: NodeSpec) -> None:
         err = tempfile.TemporaryFile(mode='w+')
         command = spec.command(self.root, self.use_sim_time, spec.write_overrides(self.tmp.name))
-        proc = subprocess.Popen(command, cwd=self.root, env=self.env(),
-                                preexec_fn=lockstep_child if self.lockstep else die_with_parent,
+        setup = functools.partial(lockstep_child, lockstep_cpu(spec.name)) if self.lockstep \
+            else die_with_parent
+        proc = subprocess.Popen(command, cwd=self.root, env=self.env(), preexec_fn=setup,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
         self.procs[spec.name] = (proc, err)
 
