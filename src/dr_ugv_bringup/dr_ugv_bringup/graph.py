@@ -442,9 +442,14 @@ class Probe:
     def wait_periods(self, topics: list[str], K: int, timeout: float, graph: Graph | None = None,
                      period: float = 0.1) -> None:
         """Wait until every topic has a message for each period 0…K−1: one period's messages come on
-        several topics, from several publishers, in any order."""
-        self.wait_for(lambda: all(set(range(K)) <= self.by_period(t, period).keys() for t in topics), timeout,
-                      graph, f'periods 0…{K - 1} on {", ".join(topics)}')
+        several topics, from several publishers, in any order. (Periods are indexed only once a topic has
+        K messages: indexing them all every poll took the GIL from the probe's thread for long.)"""
+        def done() -> bool:
+            with self.lock:
+                if any(len(self.messages[t]) < K for t in topics):
+                    return False
+            return all(set(range(K)) <= self.by_period(t, period).keys() for t in topics)
+        self.wait_for(done, timeout, graph, f'periods 0…{K - 1} on {", ".join(topics)}')
 
     def close(self) -> None:
         rclpy.try_shutdown(context=self.context)
