@@ -10,9 +10,9 @@ little as possible). Reported:
   commands stamped t_k (measurement -> gate -> planner -> controllers -> command), ms;
 * period: the wall time of one fast period (1 / rate), ms; CPU of every process, % of one core.
 
-The graph runs as every lockstep graph does (dr_ugv_bringup.graph: SCHED_BATCH, Fast DDS writers without
-positive ACKs). This process runs under SCHED_BATCH too: under the default policy the probe, woken ~2.3
-times a period, would preempt the graph it measures (-9 % measured).
+The graph runs as every lockstep graph does (dr_ugv_bringup.graph: SCHED_BATCH, each node pinned to a CPU,
+Fast DDS writers without positive ACKs). This process runs under SCHED_BATCH too: under the default policy
+the probe, woken ~2.3 times a period, would preempt the graph it measures (-9 % measured).
 
 Run: .venv/bin/python benchmarks/bench_lockstep.py [--strategy mbdr] [--duration 120] [--json]
 Target: >= 50x real time on the 2-core CI machine.
