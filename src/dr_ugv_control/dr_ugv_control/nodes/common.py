@@ -32,10 +32,9 @@ __all__ = ['SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS'
            'Params', 'PeriodClock', 'Counters', 'InOrder', 'LeanExecutor', 'StopSignal', 'follow_no_clock',
            'quaternion_to_yaw', 'run_node']
 
-# Every topic is reliable, and its depth is also the slack of its slowest reader (the recorder, a test's
-# probe): a reliable KEEP_LAST writer drops a sample its readers have not acknowledged once `depth` newer
-# ones are queued. 1000 periods are 1.25 s of wall time at 80x real time; 100 were not enough for a Python
-# probe sharing its process with a test (bursts of ~50 periods lost).
+# Every topic is reliable, and its depth is how far back a writer can resend a sample a reader missed on
+# the transport (and what a late transient-local subscriber gets): 1000 periods are 1.25 s of wall time at
+# 80x real time; at 100 a test's probe lost bursts of ~50 periods (docs/architecture.md, QoS).
 DEPTH = 1000
 # Sensor-data topics: not rclpy's qos_profile_sensor_data (best effort, keep last 5) but reliable and
 # transient local, so that no lockstep period is lost and a late subscriber still gets the first ones.
