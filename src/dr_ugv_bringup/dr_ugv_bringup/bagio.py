@@ -13,7 +13,7 @@ rosbag2's ``rosbag2`` metadata record (custom data, distro) right after the MCAP
 :func:`_metadata` function writes the ``metadata.yaml`` of a closed bag and of a salvaged one.
 
 Crash behaviour: each chunk reaches the file in one ``write`` followed by a flush, as soon as it holds
-``chunk_size`` bytes (default 64 KiB) or spans ``chunk_duration_ns`` of receive time (default 1 s),
+``chunk_size`` bytes (default 64 KiB) or has been open ``chunk_duration_ns`` of wall time (default 1 s),
 whichever comes first. A SIGKILL therefore loses at most the chunk in progress: at most 64 KiB or 1 s
 of messages (the full dr-ugv topic set is about 20 kB/s at T = 0.1 s). Surviving a power cut also needs
 ``fsync=True`` (one ``os.fsync`` per chunk). The chunk trigger is checked on each :meth:`BagWriter.write`;
@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import os
 import struct
+import time
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -256,22 +257,26 @@ class BagWriter:
         self._topics[name] = TopicInfo(name, msgtype, tuple(qos), 0, rihs01)
         self._counts[name] = 0
 
-    def write(self, topic: str, timestamp_ns: int, data: bytes | memoryview) -> None:
-        """Append one message: raw CDR ``data`` received at ``timestamp_ns`` (ns) on a declared topic."""
+    def write(self, topic: str, timestamp_ns: int, data: bytes | memoryview,
+              publish_time_ns: int | None = None) -> None:
+        """Append one message: raw CDR ``data`` on a declared topic, logged at ``timestamp_ns`` (ns) and
+        published at ``publish_time_ns`` (default: the log time)."""
         if self._closed:
             raise ValueError(f'{self.path}: bag is closed')
         channel = self._channels.get(topic)
         if channel is None:
             raise KeyError(f'{topic}: topic not declared (call add_topic first)')
         seq = self._counts[topic]
-        self._writer.add_message(channel, timestamp_ns, bytes(data), timestamp_ns, sequence=seq & 0xFFFFFFFF)
+        published = timestamp_ns if publish_time_ns is None else publish_time_ns
+        self._writer.add_message(channel, timestamp_ns, bytes(data), published, sequence=seq & 0xFFFFFFFF)
         self._counts[topic] = seq + 1
         self._start_ns = timestamp_ns if self._start_ns is None else min(self._start_ns, timestamp_ns)
         self._end_ns = max(self._end_ns, timestamp_ns)
         self._chunk_bytes += len(data) + _MSG_HEAD
+        now = time.monotonic_ns()
         if self._chunk_t0 is None:
-            self._chunk_t0 = timestamp_ns
-        if self._chunk_bytes >= self.chunk_size or timestamp_ns - self._chunk_t0 >= self.chunk_duration_ns:
+            self._chunk_t0 = now
+        if self._chunk_bytes >= self.chunk_size or now - self._chunk_t0 >= self.chunk_duration_ns:
             self.flush()
 
     def flush(self) -> None:

@@ -34,14 +34,17 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from dr_ugv_control.nodes.common import (
     LATCHED_QOS,
     LOCKSTEP_QOS,
+    PUBLISH_COUNTS,
     RELIABLE_QOS,
+    REPORT_QOS,
     SENSOR_QOS,
     TF_QOS,
     LeanExecutor,
     PeriodClock,
 )
 
-__all__ = ['ROOT', 'LOCKSTEP_PROFILE', 'NODES', 'PUBLISHERS', 'publisher_count', 'NodeSpec', 'NodeResult',
+__all__ = ['ROOT', 'LOCKSTEP_PROFILE', 'NODES', 'PUBLISHERS', 'PERIOD_TOPICS', 'PROGRESS', 'RUN_OUTCOME',
+           'publisher_count', 'NodeSpec', 'NodeResult',
            'Graph', 'Probe', 'stack', 'domain_id', 'fresh_domain_id', 'die_with_parent', 'batch_scheduling',
            'LOCKSTEP_SLOTS', 'lockstep_cpu', 'lockstep_child', 'topic_types']
 
@@ -135,7 +138,8 @@ def topic_types() -> dict[str, tuple[type, QoSProfile]]:
         '/right/controller_state': (JointState, RELIABLE_QOS), '/path': (PathMsg, LATCHED_QOS),
         '/pursuit/lookahead_point': (PointStamped, RELIABLE_QOS),
         '/pursuit/tracking': (DiagnosticStatus, RELIABLE_QOS),
-        '/diagnostics': (DiagnosticArray, RELIABLE_QOS),
+        '/diagnostics': (DiagnosticArray, RELIABLE_QOS), PUBLISH_COUNTS: (DiagnosticArray, REPORT_QOS),
+        RUN_OUTCOME: (DiagnosticStatus, REPORT_QOS),
     }
     try:
         from tf2_msgs.msg import TFMessage
@@ -177,6 +181,11 @@ class NodeSpec:
         return path
 
 
+# Not recorded: the recorder's own statement of what it holds (nodes/recorder.py), read by runners and probes.
+PROGRESS = '/recorder/progress'
+# Said by the runner once the run has ended, before the recorder closes: goal, duration_limit or aborted.
+RUN_OUTCOME = '/run_outcome'
+
 NODES = ('diff_drive_sim', 'sensor_gate', 'pure_pursuit', 'left_wheel_controller', 'right_wheel_controller')
 # Which node publishes each topic (topics not listed: every node, e.g. /diagnostics).
 PUBLISHERS = {
@@ -188,7 +197,12 @@ PUBLISHERS = {
                     ['pure_pursuit']),
     **{f'/{w}/{t}': [f'{w}_wheel_controller'] for w in ('left', 'right') for t in ('voltage_cmd',
                                                                                    'controller_state')},
+    RUN_OUTCOME: [],
 }
+# The topics with exactly one message per fast period, all from the first period to the last.
+PERIOD_TOPICS = ('/clock', '/odom', '/tf', '/joint_states', '/wheel_currents', '/wheel_encoders',
+                 '/sensor/schedule', '/sensor/energy', '/left/voltage_cmd', '/right/voltage_cmd',
+                 '/left/controller_state', '/right/controller_state')
 
 
 def publisher_count(topic: str, names: set[str]) -> int:
@@ -307,6 +321,22 @@ class Graph:
     def poll(self) -> dict[str, int | None]:
         return {name: proc.poll() for name, (proc, _) in self.procs.items()}
 
+    def alive(self, name: str) -> bool:
+        return name in self.procs and self.procs[name][0].poll() is None
+
+    def interrupt(self, names: list[str], timeout: float = 20.0) -> None:
+        """SIGINT the running processes among ``names`` at once and wait (at most ``timeout`` s) for them to
+        exit; a process still running then is left to :meth:`stop`."""
+        procs = [self.procs[n][0] for n in names if self.alive(n)]
+        for proc in procs:
+            proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + timeout
+        for proc in procs:
+            try:
+                proc.wait(max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> dict[str, NodeResult]:
         """Send ``sig`` to every process, wait, kill the ones that hang; exit codes and stderr.
 
@@ -360,7 +390,8 @@ class Probe:
         self.subscriptions: dict[str, Any] = {}
         self.lock = threading.Lock()
         self.messages: dict[str, list[tuple[int, Any]]] = {}
-        self.types = topic_types()
+        from sensor_msgs.msg import TimeReference
+        self.types = {**topic_types(), PROGRESS: (TimeReference, REPORT_QOS)}
         self.handlers: dict[str, list[Callable[[Any], None]]] = {}
         self.publishers: dict[str, Any] = {}
         for topic in topics:

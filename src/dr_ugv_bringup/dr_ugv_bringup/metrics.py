@@ -66,6 +66,7 @@ from pathlib import Path
 import numpy as np
 
 from .bagio import Bag, BagError, CorruptBagError, MissingTopicError, RawMessages, open_bag, read_raw
+from .stamps import STAMP_KEY, diagnostic_status
 
 __all__ = [
     'RunReport', 'RunSeries', 'Run', 'analyze', 'analyze_bags', 'cross_track', 'motor_energy',
@@ -86,7 +87,7 @@ TYPES = {
 REQUIRED = (ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS, WHEEL_SPEED_REF, TRACKING)
 VOLTAGE_CMD = re.compile(r'^/(\w+)/voltage_cmd$')
 WHEELS = ('left', 'right')
-GOAL_KEY, SAMPLES_KEY, ENERGY_KEY, STAMP_KEY = 'goal_reached', 'samples', 'energy_J', 'stamp_s'
+GOAL_KEY, SAMPLES_KEY, ENERGY_KEY = 'goal_reached', 'samples', 'energy_J'
 _TRUE = {'true', '1', 'yes', 'on'}
 _XTE_BLOCK = 1 << 21  # poses x segments per block of the projection
 ENERGY_SERIES_POINTS = 2000  # /sensor/energy messages decoded: evenly spaced, always the last of the run
@@ -174,32 +175,6 @@ def _time_reference(c: _Cdr) -> None:
     c.labels['source'] = c.string()
 
 
-def _cdr_string(d: bytes | memoryview, p: int) -> tuple[int, str]:
-    """(end, text) of the CDR string at the 4-aligned position after ``p``."""
-    p += -(p - 4) % 4
-    (n,) = struct.unpack_from('<I', d, p)
-    if n == 0 or p + 4 + n > len(d):
-        raise ValueError('bad CDR string')
-    return p + 4 + n, bytes(d[p + 4:p + 3 + n]).decode('utf-8')
-
-
-def _diagnostic_labels(d: bytes | memoryview) -> dict[str, object]:
-    """Labels of a DiagnosticStatus: ``name``, ``message``, ``hardware_id`` and ``values`` (key -> value)."""
-    if len(d) < 4 or d[0] != 0 or d[1] != 1:
-        raise ValueError('not little-endian plain CDR')
-    p, name = _cdr_string(d, 5)
-    p, message = _cdr_string(d, p)
-    p, hardware_id = _cdr_string(d, p)
-    p += -(p - 4) % 4
-    (n,) = struct.unpack_from('<I', d, p)
-    p += 4
-    values = {}
-    for _ in range(n):
-        p, key = _cdr_string(d, p)
-        p, values[key] = _cdr_string(d, p)
-    return {'name': name, 'message': message, 'hardware_id': hardware_id, 'values': values}
-
-
 def _path(c: _Cdr) -> None:
     c.header()
     for i in range(c.count()):
@@ -228,7 +203,7 @@ def decode_topic(
     """
     n = len(raw)
     if msgtype == DIAGNOSTIC:  # string values: always one by one
-        labels = [_diagnostic_labels(raw.message(i)) for i in range(n)]
+        labels = [diagnostic_status(raw.message(i)) for i in range(n)]
         return {k: raw.buf[raw.starts + 4].astype(float) for k in numbers if k == 'level'}, labels
     walk = WALKERS[msgtype]
     out = {k: np.full(n, np.nan) for k in numbers}

@@ -11,27 +11,45 @@ has taken what they published, the recorder last.
 from __future__ import annotations
 
 import signal
-import subprocess
 import sys
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from importlib.metadata import version
 from pathlib import Path
 
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy
 
 from dr_ugv_control.loopfile import PID
+from dr_ugv_control.nodes.common import PUBLISH_COUNTS, PeriodClock
 from dr_ugv_pursuit.pursuit import PursuitParams
 
-from .graph import ROOT, Graph, NodeSpec, Probe, fresh_domain_id, publisher_count, stack, topic_types
+from .graph import (
+    PERIOD_TOPICS,
+    PROGRESS,
+    RUN_OUTCOME,
+    Graph,
+    NodeSpec,
+    Probe,
+    fresh_domain_id,
+    publisher_count,
+    stack,
+    topic_types,
+)
 from .scenario import WHEELS, Scenario, ScenarioError
+from .stamps import STAMP_KEY
 
 __all__ = ['RunError', 'RunResult', 'run_scenario', 'scenario_overrides', 'recorded_topics']
 
 # Wall seconds without /clock progress before a run is declared stalled.
 STALL_TIMEOUT = 30.0
-# Wall seconds the other publishers stay up after the simulator stops, for the recorder to catch up.
-DRAIN_TIME = 1.0
+# Lockstep: the simulator never publishes a period more than this many periods ahead of the newest one the
+# recorder holds completely (below every writer's history depth, so no sample can be overwritten unread).
+RECORDER_WINDOW = 100
+# Wall seconds the recorder may take to hold the simulator's last period once it has stopped.
+PROGRESS_TIMEOUT = 60.0
+# Wall seconds the recorder may take, at its stop, for the nodes' publish counts and their messages.
+CLOSE_TIMEOUT = 10.0
 
 
 class RunError(RuntimeError):
@@ -45,6 +63,7 @@ class RunResult:
     sim_time: float          # s of simulated time run
     wall_time: float         # s
     periods: int
+    outcome: str             # goal | duration_limit
 
 
 def message_type_name(cls: type) -> str:
@@ -100,20 +119,25 @@ def _coeffs(poly) -> list[float]:
     return [float(c) for c in poly[0][0]]
 
 
-def custom_data(scn: Scenario) -> list[str]:
-    """The bag's custom data: what the analysis and ``scenario replay`` need, and the software version."""
+def custom_data(scn: Scenario, period_topics: list[str], reporters: list[str]) -> list[str]:
+    """The bag's custom data: what the analysis, its verification and ``scenario replay`` need, and the
+    software version."""
     s = scn.servos['left']
     data = {'strategy': scn.strategy, 'N': scn.N, 'scenario': scn.name,
             'software': f'dr-ugv {version("dr_ugv_bringup")}',
             'dead_zone_V': s.dead_zone, 'saturation_V': s.saturation,
             'sensor_energy_per_sample_J': scn.sensor.energy_per_sample, 'scenario_yaml': scn.to_yaml(),
-            'scenario_dir': Path(scn.source).resolve().parent}
+            'scenario_dir': Path(scn.source).resolve().parent, 'period_ns': round(scn.T * 1e9),
+            'period_topics': ','.join(period_topics), 'publishers': ','.join(reporters)}
     return [f'{k}={v}' for k, v in data.items()]
 
 
 def run_scenario(scn: Scenario, bag: Path, realtime: bool = False,
                  duration: float | None = None) -> RunResult:
-    """Run ``scn`` through the node graph, recording every topic into the bag folder ``bag``."""
+    """Run ``scn`` through the node graph, recording every topic into the bag folder ``bag``.
+
+    Raises :class:`RunError` when a node fails; the bag is then closed all the same, holds what was
+    published up to the fault and says, on /run_outcome, that the run was aborted and why."""
     bag = Path(bag).resolve()
     if bag.exists():
         raise RunError(f'{bag}: the bag folder exists already (choose another --out)')
@@ -121,55 +145,94 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False,
     specs = stack(scn.strategy, scn.N, overrides, probe='scenario_runner')
     topics, durable = recorded_topics()
     names = {spec.name for spec in specs}
-    expect = [f'{name}={publisher_count(name, names)}' for name in (t.split(':')[0] for t in topics)]
+    recorded = [t.split(':')[0] for t in topics]
+    period_topics = [t for t in PERIOD_TOPICS if t in recorded]
+    expect = [f'{name}={publisher_count(name, names)}' for name in recorded]
+    reporters = [f'/{spec.name}' for spec in specs]
     recorder = NodeSpec('dr_ugv_bringup', 'recorder', 'recorder', [], {
-        'output': str(bag), 'topics': topics, 'durable_topics': durable, 'custom_data': custom_data(scn),
-        'expect_publishers': expect, 'ready_node': 'recorder_ready'})
+        'output': str(bag), 'topics': topics, 'durable_topics': durable,
+        'custom_data': custom_data(scn, period_topics, reporters), 'expect_publishers': expect,
+        'ready_node': 'recorder_ready', 'log_time': 'receive' if realtime else 'stamp', 'period': scn.T,
+        'period_topics': period_topics, 'first_period': -1 if realtime else 0, 'expect_reports': reporters,
+        'close_timeout': CLOSE_TIMEOUT})
     sim = specs[0]
-    # The simulator starts period 0 only once the recorder listens to every publisher of the graph.
+    # The simulator starts period 0 only once the recorder listens to every publisher of the graph, and in
+    # lockstep never runs more than RECORDER_WINDOW periods ahead of what the recorder holds.
     sim.overrides['wait_for_nodes'] = [*sim.overrides.get('wait_for_nodes', []), 'recorder_ready']
     sim.overrides['lockstep'] = not realtime
+    sim.overrides['recorder_window'] = 0 if realtime else RECORDER_WINDOW
     graph = Graph([recorder, *specs], domain=fresh_domain_id(), use_sim_time=not realtime)
     started = time.monotonic()
-    with Probe(['/pursuit/tracking', '/clock'], domain=graph.domain, name='scenario_runner') as probe:
+    with Probe(['/pursuit/tracking', '/clock', PROGRESS, PUBLISH_COUNTS], domain=graph.domain,
+               name='scenario_runner') as probe:
+        probe.publisher(RUN_OUTCOME)
         graph.start()
         try:
-            goal, periods = _wait_for_end(graph, probe, scn, duration, realtime)
-        except BaseException:
-            graph.stop()
-            raise
-        results = _ordered_stop(graph)
-    # The run's work is done once the nodes are told to stop; a node whose DDS teardown then fails (rare,
-    # in rcl_node_fini) loses nothing, so it is reported, not fatal. The bag must be closed, though.
+            outcome = _wait_for_end(graph, probe, scn, duration, realtime)
+            outcome = _ordered_stop(graph, probe, outcome, scn.T)
+        finally:
+            results = graph.stop()
     for r in results.values():
-        if r.returncode not in (0, -signal.SIGINT):
+        if r.name != outcome.node and r.returncode not in (0, -signal.SIGINT):
             log = bag.with_name(f'{bag.name}.{r.name}.log')
             log.write_text(r.stderr)
             print(f'warning: {r.name} ended with {r.returncode} while shutting down (its stderr: {log}): '
-                  f'{_last_line(r.stderr)}', file=sys.stderr)
+                  f'{error_line(r.stderr, r.returncode)}', file=sys.stderr)
+    if outcome.kind == 'aborted':
+        if outcome.node:
+            bag.with_name(f'{bag.name}.{outcome.node}.log').write_text(results[outcome.node].stderr)
+        kept = 'it holds the run up to the fault, marked aborted' if (bag / 'metadata.yaml').is_file() \
+            else 'it was not closed; try dr-ugv bag salvage'
+        raise RunError(f'{outcome.error} (the bag {bag}: {kept})')
     if not (bag / 'metadata.yaml').is_file():
-        raise RunError(f'recorder: the bag {bag} was not closed ({_last_line(results["recorder"].stderr)}); '
+        raise RunError(f'recorder: the bag {bag} was not closed '
+                       f'({error_line(results["recorder"].stderr, results["recorder"].returncode)}); '
                        'try dr-ugv bag salvage')
-    return RunResult(bag, goal, periods * scn.T, time.monotonic() - started, periods)
+    return RunResult(bag, outcome.kind == 'goal', outcome.last_period * scn.T, time.monotonic() - started,
+                     outcome.last_period, outcome.kind)
+
+
+@dataclass
+class Outcome:
+    """How a run ended: ``goal``, ``duration_limit`` or ``aborted`` (by ``node``, with ``code``)."""
+
+    kind: str
+    last_period: int = 0
+    node: str = ''
+    code: int | None = None
+    error: str = ''
+
+    def message(self, period: float):
+        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+        level = DiagnosticStatus.ERROR if self.kind == 'aborted' else DiagnosticStatus.OK
+        code = '' if self.code is None else str(self.code)
+        values = {'outcome': self.kind, 'node': self.node, 'exit_code': code, 'error': self.error,
+                  'last_period': str(self.last_period),
+                  STAMP_KEY: repr(self.last_period * period)}
+        return DiagnosticStatus(level=level, name='scenario_runner', hardware_id='dr_ugv', message=self.kind,
+                                values=[KeyValue(key=k, value=v) for k, v in values.items()])
 
 
 def _wait_for_end(graph: Graph, probe: Probe, scn: Scenario, duration: float | None,
-                  realtime: bool) -> tuple[bool, int]:
+                  realtime: bool) -> Outcome:
     limit = duration if duration is not None else scn.duration_limit
     last_k, last_change = -1, time.monotonic()
     while True:
         for name, code in graph.poll().items():
             if code is not None:
-                raise RunError(f'{name} exited with {code}: {_last_line(graph.stderr(name))}')
+                return Outcome('aborted', max(last_k, 0), name, code,
+                               f'{name} exited with {code}: {error_line(graph.stderr(name), code)}')
         clocks = probe.get('/clock')
         k = round((clocks[-1].clock.sec * 1e9 + clocks[-1].clock.nanosec) / (scn.T * 1e9)) if clocks else -1
-        goal = duration is None and any(_goal(m) for m in probe.get('/pursuit/tracking'))
-        if goal or k >= round(limit / scn.T):
-            return goal, max(k, 0)
+        if duration is None and any(_goal(m) for m in probe.get('/pursuit/tracking')):
+            return Outcome('goal', max(k, 0))
+        if k >= round(limit / scn.T):
+            return Outcome('duration_limit', k)
         if k != last_k:
             last_k, last_change = k, time.monotonic()
         elif time.monotonic() - last_change > STALL_TIMEOUT and not realtime:
-            raise RunError(f'the lockstep graph stalled at period {k} for {STALL_TIMEOUT:.0f} s')
+            return Outcome('aborted', max(k, 0), error=f'the lockstep graph stalled at period {k} for '
+                                                       f'{STALL_TIMEOUT:.0f} s')
         time.sleep(0.05)
 
 
@@ -177,28 +240,65 @@ def _goal(msg) -> bool:
     return any(v.key == 'goal_reached' and v.value == 'true' for v in msg.values)
 
 
-def _ordered_stop(graph: Graph) -> dict:
-    """SIGINT the simulator, let the recorder catch up, then the other nodes, the recorder last."""
-    order = [['diff_drive_sim'], [n for n in graph.procs if n not in ('diff_drive_sim', 'recorder')],
-             ['recorder']]
-    for i, names in enumerate(order):
-        for name in names:
-            graph.procs[name][0].send_signal(signal.SIGINT)
-        for name in names:
-            try:
-                graph.procs[name][0].wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                pass
-        if i == 0:
-            time.sleep(DRAIN_TIME)
-    return graph.stop()
+def _ordered_stop(graph: Graph, probe: Probe, outcome: Outcome, period: float) -> Outcome:
+    """Stop the simulator (the lockstep chain ends), wait until the recorder holds every message of its last
+    period, say the outcome on /run_outcome, stop the other nodes (each reports its publish counts, which
+    the recorder checks) and the recorder last. An aborted run is stopped the same way, so that what was
+    published before the fault is kept; only the wait for the last period is skipped."""
+    graph.interrupt(['diff_drive_sim'])
+    if outcome.kind != 'aborted':
+        last = _last_period(probe, period)
+        if last is None:
+            outcome = replace(outcome, kind='aborted', node='diff_drive_sim',
+                              code=graph.poll()['diff_drive_sim'],
+                              error='diff_drive_sim stopped without reporting its publish counts')
+        else:
+            outcome = replace(outcome, last_period=last)
+            reached = _wait_for_progress(graph, probe, last, period)
+            if reached is not None:
+                outcome = replace(outcome, kind='aborted', error=reached)
+    pub = probe.publisher(RUN_OUTCOME)
+    pub.publish(outcome.message(period))
+    pub.wait_for_all_acked(Duration(seconds=5))
+    graph.interrupt([n for n in graph.procs if n not in ('diff_drive_sim', 'recorder')])
+    graph.interrupt(['recorder'], timeout=CLOSE_TIMEOUT + 10)
+    return outcome
 
 
-def _last_line(text: str) -> str:
-    lines = [ln for ln in text.strip().splitlines() if ln.strip()]
+def _last_period(probe: Probe, period: float) -> int | None:
+    """The simulator's last period: the stamp of its publish counts (it reported them before exiting)."""
+    reports = [m for m in probe.get(PUBLISH_COUNTS) if m.status and m.status[0].name == '/diff_drive_sim']
+    if not reports:
+        return None
+    return PeriodClock(period).index(reports[-1].header.stamp)
+
+
+def _wait_for_progress(graph: Graph, probe: Probe, last: int, period: float) -> str | None:
+    """Wait (a handshake, bounded) until /recorder/progress reaches period ``last``; None, or what failed."""
+    clock = PeriodClock(period)
+    deadline = time.monotonic() + PROGRESS_TIMEOUT
+    while True:
+        progress = probe.get(PROGRESS)
+        if progress and clock.index(progress[-1].time_ref) >= last:
+            return None
+        if not graph.alive('recorder'):
+            return 'the recorder exited before it held the last period'
+        if time.monotonic() > deadline:
+            held = clock.index(progress[-1].time_ref) if progress else -1
+            return (f'the recorder held periods up to {held} only, {PROGRESS_TIMEOUT:.0f} s after the last '
+                    f'one ({last})')
+        time.sleep(0.02)
+
+
+def error_line(text: str, code: int | None = None) -> str:
+    """What a node said of its failure: its last ERROR or FATAL log line, else the exception line of its
+    last traceback, else the signal that ended it, else its last line."""
+    lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
+    logged = [ln for ln in lines if '[ERROR]' in ln or '[FATAL]' in ln]
+    if logged:
+        return logged[-1]
+    if any(ln.startswith('Traceback') for ln in lines):
+        return next(ln for ln in reversed(lines) if not ln.startswith(('File ', '^', '~')))
+    if code is not None and code < 0:
+        return f'killed by {signal.Signals(-code).name}'
     return lines[-1] if lines else '(no message)'
-
-
-def default_bag(scn: Scenario, name: str) -> Path:
-    return ROOT / 'bags' / scn.name / name
-

@@ -2,37 +2,59 @@
 
 Parameters: ``output`` (bag folder, must not exist), ``topics`` (``name:pkg/msg/Type`` entries),
 ``durable_topics`` (the topics whose publishers are transient local), ``custom_data`` (``key=value``
-entries, stored in metadata.yaml), ``flush_period`` (s, wall time), and for a graph that must not start
-before the recorder listens: ``expect_publishers`` (``topic=count`` entries) and ``ready_node``, a node
-name the recorder makes appear once every subscription has matched its expected publishers. Subscriptions
-are reliable and keep-all, so the reader never drops what it has not taken; transient local for
-``durable_topics``, so what was published before the recorder matched (a latched /path) is recorded too,
-volatile otherwise (a transient-local reader would not match a volatile publisher). The offered QoS stored
-for each topic is read from the graph when its first message arrives (or at close for a topic that stayed
-silent). SIGINT or SIGTERM first drains what the DDS readers still hold, then closes the bag completely
-(summary, footer, metadata.yaml); after a SIGKILL, ``dr-ugv bag salvage`` recovers every complete chunk.
+entries, stored in metadata.yaml), ``flush_period`` (s, wall time), ``log_time`` (``receive``: the
+recorder's clock, as rosbag2; ``stamp``: the message's own stamp, see dr_ugv_bringup.stamps), and for a
+graph that must not start before the recorder listens: ``expect_publishers`` (``topic=count`` entries) and
+``ready_node``, a node name the recorder makes appear once every subscription has matched its expected
+publishers. Subscriptions are reliable and keep-all, so the reader never drops what it has not taken;
+transient local for ``durable_topics``, so what was published before the recorder matched (a latched
+/path) is recorded too, volatile otherwise (a transient-local reader would not match a volatile publisher).
+The offered QoS stored for each topic is read from the graph when its first message arrives (or at close
+for a topic that stayed silent).
+
+Run integrity (docs/architecture.md):
+* ``period_topics`` (with ``period``, T in s, and ``first_period``): topics that carry one message per
+  period. The recorder publishes on ``/recorder/progress`` (sensor_msgs/TimeReference, transient local)
+  the stamp of the newest period k such that it holds every message of every period up to k on all of
+  them; a lockstep simulator waits for it (its ``recorder_window``), and a runner waits for it before it
+  stops the other nodes.
+* ``expect_reports``: the nodes that report on /publish_counts (dr_ugv_control.nodes.common.PublishCounts)
+  when they stop. On SIGINT/SIGTERM the recorder keeps taking messages until every such node has reported
+  (but the one a ``/run_outcome`` names as failed) and it holds as many messages of each topic as were
+  published, at most ``close_timeout`` s; it stores the verdict in the custom data ``publish_check`` (``ok``
+  or the differences), then closes the bag completely (summary, footer, metadata.yaml). Without
+  ``expect_reports`` it drains until nothing has arrived for 0.3 s. After a SIGKILL, ``dr-ugv bag salvage``
+  recovers every complete chunk.
 """
 from __future__ import annotations
 
 import sys
+import time
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import TimeReference
 
 from dr_ugv_bringup.bagio import BagWriter
+from dr_ugv_bringup.graph import PROGRESS, RUN_OUTCOME
 from dr_ugv_bringup.rosio import bag_qos, message_class
-from dr_ugv_control.nodes.common import StopSignal
+from dr_ugv_bringup.stamps import stamp_ns
+from dr_ugv_control.nodes.common import PUBLISH_COUNTS, REPORT_QOS, LeanExecutor, PeriodClock, StopSignal
 
 RECORD_QOS = {durable: QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                                   durability=durability)
               for durable, durability in ((False, DurabilityPolicy.VOLATILE),
                                           (True, DurabilityPolicy.TRANSIENT_LOCAL))}
-# On a stop signal, keep taking messages until none has arrived for this long (s).
+# On a stop signal without expected reports, keep taking messages until none has arrived for this long (s).
 DRAIN_QUIET = 0.3
+PROGRESS_POLL = 0.05    # s (steady): a progress that advanced by less than progress_every goes out then
 
 
 class RecorderError(ValueError):
@@ -77,42 +99,101 @@ def parse_custom_data(entries: list[str]) -> dict[str, str]:
     return data
 
 
+class PeriodProgress:
+    """Which periods the recorder holds on each per-period topic; ``complete`` is the newest period k such
+    that every topic has every period from ``first`` to k (-1 before that). Pure bookkeeping, no ROS."""
+
+    def __init__(self, topics: list[str], first: int | None):
+        self.first = first
+        self.next = {t: first for t in topics}          # first period not yet held, per topic
+        self.ahead: dict[str, set[int]] = {t: set() for t in topics}
+
+    def add(self, topic: str, k: int) -> None:
+        nxt = self.next[topic]
+        if nxt is None:         # first message of a topic, when the first period is not given
+            nxt = self.next[topic] = k
+        if k == nxt:
+            ahead = self.ahead[topic]
+            nxt += 1
+            while nxt in ahead:
+                ahead.remove(nxt)
+                nxt += 1
+            self.next[topic] = nxt
+        elif k > nxt:
+            self.ahead[topic].add(k)
+
+    @property
+    def complete(self) -> int:
+        if not self.next or any(n is None for n in self.next.values()):
+            return -1
+        return min(self.next.values()) - 1
+
+
 class Recorder(Node):
     def __init__(self):
         super().__init__('recorder')
-        output = self.declare_parameter('output', '', ParameterDescriptor(
-            description='bag folder to create (must not exist)', read_only=True)).value
-        topic_entries = self.declare_parameter('topics', [''], ParameterDescriptor(
-            description="topics to record, as '/name:pkg/msg/Type'", read_only=True)).value
-        durable = self.declare_parameter('durable_topics', [''], ParameterDescriptor(
-            description='topics whose publishers offer transient local durability', read_only=True)).value
-        custom = self.declare_parameter('custom_data', [''], ParameterDescriptor(
-            description="'key=value' entries stored in the bag's custom data", read_only=True)).value
-        expect = self.declare_parameter('expect_publishers', [''], ParameterDescriptor(
-            description="'topic=count': publishers each subscription must match before ready_node appears",
-            read_only=True)).value
-        self.ready_node = self.declare_parameter('ready_node', '', ParameterDescriptor(
-            description='node name to create once the expected publishers are matched (empty: none)',
-            read_only=True)).value
-        flush_period = self.declare_parameter('flush_period', 1.0, ParameterDescriptor(
-            description='wall-clock period (s) at which the chunk in progress reaches the file')).value
+
+        def param(name, default, description):
+            return self.declare_parameter(name, default, ParameterDescriptor(
+                description=description, read_only=True)).value
+        output = param('output', '', 'bag folder to create (must not exist)')
+        topic_entries = param('topics', [''], "topics to record, as '/name:pkg/msg/Type'")
+        durable = param('durable_topics', [''], 'topics whose publishers offer transient local durability')
+        custom = param('custom_data', [''], "'key=value' entries stored in the bag's custom data")
+        expect = param('expect_publishers', [''], "'topic=count': publishers each subscription must match "
+                       'before ready_node appears')
+        self.ready_node = param('ready_node', '', 'node name to create once the expected publishers are '
+                                'matched (empty: none)')
+        flush_period = param('flush_period', 1.0, 'wall-clock period (s) at which the chunk in progress '
+                             'reaches the file')
+        self.log_time = param('log_time', 'receive', "a message's log time: 'receive' (the recorder's clock) "
+                              "or 'stamp' (its own stamp: lockstep runs)")
+        period = param('period', 0.1, 'fast period T, s (the grid of period_topics)')
+        period_topics = param('period_topics', [''], 'topics with one message per period')
+        first = param('first_period', -1, 'the first period of period_topics (-1: each topic\'s first)')
+        self.progress_every = param('progress_every', 10, '/recorder/progress at least every this many '
+                                    'periods (and within 50 ms of wall time)')
+        self.expect_reports = [e for e in param('expect_reports', [''], 'nodes that report their publish '
+                                                'counts on /publish_counts when they stop') if e]
+        self.close_timeout = param('close_timeout', 10.0, 'at a stop, wait at most this long (s, wall) for '
+                                   'the expected reports and their messages')
         if not output:
             raise RecorderError("parameter 'output': the bag folder is required")
         if not flush_period > 0:
             raise RecorderError(f"parameter 'flush_period': must be > 0 s, got {flush_period}")
+        if self.log_time not in ('receive', 'stamp'):
+            raise RecorderError(f"parameter 'log_time': 'receive' or 'stamp', got {self.log_time!r}")
+        if not self.close_timeout >= 0 or not self.progress_every >= 1:
+            raise RecorderError("parameter 'close_timeout' must be >= 0 s and 'progress_every' >= 1")
         self.topics = parse_topics([e for e in topic_entries if e])
+        unknown = sorted((set(durable) | set(period_topics)) - set(self.topics) - {''})
+        if unknown:
+            raise RecorderError(f"parameter 'durable_topics' or 'period_topics': {unknown[0]} is not in "
+                                "'topics'")
+        try:
+            self.grid = PeriodClock(period)
+        except ValueError as exc:
+            raise RecorderError(f"parameter 'period': {exc}") from None
         try:
             self.bag = BagWriter(output, custom_data=parse_custom_data([e for e in custom if e]))
         except (OSError, ValueError) as exc:
             raise RecorderError(f"parameter 'output': {exc}") from None
-        unknown = sorted(set(durable) - set(self.topics) - {''})
-        if unknown:
-            raise RecorderError(f"parameter 'durable_topics': {unknown[0]} is not in 'topics'")
-        self._subs = [self.create_subscription(message_class(t), name, self._callback(name),
+        self.progress = PeriodProgress([t for t in period_topics if t], first if first >= 0 else None)
+        self.latest_ns = 0                       # newest stamp seen: the log time of a stamp-less message
+        self.reports: dict[str, dict[str, int]] = {}    # node -> topic -> messages it published
+        self.failed_node = ''                    # named by a /run_outcome 'aborted'
+        self.last_arrival = time.monotonic()
+        self._subs = [self.create_subscription(message_class(t), name, self._callback(name, t),
                                                RECORD_QOS[name in durable], raw=True)
                       for name, t in self.topics.items()]
+        if PUBLISH_COUNTS not in self.topics and self.expect_reports:
+            raise RecorderError(f"parameter 'expect_reports': {PUBLISH_COUNTS} must be in 'topics'")
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(flush_period, self.bag.flush, clock=steady)
+        self.pub_progress = self.create_publisher(TimeReference, PROGRESS, REPORT_QOS)
+        self.published_k = -1
+        if self.progress.next:
+            self.create_timer(PROGRESS_POLL, self._publish_progress, clock=steady)
         self.expected = parse_expected([e for e in expect if e], self.topics)
         self.marker = None
         self._polls = 0
@@ -133,12 +214,46 @@ class Recorder(Node):
         elif self._polls % 250 == 0:
             self.get_logger().warn(f'still waiting for publishers: {", ".join(missing)}')
 
-    def _callback(self, name: str):
+    def _callback(self, name: str, msgtype: str):
+        by_period = name in self.progress.next
+        stamped = self.log_time == 'stamp'
+
         def record(data: bytes) -> None:
             if name not in self._declared():
                 self._declare(name)
-            self.bag.write(name, self.get_clock().now().nanoseconds, data)
+            stamp = stamp_ns(msgtype, data)
+            if stamp is not None:
+                self.latest_ns = max(self.latest_ns, stamp)
+                if by_period and (k := self.grid.index_ns(stamp)) is not None:
+                    self.progress.add(name, k)
+                    if self.progress.complete >= self.published_k + self.progress_every:
+                        self._publish_progress()
+            log = (stamp if stamp is not None else self.latest_ns) if stamped \
+                else self.get_clock().now().nanoseconds
+            self.bag.write(name, log, data, stamp if stamp is not None else log)
+            self.last_arrival = time.monotonic()
+            if name == PUBLISH_COUNTS:
+                self._take_report(data)
+            elif name == RUN_OUTCOME:
+                outcome = deserialize_message(data, DiagnosticStatus)
+                self.failed_node = next((v.value for v in outcome.values if v.key == 'node'), '')
         return record
+
+    def _publish_progress(self) -> None:
+        k = self.progress.complete
+        if k > self.published_k:
+            self.published_k = k
+            stamp = self.grid.stamp(k)
+            msg = TimeReference(time_ref=stamp, source='recorder')
+            msg.header.stamp = stamp
+            self.pub_progress.publish(msg)
+
+    def _take_report(self, data: bytes) -> None:
+        for status in deserialize_message(data, DiagnosticArray).status:
+            try:
+                self.reports[status.name] = {v.key: int(v.value) for v in status.values}
+            except ValueError:
+                self.get_logger().error(f'{PUBLISH_COUNTS}: a count of {status.name} is not an integer')
 
     def _declared(self) -> set[str]:
         return {t.name for t in self.bag.topics}
@@ -147,9 +262,40 @@ class Recorder(Node):
         offers = [bag_qos(info.qos_profile) for info in self.get_publishers_info_by_topic(name)]
         self.bag.add_topic(name, self.topics[name], offers)
 
+    def missing_reports(self, but_failed: bool = False) -> list[str]:
+        """Expected nodes that have not reported their publish counts (``but_failed``: but a failed one)."""
+        return [n for n in self.expect_reports if n not in self.reports
+                and not (but_failed and n.lstrip('/') == self.failed_node)]
+
+    def mismatches(self) -> list[str]:
+        """Topics whose recorded count differs from the sum of the reported published counts."""
+        published: dict[str, int] = {}
+        for counts in self.reports.values():
+            for topic, n in counts.items():
+                published[topic] = published.get(topic, 0) + n
+        recorded = {t.name: t.message_count for t in self.bag.topics}
+        return [f'{t}: {n} published, {recorded.get(t, 0)} recorded' for t, n in sorted(published.items())
+                if t in self.topics and recorded.get(t, 0) != n]
+
+    def drained(self, deadline: float) -> bool:
+        """At a stop: every expected report is in (but a failed node's) with all its messages, or the time
+        is up; without expected reports, nothing has arrived for DRAIN_QUIET s."""
+        now = time.monotonic()
+        if now > deadline:
+            return True
+        if not self.expect_reports:
+            return now - self.last_arrival > DRAIN_QUIET
+        return not self.missing_reports(but_failed=True) and not self.mismatches()
+
     def close(self) -> None:
         for name in self.topics.keys() - self._declared():
             self._declare(name)
+        self._publish_progress()
+        if self.expect_reports:
+            problems = [f'no publish counts from {n}' for n in self.missing_reports()] + self.mismatches()
+            self.bag.custom_data['publish_check'] = '; '.join(problems) or 'ok'
+            for line in problems:
+                self.get_logger().error(f'publish check: {line}')
         self.bag.close()
         self.get_logger().info(f'closed {self.bag.path}: {self.bag.message_count} messages')
         if self.marker is not None:
@@ -167,12 +313,16 @@ def main(args: list[str] | None = None) -> int:
         rclpy.try_shutdown()
         return 2
     try:
-        while not stop.requested:
-            rclpy.spin_once(node, timeout_sec=0.1)
-        before = -1
-        while before != node.bag.message_count:
-            before = node.bag.message_count
-            rclpy.spin_once(node, timeout_sec=DRAIN_QUIET)
+        try:
+            LeanExecutor(node, stop).spin()
+        except ExternalShutdownException:
+            pass
+        deadline = time.monotonic() + node.close_timeout
+        node.last_arrival = time.monotonic()
+        try:
+            LeanExecutor(node).spin(lambda: node.drained(deadline))
+        except ExternalShutdownException:
+            pass
     finally:
         node.close()
         node.destroy_node()

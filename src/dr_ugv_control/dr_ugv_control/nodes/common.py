@@ -13,6 +13,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable, Iterable, Sequence
 from contextlib import contextmanager
 
@@ -28,9 +29,9 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ['SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS', 'CLOCK_QOS', 'ConfigError',
-           'Params', 'PeriodClock', 'Counters', 'InOrder', 'LeanExecutor', 'StopSignal', 'follow_no_clock',
-           'quaternion_to_yaw', 'run_node']
+__all__ = ['SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS', 'CLOCK_QOS', 'REPORT_QOS',
+           'PUBLISH_COUNTS', 'ConfigError', 'Params', 'PeriodClock', 'Counters', 'InOrder', 'LeanExecutor',
+           'PublishCounts', 'StopSignal', 'follow_no_clock', 'quaternion_to_yaw', 'run_node']
 
 # Every topic is reliable, and its depth is how far back a writer can resend a sample a reader missed on
 # the transport (and what a late transient-local subscriber gets): 1000 periods are 1.25 s of wall time at
@@ -53,6 +54,12 @@ TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+# A statement whose newest value is all that matters (/publish_counts, /recorder/progress, the run outcome):
+# kept for a subscriber that matches late.
+REPORT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Every node says here, when it stops, how many messages it published on each topic (PublishCounts).
+PUBLISH_COUNTS = '/publish_counts'
 
 # A stamp counts as period k when it is within this of k T (ns); stamps made by PeriodClock are exact.
 STAMP_TOLERANCE_NS = 1000
@@ -177,7 +184,10 @@ class PeriodClock:
 
     def index(self, stamp: Time) -> int | None:
         """The period k of a stamp, or None when the stamp is off the grid (more than 1 us from k T)."""
-        ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        return self.index_ns(stamp.sec * 1_000_000_000 + stamp.nanosec)
+
+    def index_ns(self, ns: int) -> int | None:
+        """:meth:`index` of a time in integer ns."""
         k = (ns + self.period_ns // 2) // self.period_ns
         return k if abs(ns - k * self.period_ns) <= STAMP_TOLERANCE_NS else None
 
@@ -291,12 +301,13 @@ class LeanExecutor:
         self.context = node.context
         self.stop = stop
 
-    def spin(self) -> None:
-        """Run until a stop is requested or the context is shut down: then ExternalShutdownException."""
+    def spin(self, until: Callable[[], bool] | None = None) -> None:
+        """Run until a stop is requested, ``until()`` is true (checked at every wake-up) or the context is
+        shut down: then ExternalShutdownException."""
         node, ctx, stop = self.node, self.context, self.stop
         wait_set, shape, age = None, None, self.REFRESH
         try:
-            while ctx.ok() and not (stop and stop.requested):
+            while ctx.ok() and not (stop and stop.requested) and not (until and until()):
                 if age >= self.REFRESH:   # the entity lists, re-read now and then (nodes make them at start)
                     age = 0
                     subs = list(node.subscriptions)
@@ -348,6 +359,80 @@ class LeanExecutor:
         raise ExternalShutdownException()
 
 
+class PublishCounts:
+    """How many messages each publisher of a node published, reported on :data:`PUBLISH_COUNTS` when the node
+    stops, so that a recorder can prove it holds every message (docs/architecture.md, run integrity).
+
+    Publishers made inside :meth:`counting` (the node's construction: a latched message may go out there)
+    have their ``publish`` counted, but /parameter_events. The report is a DiagnosticArray stamped with the
+    newest stamp the node published, one status named after the node with a value per topic;
+    :meth:`report` then waits until every reader has acknowledged every sample of every publisher of the
+    node (bounded), so that nothing is lost with the node's writers.
+    """
+
+    def __init__(self):
+        self.counts: dict[str, int] = {}
+        self.last_ns = 0
+        self.node: Node | None = None
+        self._pub = None
+
+    @contextmanager
+    def counting(self):
+        """Count the publications of every publisher made in this block (by any node of the process)."""
+        make = Node.create_publisher
+
+        def create_publisher(node, *args, **kwargs):
+            pub = make(node, *args, **kwargs)
+            if pub.topic_name != '/parameter_events':
+                self._count(pub)
+            return pub
+        Node.create_publisher = create_publisher
+        try:
+            yield self
+        finally:
+            Node.create_publisher = make
+
+    def attach(self, node: Node) -> None:
+        """The node that reports (its name, its publisher of the report)."""
+        self.node = node
+        self._pub = node.create_publisher(DiagnosticArray, PUBLISH_COUNTS, REPORT_QOS)
+
+    def _count(self, pub) -> None:
+        topic, publish = pub.topic_name, pub.publish
+        self.counts.setdefault(topic, 0)
+
+        def counted(msg) -> None:
+            publish(msg)
+            self.counts[topic] += 1
+            header = getattr(msg, 'header', None)
+            stamp = header.stamp if header is not None else getattr(msg, 'clock', None)
+            if stamp is not None:
+                self.last_ns = max(self.last_ns, stamp.sec * 1_000_000_000 + stamp.nanosec)
+        pub.publish = counted
+
+    def message(self) -> DiagnosticArray:
+        values = [KeyValue(key=t, value=str(n)) for t, n in sorted(self.counts.items())]
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.node.get_fully_qualified_name(),
+                                  hardware_id='dr_ugv', message='messages published per topic', values=values)
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = Time(sec=self.last_ns // 1_000_000_000, nanosec=self.last_ns % 1_000_000_000)
+        return msg
+
+    def report(self, timeout: float) -> bool:
+        """Publish the counts, then wait at most ``timeout`` s until every sample of the node is acknowledged
+        by every matched reader; False (and a warning) if not."""
+        from rclpy.duration import Duration
+        self._pub.publish(self.message())
+        deadline = time.monotonic() + timeout
+        for pub in list(self.node.publishers):
+            left = max(0.0, deadline - time.monotonic())
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                self.node.get_logger().warn(f'{pub.topic_name}: not every sample was acknowledged by its '
+                                            f'readers within {timeout} s of the stop')
+                return False
+        return True
+
+
 class StopSignal:
     """SIGINT and SIGTERM as a stop request that the executor serves between callbacks.
 
@@ -371,14 +456,18 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """init, build the node, spin until SIGINT/SIGTERM, clean up; the exit code for ``sys.exit``.
 
     A :class:`ConfigError` at start-up is logged as one FATAL line naming the parameter (exit code 2).
-    SIGINT and SIGTERM are a :class:`StopSignal`: the spin ends between callbacks, a clean exit (code 0).
+    SIGINT and SIGTERM are a :class:`StopSignal`: the spin ends between callbacks, a clean exit (code 0),
+    after the node's :class:`PublishCounts` are reported and every sample it published is acknowledged.
     """
     faulthandler.enable()    # a crash in the DDS layer leaves a Python stack on stderr
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopSignal()
     node = None
+    counts = PublishCounts()
     try:
-        node = factory()
+        with counts.counting():
+            node = factory()
+        counts.attach(node)
         # Move everything made at start-up (numpy, scipy, python-control, the node) out of the collector's
         # generations: a full collection would otherwise scan it, a pause of tens of ms in a lockstep hop.
         gc.collect()
@@ -390,11 +479,14 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     except ExternalShutdownException:
         pass
     finally:
-        watchdog = _teardown_watchdog()
         if node is not None:
             closing = getattr(node, 'on_shutdown', None)
             if closing:
                 closing()
+        if counts.node is not None and node.context.ok():
+            counts.report(REPORT_WAIT_S)
+        watchdog = _teardown_watchdog()
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
         watchdog.cancel()
@@ -403,6 +495,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
 
 
 TEARDOWN_S = 5.0
+# At most this long (s) for the readers to acknowledge a stopping node's last samples and its publish counts.
+REPORT_WAIT_S = 5.0
 
 
 def _teardown_watchdog() -> threading.Timer:

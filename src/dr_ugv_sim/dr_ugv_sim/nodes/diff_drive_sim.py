@@ -16,6 +16,9 @@ stamped with the period they were computed for.
   subscriptions and the nodes ``wait_for_nodes`` are discovered, for 0.2 s in a row; then it publishes
   period 0 and integrates [t_k, t_k+1) as soon as both commands stamped t_k are in, then publishes
   period k+1. A NaN/inf command counts and applies 0 V for that period.
+  With ``recorder_window`` W > 0 it also waits, before publishing period k, until the recorder's
+  ``/recorder/progress`` says it holds every message of period k - W: the graph never outruns the recorder
+  by more than W periods, fewer than any writer's history depth, so nothing is lost whatever the load.
 * real time (``lockstep: false``): a timer on the node clock (wall, or /clock from elsewhere with
   use_sim_time) steps every period with the newest commands held (ZOH); a command older than
   ``command_timeout`` is replaced by 0 V (0 disables). Periods the timer missed are stepped too.
@@ -34,7 +37,7 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, TimeReference
 
 try:  # part of every ROS 2 install; missing from the pip wheels this workspace is tested with
     from tf2_msgs.msg import TFMessage
@@ -43,7 +46,9 @@ except ImportError:  # pragma: no cover - depends on the installation
 
 from dr_ugv_control.nodes.common import (
     CLOCK_QOS,
+    DEPTH,
     LOCKSTEP_QOS,
+    REPORT_QOS,
     SENSOR_QOS,
     TF_QOS,
     Counters,
@@ -77,6 +82,9 @@ class DiffDriveSimNode(Node):
         self.wait_subs = p.integer('wait_for_subscribers', 1, 'lockstep: subscriptions /odom and '
                                    '/wheel_encoders must each have before t_0', 0, 100)
         self.wait_nodes = p.strings('wait_for_nodes', 'lockstep: nodes to discover before t_0')
+        self.window = p.integer('recorder_window', 0, 'lockstep: publish period k only once the recorder '
+                                'holds every message of period k - window (its /recorder/progress); 0: no '
+                                'recorder in the loop', 0, DEPTH // 2)
         self.duration = p.double('duration', 0.0, 'stop after this simulated time, s (0: never)', 0.0, 1e7)
         timeout = p.double('command_timeout', 0.5, 'real time: a command older than this (s) gives 0 V '
                                                    '(0 disables)', 0.0, 3600.0)
@@ -142,6 +150,9 @@ class DiffDriveSimNode(Node):
         for w in WHEELS:
             self.create_subscription(JointState, f'{w}/voltage_cmd', lambda m, w=w: self.on_command(w, m),
                                      LOCKSTEP_QOS)
+        self.recorded = -1          # the recorder holds every message of the periods up to this one
+        if self.lockstep and self.window:
+            self.create_subscription(TimeReference, '/recorder/progress', self.on_progress, REPORT_QOS)
         self.started = False
         self.ready_polls = 0
         self.wall: list[float] = []
@@ -184,11 +195,19 @@ class DiffDriveSimNode(Node):
             self.order[wheel].done = k
             self.latest[wheel] = (u, k)
 
+    def on_progress(self, msg: TimeReference) -> None:
+        k = self.clock_.index(msg.time_ref)
+        if k is not None and k > self.recorded:
+            self.recorded = k
+            self.try_step()
+
     def try_step(self) -> None:
         while self.started and self._running():
             k = self.k0 + self.sim.k
             if not all(k in self.cmds[w] for w in WHEELS):
                 return
+            if self.window and self.lockstep and self.recorded < k + 1 - self.window:
+                return      # the recorder is a window behind: it is waited for, never outrun
             u = [self.cmds[w].pop(k) for w in WHEELS]
             for w in WHEELS:
                 self.order[w].done = k
