@@ -17,7 +17,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
 
     p = verbs.add_parser(
         'report', help='tracking error and energy of each run, side by side',
-        description='For each bag, from the bag alone: strategy, N, completion, cross-track error against '
+        description='For each bag, from the bag alone, once it is verified complete (every period of '
+                    'every per-period topic, published = recorded, a run that ended in order, valid CRCs): '
+                    'strategy, N, completion, cross-track error against '
                     'the recorded path (RMS, mean |e|, P95, max), heading error, wheel-speed tracking '
                     'error, sensor samples and energy, motor energy (integral of V i), time in dead zone '
                     'and saturation; relative change of each figure against the baseline run.')
@@ -26,6 +28,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--json', action='store_true', help='print {"runs": [...]} instead of the table')
     p.add_argument('--csv', metavar='FILE', help='also write the table as CSV')
     p.add_argument('--plot', metavar='DIR', help='write trajectories, wheel speeds and energy figures')
+    p.add_argument('--allow-incomplete', action='store_true',
+                   help='report a bag that fails its verification too, marked INCOMPLETE with its defects '
+                        '(by default it is refused)')
     p.set_defaults(func=_report)
 
     p = verbs.add_parser(
@@ -51,7 +56,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
 
 
 def _report(args) -> int:
-    runs, errors = analyze_bags(args.bags)
+    runs, errors = analyze_bags(args.bags, args.allow_incomplete)
     for err in errors:
         print(f'dr-ugv bag report: {err}', file=sys.stderr)
     reports = [run.report for run in runs]

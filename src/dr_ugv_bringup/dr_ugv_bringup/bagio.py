@@ -29,6 +29,7 @@ from __future__ import annotations
 import os
 import struct
 import time
+import zlib
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,6 +44,7 @@ from rosbags.typesys import Stores, get_typestore
 
 __all__ = [
     'BagError', 'BagMissingError', 'NotABagError', 'CorruptBagError', 'MissingTopicError',
+    'IncompleteBagError',
     'TopicInfo', 'Bag', 'RawMessages', 'BagWriter', 'SalvageResult',
     'qos_profile', 'open_bag', 'read_raw', 'salvage',
 ]
@@ -54,7 +56,7 @@ DEFAULT_CHUNK_DURATION_NS = 1_000_000_000
 
 # MCAP record opcodes (mcap specification).
 _HEADER, _FOOTER, _SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _MESSAGE_INDEX = 1, 2, 3, 4, 5, 6, 7
-_METADATA, _DATA_END = 0x0C, 0x0F
+_CHUNK_INDEX, _METADATA, _DATA_END = 0x08, 0x0C, 0x0F
 _FOOTER_LEN = 1 + 8 + 20 + len(MAGIC)
 _MSG_HEAD = 1 + 8 + 2 + 4 + 8 + 8  # opcode, length, channel, sequence, log and publish time
 _MSG_FIELDS = 2 + 4 + 8 + 8
@@ -84,6 +86,10 @@ class CorruptBagError(BagError):
 
 class MissingTopicError(BagError):
     """The bag lacks a topic the analysis needs."""
+
+
+class IncompleteBagError(BagError):
+    """The bag does not prove that it holds the whole run (dr_ugv_bringup.verify lists why)."""
 
 
 @dataclass(frozen=True)
@@ -455,6 +461,40 @@ def _summary_channels(buf: bytes, f: Path) -> dict[int, str]:
     return out
 
 
+def _check_integrity(buf: bytes, f: Path) -> None:
+    """The checks of a file's bytes that its reading does not make: the summary CRC of the footer, every
+    chunk's CRC, every chunk header against its entry in the summary's chunk index. Raises ValueError,
+    EOFError or struct.error (read_raw makes them a CorruptBagError naming the file)."""
+    footer = len(buf) - _FOOTER_LEN
+    summary_start, _, summary_crc = struct.unpack_from('<QQI', buf, footer + 9)
+    summary = memoryview(buf)[summary_start:footer + 25]
+    if summary_start and summary_crc and zlib.crc32(summary) != summary_crc:
+        raise ValueError('summary CRC mismatch')
+    index = {}
+    for op, b, _ in _records(buf, summary_start, footer) if summary_start else ():
+        if op == _CHUNK_INDEX:
+            start, end, offset, length = struct.unpack_from('<QQQQ', buf, b)
+            (n,) = struct.unpack_from('<I', buf, b + 32)
+            compression, p = _str(buf, b + 36 + n + 8)
+            compressed, uncompressed = struct.unpack_from('<QQ', buf, p)
+            index[offset] = (length, start, end, uncompressed, compression, compressed)
+    chunks = 0
+    for op, b, e in _records(buf, len(MAGIC), summary_start or footer):
+        if op == _DATA_END:
+            break
+        if op != _CHUNK:
+            continue
+        chunks += 1
+        start, end, uncompressed, crc = struct.unpack_from('<QQQI', buf, b)
+        compression, rb, re_, _ = _chunk(buf, b, e)
+        if index and index.get(b - 9) != (e - b + 9, start, end, uncompressed, compression, re_ - rb):
+            raise ValueError(f'the chunk at byte {b - 9} does not match its entry in the chunk index')
+        if crc and zlib.crc32(_decompress(compression, memoryview(buf)[rb:re_], uncompressed)) != crc:
+            raise ValueError(f'CRC mismatch in the chunk at byte {b - 9}')
+    if index and chunks != len(index):
+        raise ValueError(f'{chunks} chunks, the chunk index lists {len(index)}')
+
+
 def read_raw(bag: Bag, topics: Iterable[str]) -> dict[str, RawMessages]:
     """Raw CDR bytes and receive times (ns) of the given topics (all present in ``bag.topics``).
 
@@ -496,6 +536,7 @@ def _scan_file(
 
     Offsets are into the concatenation of all files and decompressed chunks, ``base`` being this file's.
     """
+    _check_integrity(buf, f)
     channels = _summary_channels(buf, f)
     wanted = {c for c, t in channels.items() if t in wanted_topics}
     extra: list[bytes] = []
@@ -553,6 +594,13 @@ def _scan_file(
             at = np.concatenate([p[:, 1].astype(np.int64) + (off - base) for p, off in parts])
             if np.any(whole[at] != _MESSAGE):
                 raise ValueError('message index does not point at a message record')
+            fields = whole[at[:, None] + np.arange(9, 23)]
+            channel = np.ascontiguousarray(fields[:, :2]).view('<u2').ravel()
+            logged = np.ascontiguousarray(fields[:, 6:14]).view('<u8').ravel().astype(np.int64)
+            ids = [c for c, t in channels.items() if t == topic]
+            if not np.isin(channel, ids).all() or np.any(logged != np.concatenate(
+                    [p[:, 0] for p, _ in parts]).astype(np.int64)):
+                raise ValueError('message index does not match the messages it points at')
             length = whole[at[:, None] + np.arange(1, 9)].view('<u8').ravel().astype(np.int64)
             log_time = np.concatenate([p[:, 0] for p, _ in parts]).astype(np.int64)
             collected[topic].append((at + base + _MSG_HEAD, length - _MSG_FIELDS, log_time))

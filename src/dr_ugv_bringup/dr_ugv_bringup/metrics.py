@@ -65,8 +65,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .bagio import Bag, BagError, CorruptBagError, MissingTopicError, RawMessages, open_bag, read_raw
+from .bagio import (
+    Bag,
+    BagError,
+    CorruptBagError,
+    IncompleteBagError,
+    MissingTopicError,
+    RawMessages,
+    open_bag,
+    read_raw,
+)
 from .stamps import STAMP_KEY, diagnostic_status
+from .verify import needed_topics, verify
 
 __all__ = [
     'RunReport', 'RunSeries', 'Run', 'analyze', 'analyze_bags', 'cross_track', 'motor_energy',
@@ -325,6 +335,9 @@ class RunReport:
     dead_zone_time_right_s: float
     saturation_time_left_s: float
     saturation_time_right_s: float
+    outcome: str | None = None          # goal | duration_limit | aborted (None: not said)
+    complete: bool = True               # dr_ugv_bringup.verify found no defect
+    defects: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -400,8 +413,10 @@ def _float(text: object) -> float:
         return math.nan
 
 
-def analyze(path: str | os.PathLike[str]) -> Run:
-    """Analyse one bag; raises a :class:`~dr_ugv_bringup.bagio.BagError` subclass (one-line message)."""
+def analyze(path: str | os.PathLike[str], allow_incomplete: bool = False) -> Run:
+    """Analyse one bag, verified first (dr_ugv_bringup.verify); raises a
+    :class:`~dr_ugv_bringup.bagio.BagError` subclass (one-line message), an :class:`IncompleteBagError`
+    for a bag that is not complete unless ``allow_incomplete`` (the report then lists its defects)."""
     bag = open_bag(path)
     missing = [t for t in REQUIRED if t not in bag.topics]
     if SCHEDULE not in bag.topics and SENSOR_ENERGY not in bag.topics:
@@ -414,8 +429,11 @@ def analyze(path: str | os.PathLike[str]) -> Run:
     commands = {w: t for t, info in bag.topics.items()
                 if (m := VOLTAGE_CMD.match(t)) and info.msgtype == JOINT_STATE
                 for w in WHEELS if w in m.group(1)}
-    wanted = [t for t in TYPES if t in bag.topics] + list(commands.values())
-    raw = read_raw(bag, wanted)
+    wanted = [t for t in TYPES if t in bag.topics] + list(commands.values()) + needed_topics(bag)
+    raw = read_raw(bag, list(dict.fromkeys(wanted)))
+    verdict = verify(bag, raw)
+    if not verdict.complete and not allow_incomplete:
+        raise IncompleteBagError(bag.path, 'incomplete: ' + '; '.join(verdict.defects))
     for t in REQUIRED:
         if t != TRACKING and not len(raw[t]):
             raise MissingTopicError(bag.path, f'{t} has no messages')
@@ -492,7 +510,10 @@ def analyze(path: str | os.PathLike[str]) -> Run:
 
     t_sens, e_sens, samples_diag = np.zeros(0), np.zeros(0), np.zeros(0)
     if SENSOR_ENERGY in bag.topics and len(raw[SENSOR_ENERGY]):
-        t_all = place(raw[SENSOR_ENERGY].log_time_ns)
+        # the gate's cumulative count at the stamp it carries (stamp_s); bags without it: by arrival
+        stamped = verdict.stamps.get(SENSOR_ENERGY)
+        t_all = (stamped - t0) * 1e-9 if stamped is not None and (stamped >= 0).all() \
+            else place(raw[SENSOR_ENERGY].log_time_ns)
         o = np.argsort(t_all, kind='stable')
         last = int(np.searchsorted(t_all[o], t_end + 1e-9, side='right'))
         if last:
@@ -534,6 +555,7 @@ def analyze(path: str | os.PathLike[str]) -> Run:
         motor_energy_J=motor_total, total_energy_J=sensor_energy + motor_total,
         dead_zone_time_left_s=dz['left'], dead_zone_time_right_s=dz['right'],
         saturation_time_left_s=sat['left'], saturation_time_right_s=sat['right'],
+        outcome=verdict.outcome, complete=verdict.complete, defects=list(verdict.defects),
     )
     sw, ew = t_js <= t_end + 1e-9, t_sens <= t_end + 1e-9
     series = RunSeries(t_odom[win], xy, path_xy, t_js[sw], {w: v[sw] for w, v in speed.items()},
@@ -573,12 +595,13 @@ def _maxabs(x: np.ndarray) -> float:
     return float(np.max(np.abs(x))) if len(x) else math.nan
 
 
-def analyze_bags(paths: Iterable[str | os.PathLike[str]]) -> tuple[list[Run], list[BagError]]:
+def analyze_bags(paths: Iterable[str | os.PathLike[str]], allow_incomplete: bool = False) \
+        -> tuple[list[Run], list[BagError]]:
     """Analyse each bag; a bad bag goes to the error list (its one-line message) and the others go on."""
     runs, errors = [], []
     for p in paths:
         try:
-            runs.append(analyze(p))
+            runs.append(analyze(p, allow_incomplete))
         except BagError as exc:
             errors.append(exc)
     return runs, errors
@@ -586,7 +609,7 @@ def analyze_bags(paths: Iterable[str | os.PathLike[str]]) -> tuple[list[Run], li
 
 # ------------------------------------------------------------------------------------------ comparison
 
-_NOT_COMPARED = {'bag', 'strategy', 'N', 'scenario', 'goal_reached'}
+_NOT_COMPARED = {'bag', 'strategy', 'N', 'scenario', 'goal_reached', 'outcome', 'complete', 'defects'}
 
 
 def _numeric_keys() -> list[str]:
@@ -608,8 +631,10 @@ def compare(reports: Sequence[RunReport], baseline: int = 0) -> list[dict[str, f
 
 
 def _fmt(x: object) -> str:
-    if x is None or (isinstance(x, float) and math.isnan(x)):
+    if x is None or (isinstance(x, float) and math.isnan(x)) or x == []:
         return '-'
+    if isinstance(x, list):
+        return '; '.join(map(str, x))
     if isinstance(x, bool):
         return 'yes' if x else 'no'
     if isinstance(x, float):
@@ -617,11 +642,14 @@ def _fmt(x: object) -> str:
     return str(x)
 
 
+def _run_label(r: RunReport, base: bool) -> str:
+    return Path(r.bag).name + (' (base)' if base else '') + ('' if r.complete else ' INCOMPLETE')
+
+
 def format_table(reports: Sequence[RunReport], baseline: int = 0) -> str:
     """Runs side by side (one column each), figures as rows, with the relative change against the baseline."""
     rel = compare(reports, baseline)
-    heads = ['figure'] + [Path(r.bag).name + (' (base)' if i == baseline else '')
-                          for i, r in enumerate(reports)]
+    heads = ['figure'] + [_run_label(r, i == baseline) for i, r in enumerate(reports)]
     rows = [heads]
     for f in fields(RunReport):
         if f.name == 'bag':
@@ -652,7 +680,7 @@ def format_summary(reports: Sequence[RunReport], baseline: int = 0) -> str:
     rel = compare(reports, baseline)
     rows = [['run', *SUMMARY]]
     for i, r in enumerate(reports):
-        row = [Path(r.bag).name + (' (base)' if i == baseline else '')]
+        row = [_run_label(r, i == baseline)]
         for k in SUMMARY:
             cell = _fmt(getattr(r, k))
             if k in SUMMARY_CHANGES and i != baseline and rel[i].get(k) is not None:
@@ -693,4 +721,6 @@ def write_csv(reports: Sequence[RunReport], path: str | os.PathLike[str], baseli
 
 
 def _fmt_csv(x: object) -> object:
+    if isinstance(x, list):
+        return '; '.join(map(str, x))
     return '' if x is None or (isinstance(x, float) and math.isnan(x)) else x

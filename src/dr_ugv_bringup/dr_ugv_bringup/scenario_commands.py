@@ -13,11 +13,15 @@ from .bagio import BagError, open_bag, read_raw
 from .graph import ROOT
 from .metrics import analyze_bags, format_summary, format_table, report_json, write_csv
 from .runner import RunError, run_scenario
+from .verify import PUBLISH_COUNTS, RUN_OUTCOME
 from .scenario import ScenarioError, grid, load_scenario, parse_scenario, run_name
 
 __all__ = ['add_subcommands', 'compare_bags']
 
 SCENARIO_ERRORS = (ScenarioError, RunError, BagError)
+# What the nodes and the runner say about a run, not its messages: a replay stopped at the same period as a
+# run stopped at its goal ends differently and publishes a few periods' fewer messages.
+STATEMENTS = {PUBLISH_COUNTS, RUN_OUTCOME}
 
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
@@ -150,7 +154,7 @@ def compare_bags(original: Path, replayed: Path) -> list[str]:
 messages may be cut by the stop), ordered by stamp (several nodes
     publish /diagnostics, in any interleaving); messages without a header in the order they were
     published, over the messages both runs have, and the counts may differ by one period's worth (a run
-    stopped by a signal may end a period before the other).
+    stopped by a signal may end a period before the other). The :data:`STATEMENTS` are not compared.
     """
     a, b = open_bag(original), open_bag(replayed)
     store = get_typestore(Stores.ROS2_JAZZY)
@@ -162,7 +166,7 @@ messages may be cut by the stop), ordered by stamp (several nodes
                                     for i in range(len(raw))]
     last = min(_last_stamp(decoded[bag.path, '/clock'], bag) for bag in (a, b))
     problems = []
-    for n in sorted(set(a.topics) | set(b.topics)):
+    for n in sorted((set(a.topics) | set(b.topics)) - STATEMENTS):
         if n not in a.topics or n not in b.topics:
             problems.append(f'{n}: only in {"the replay" if n in b.topics else "the original"}')
             continue

@@ -19,7 +19,7 @@ import struct
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
-__all__ = ['STAMP_KEY', 'stamp_ns', 'stamps_ns', 'diagnostic_status', 'has_leading_stamp']
+__all__ = ['STAMP_KEY', 'stamp_ns', 'stamps_ns', 'cdr_string', 'diagnostic_status', 'has_leading_stamp']
 
 STAMP_KEY = 'stamp_s'
 DIAGNOSTIC_STATUS = 'diagnostic_msgs/msg/DiagnosticStatus'
@@ -42,7 +42,7 @@ def has_leading_stamp(msgtype: str) -> bool:
     return ref in _TIME_TYPES
 
 
-def _cdr_string(d: bytes | memoryview, p: int) -> tuple[int, str]:
+def cdr_string(d: bytes | memoryview, p: int) -> tuple[int, str]:
     """(end, text) of the CDR string at the 4-aligned position after ``p``."""
     p += -(p - 4) % 4
     (n,) = struct.unpack_from('<I', d, p)
@@ -57,16 +57,16 @@ def diagnostic_status(d: bytes | memoryview) -> dict[str, object]:
     Raises ValueError or struct.error on a malformed message."""
     if len(d) < 4 or d[0] != 0 or d[1] != 1:
         raise ValueError('not little-endian plain CDR')
-    p, name = _cdr_string(d, 5)
-    p, message = _cdr_string(d, p)
-    p, hardware_id = _cdr_string(d, p)
+    p, name = cdr_string(d, 5)
+    p, message = cdr_string(d, p)
+    p, hardware_id = cdr_string(d, p)
     p += -(p - 4) % 4
     (n,) = struct.unpack_from('<I', d, p)
     p += 4
     values = {}
     for _ in range(n):
-        p, key = _cdr_string(d, p)
-        p, values[key] = _cdr_string(d, p)
+        p, key = cdr_string(d, p)
+        p, values[key] = cdr_string(d, p)
     return {'name': name, 'message': message, 'hardware_id': hardware_id, 'values': values}
 
 
