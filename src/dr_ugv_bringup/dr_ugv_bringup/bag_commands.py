@@ -5,8 +5,11 @@ import argparse
 import json
 import sys
 
+import numpy as np
+
 from .bagio import BagError, salvage
 from .metrics import analyze_bags, format_table, report_json, write_csv
+from .verify import period_ranges
 
 __all__ = ['add_subcommands']
 
@@ -97,6 +100,10 @@ def _salvage(args) -> int:
     except BagError as exc:
         print(f'dr-ugv bag salvage: {exc}', file=sys.stderr)
         return 1
-    print(f'salvaged {result.messages_saved} messages into {result.bag} '
-          f'({result.bytes_lost} bytes of the cut tail lost)')
+    lost = (f'{result.bytes_lost} damaged or cut bytes skipped in {len(result.damaged)} place(s), at byte '
+            + ', '.join(str(b) for b, _ in result.damaged[:5])) if result.damaged else 'no damaged byte'
+    print(f'salvaged {result.messages_saved} messages into {result.bag} ({lost})')
+    if result.lost_periods:
+        ks = np.array(result.lost_periods)
+        print(f'periods lost on some per-period topic: {period_ranges(ks)} ({len(ks)} periods)')
     return 0

@@ -42,6 +42,8 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
 from rosbags.typesys import Stores, get_typestore
 
+from .stamps import stamp_ns
+
 __all__ = [
     'BagError', 'BagMissingError', 'NotABagError', 'CorruptBagError', 'MissingTopicError',
     'IncompleteBagError',
@@ -637,22 +639,32 @@ def _scan_records(
 
 @dataclass(frozen=True)
 class SalvageResult:
-    """Outcome of :func:`salvage`: messages saved per topic, the new bag folder, the lost tail (bytes)."""
+    """Outcome of :func:`salvage`: messages saved per topic, the new bag folder, the byte spans skipped as
+    damaged or cut (start, end), and the periods of the per-period topics that are not in the new bag
+    (between the first and the last period it holds; needs the run's ``period_ns`` and ``period_topics``
+    custom data)."""
 
     messages_saved: int
     bag: Path
     per_topic: dict[str, int] = field(default_factory=dict)
-    bytes_lost: int = 0
+    damaged: tuple[tuple[int, int], ...] = ()
+    lost_periods: tuple[int, ...] = ()
     crashed_file: Path | None = None
+
+    @property
+    def bytes_lost(self) -> int:
+        return sum(e - b for b, e in self.damaged)
 
 
 def salvage(bag: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> SalvageResult:
-    """Recover every complete chunk of a bag whose writer died (no summary, no metadata.yaml, cut chunk).
+    """Recover every intact chunk of a bag whose writer died (no summary, no metadata.yaml, cut chunk) or
+    whose file is damaged.
 
-    ``bag`` is the bag folder (or its .mcap file). Records are read linearly up to the first cut or corrupt
-    record; topics, types, QoS and custom data come from the schema, channel and ``rosbag2`` metadata
-    records. With ``out`` the new bag is written there and the input is untouched; without it the damaged
-    file is renamed ``*.mcap.crashed`` in the folder and the folder becomes a valid bag.
+    ``bag`` is the bag folder (or its .mcap file). Records are read linearly; at a cut or corrupt record
+    (a chunk whose CRC fails, a length past the end) the scan skips to the next valid chunk, so every
+    intact chunk is kept; topics, types, QoS and custom data come from the schema, channel and
+    ``rosbag2`` metadata records (and from the summary, where it is intact). With ``out`` the new bag is
+    written there and the input is untouched; without it the damaged file is renamed ``*.mcap.crashed`` in the folder and the folder becomes a valid bag.
     """
     src = Path(bag)
     if not src.exists():
@@ -665,7 +677,7 @@ def salvage(bag: str | os.PathLike[str], out: str | os.PathLike[str] | None = No
     if buf[:len(MAGIC)] != MAGIC:
         raise CorruptBagError(f, 'not an MCAP file (bad magic)')
     scan = _Salvager()
-    good_end = scan.run(buf)
+    damaged = scan.run(buf)
     if out is None and src.is_dir():
         target, staging, crashed = src, src.with_name(src.name + '.salvage'), f.with_name(f.name + '.crashed')
     else:
@@ -693,7 +705,8 @@ def salvage(bag: str | os.PathLike[str], out: str | os.PathLike[str] | None = No
         for item in staging.iterdir():
             item.replace(target / item.name)
         staging.rmdir()
-    return SalvageResult(sum(per_topic.values()), target, per_topic, len(buf) - good_end, crashed)
+    return SalvageResult(sum(per_topic.values()), target, per_topic, tuple(damaged), scan.lost_periods(),
+                         crashed)
 
 
 class _Salvager:
@@ -706,30 +719,76 @@ class _Salvager:
         self.messages: list[tuple[int, int, int, int, int]] = []  # channel, log time, buffer, start, end
         self.bufs: list[bytes] = []
 
-    def run(self, buf: bytes) -> int:
-        """Scan ``buf`` up to the first cut or corrupt record; return the end of the last good record."""
+    def run(self, buf: bytes) -> list[tuple[int, int]]:
+        """Scan ``buf``, skipping damaged spans to the next valid chunk; return the spans skipped."""
         self.bufs.append(buf)
-        good_end = len(MAGIC)
-        try:
-            for op, b, e in _records(buf, len(MAGIC), len(buf)):
+        self._summary(buf)
+        damaged: list[tuple[int, int]] = []
+        p = len(MAGIC)
+        while p < len(buf):
+            try:
+                op, b, e = next(_records(buf, p, len(buf)))
                 if op == _CHUNK:
-                    compression, rb, re_, size = _chunk(buf, b, e)
-                    recs = _decompress(compression, memoryview(buf)[rb:re_], size)
-                    n_messages = len(self.messages)
-                    try:
-                        self._take(recs, len(self.bufs), 0, len(recs))
-                    except _CUT:
-                        del self.messages[n_messages:]
-                        raise
-                    self.bufs.append(recs)
+                    self._take_chunk(buf, b, e)
                 elif op in (_SCHEMA, _CHANNEL, _MESSAGE, _METADATA):
-                    self._take(buf, 0, b - 9, e)
-                good_end = e
-                if op in (_DATA_END, _FOOTER):
+                    self._take(buf, 0, p, e)
+            except _CUT:
+                resume = _next_chunk(buf, p + 1)
+                damaged.append((p, resume if resume is not None else len(buf)))
+                if resume is None:
                     break
+                p = resume
+                continue
+            p = e
+            if op in (_DATA_END, _FOOTER):
+                break
+        return damaged
+
+    def _summary(self, buf: bytes) -> None:
+        """Schemas and channels of an intact summary section (a damaged chunk may have held them)."""
+        try:
+            start = struct.unpack_from('<Q', buf, len(buf) - _FOOTER_LEN + 9)[0]
+            if buf[-len(MAGIC):] == MAGIC and 0 < start < len(buf) - _FOOTER_LEN:
+                for op, b, e in _records(buf, start, len(buf) - _FOOTER_LEN):
+                    if op in (_SCHEMA, _CHANNEL):
+                        self._take(buf, 0, b - 9, e)
         except _CUT:
             pass
-        return good_end
+
+    def _take_chunk(self, buf: bytes, b: int, e: int) -> None:
+        crc = struct.unpack_from('<I', buf, b + 24)[0]
+        compression, rb, re_, size = _chunk(buf, b, e)
+        recs = _decompress(compression, memoryview(buf)[rb:re_], size)
+        if crc and zlib.crc32(recs) != crc:
+            raise ValueError('chunk CRC mismatch')
+        n_messages = len(self.messages)
+        try:
+            self._take(recs, len(self.bufs), 0, len(recs))
+        except _CUT:
+            del self.messages[n_messages:]
+            raise
+        self.bufs.append(recs)
+
+    def lost_periods(self) -> tuple[int, ...]:
+        """Periods missing on some per-period topic between the first and last period kept on any."""
+        period_ns = int(self.custom.get('period_ns', '0') or 0)
+        wanted = {t for t in self.custom.get('period_topics', '').split(',') if t}
+        topics = {cid: (t, self.schemas.get(sid, ('', ''))[0]) for cid, (t, sid, _) in self.channels.items()
+                  if t in wanted}
+        if not period_ns or not topics:
+            return ()
+        held: dict[str, set[int]] = {t: set() for t, _ in topics.values()}
+        for cid, _, which, b, e in self.messages:
+            if cid in topics:
+                topic, msgtype = topics[cid]
+                ns = stamp_ns(msgtype, self.bufs[which][b:e])
+                if ns is not None:
+                    held[topic].add((ns + period_ns // 2) // period_ns)
+        every = set().union(*held.values())
+        if not every:
+            return ()
+        span = set(range(min(every), max(every) + 1))
+        return tuple(sorted(set().union(*(span - ks for ks in held.values()))))
 
     def _take(self, recs: bytes, which: int, p: int, end: int) -> None:
         for op, b, e in _records(recs, p, end):
@@ -754,4 +813,19 @@ class _Salvager:
                     self.custom.update({str(k): str(v) for k, v in (meta.get('custom_data') or {}).items()})
 
 
-_CUT = (EOFError, struct.error, ValueError, UnicodeDecodeError, yaml.YAMLError)
+_CUT = (EOFError, struct.error, ValueError, UnicodeDecodeError, yaml.YAMLError, StopIteration)
+
+
+def _next_chunk(buf: bytes, p: int) -> int | None:
+    """The offset of the next valid Chunk record at or after ``p`` (its CRC checked), or None."""
+    while (q := buf.find(bytes([_CHUNK]), p)) >= 0:
+        p = q + 1
+        try:
+            _, b, e = next(_records(buf, q, len(buf)))
+            crc = struct.unpack_from('<I', buf, b + 24)[0]
+            compression, rb, re_, size = _chunk(buf, b, e)
+            if not crc or zlib.crc32(_decompress(compression, memoryview(buf)[rb:re_], size)) == crc:
+                return q
+        except _CUT:
+            continue
+    return None

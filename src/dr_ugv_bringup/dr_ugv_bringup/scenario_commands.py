@@ -13,8 +13,8 @@ from .bagio import BagError, open_bag, read_raw
 from .graph import ROOT
 from .metrics import analyze_bags, format_summary, format_table, report_json, write_csv
 from .runner import RunError, run_scenario
-from .verify import PUBLISH_COUNTS, RUN_OUTCOME
 from .scenario import ScenarioError, grid, load_scenario, parse_scenario, run_name
+from .verify import PUBLISH_COUNTS, RUN_OUTCOME
 
 __all__ = ['add_subcommands', 'compare_bags']
 
