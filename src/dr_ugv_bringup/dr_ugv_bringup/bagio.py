@@ -664,7 +664,8 @@ def salvage(bag: str | os.PathLike[str], out: str | os.PathLike[str] | None = No
     (a chunk whose CRC fails, a length past the end) the scan skips to the next valid chunk, so every
     intact chunk is kept; topics, types, QoS and custom data come from the schema, channel and
     ``rosbag2`` metadata records (and from the summary, where it is intact). With ``out`` the new bag is
-    written there and the input is untouched; without it the damaged file is renamed ``*.mcap.crashed`` in the folder and the folder becomes a valid bag.
+    written there and the input is untouched; without it the damaged file is renamed ``*.mcap.crashed``
+    in the folder and the folder becomes a valid bag.
     """
     src = Path(bag)
     if not src.exists():
