@@ -1,6 +1,7 @@
 """Between bags and rclpy: message classes from type names, QoS records in both directions."""
 from __future__ import annotations
 
+import functools
 import importlib
 from collections.abc import Sequence
 
@@ -16,15 +17,30 @@ REPLAY_DEPTH = 1000
 
 
 def message_class(msgtype: str) -> type:
-    """The rclpy message class of ``pkg/msg/Type``; ValueError when it does not import."""
+    """The rclpy message class of ``pkg/msg/Type``; ValueError when it is not one.
+
+    The name comes from files (a bag's metadata, a parameter): only a message package is ever imported,
+    one the Jazzy type store knows or a ``*_msgs`` package, and only its ``msg`` module; the class must be
+    a generated ROS message."""
     parts = msgtype.split('/')
-    if len(parts) != 3:
+    if len(parts) != 3 or parts[1] != 'msg' or not all(p.isidentifier() for p in parts):
         raise ValueError(f'not a message type name: {msgtype!r} (expected pkg/msg/Type)')
     pkg, kind, name = parts
+    if pkg not in _message_packages() and not pkg.endswith('_msgs'):
+        raise ValueError(f'{msgtype!r} is not in a message package (the Jazzy type store\'s or a *_msgs one)')
     try:
-        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+        cls = getattr(importlib.import_module(f'{pkg}.{kind}'), name)
     except (ImportError, AttributeError):
         raise ValueError(f'unknown message type {msgtype!r}') from None
+    if not (isinstance(cls, type) and hasattr(cls, 'get_fields_and_field_types')):
+        raise ValueError(f'{msgtype!r} is not a ROS message class')
+    return cls
+
+
+@functools.cache
+def _message_packages() -> frozenset[str]:
+    from rosbags.typesys import Stores, get_typestore
+    return frozenset(t.split('/')[0] for t in get_typestore(Stores.ROS2_JAZZY).types)
 
 
 def bag_qos(profile: QoSProfile) -> Qos:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import itertools
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -98,6 +99,8 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Path = Path('.')
     for key in ('name', 'T', 'N', 'strategy', 'path', 'duration_limit', 'controller'):
         if key not in data:
             raise fail(key, 'missing')
+    if not _plain_name(data['name']):
+        raise fail('name', f'must be a plain name ({PLAIN_NAME}: it names bag folders), got {data["name"]!r}')
     if data['strategy'] not in STRATEGIES:
         raise fail('strategy', f'must be one of {", ".join(STRATEGIES)}, got {data["strategy"]!r}')
     path_file = (base / str(data['path'])).resolve()
@@ -146,6 +149,10 @@ def grid(scenario: Scenario) -> list[tuple[str, Scenario]]:
     cases = spec.get('cases', {scenario.name: {}})
     if not isinstance(cases, dict) or not all(isinstance(c, dict) for c in cases.values()):
         raise ScenarioError(f'{scenario.source}: compare.cases: a mapping of case name to overrides')
+    bad = next((c for c in cases if not _plain_name(c)), None)
+    if bad is not None:
+        raise ScenarioError(f'{scenario.source}: compare.cases: {bad!r} is not a plain name ({PLAIN_NAME}: '
+                            'it names a bag folder)')
     runs = []
     for (case, overrides), strategy, N in itertools.product(cases.items(), strategies, Ns):
         try:
@@ -154,6 +161,14 @@ def grid(scenario: Scenario) -> list[tuple[str, Scenario]]:
             raise ScenarioError(f'compare.cases.{case}: {exc}') from None
         runs.append((run_name(run, case), run))
     return runs
+
+
+# Scenario and case names become folder names: no separator, no leading dot (so never '..').
+PLAIN_NAME = '[A-Za-z0-9_][A-Za-z0-9_.+-]*'
+
+
+def _plain_name(name: object) -> bool:
+    return isinstance(name, str) and re.fullmatch(PLAIN_NAME, name) is not None
 
 
 def run_name(scenario: Scenario, case: str) -> str:
