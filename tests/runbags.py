@@ -37,7 +37,14 @@ TOPICS = {
     '/pursuit/tracking': ('diagnostic_msgs/msg/DiagnosticStatus', RELIABLE),
     '/sensor/energy': ('diagnostic_msgs/msg/DiagnosticStatus', RELIABLE),
     '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray', RELIABLE),
+    '/publish_counts': ('diagnostic_msgs/msg/DiagnosticArray', LATCHED),
+    '/run_outcome': ('diagnostic_msgs/msg/DiagnosticStatus', LATCHED),
 }
+# One message per period, all from the first period to the last.
+PERIOD_TOPICS = ('/clock', '/odom', '/tf', '/joint_states', '/wheel_currents', '/sensor/schedule',
+                 '/left_wheel/voltage_cmd', '/right_wheel/voltage_cmd', '/left_wheel/controller_state',
+                 '/right_wheel/controller_state', '/sensor/energy')
+PUBLISHER = '/synthetic_graph'
 JOINTS = ['left_wheel_joint', 'right_wheel_joint']
 WHEEL_RADIUS = 0.05  # m
 
@@ -106,18 +113,24 @@ def write_run(
     current: Callable[[float], float] = lambda t: 0.4 + 0.1 * np.cos(t),
     custom_data: dict[str, str] | None = None,
     skip: Sequence[str] = (), t0: float = 1000.0, compression: str = 'none', energy_per_sample: float = 0.01,
-    recv_delay_ns: int = 1_000_000,
+    recv_delay_ns: int = 1_000_000, lose: Callable[[str, int], bool] = lambda topic, k: False,
+    outcome: str | None = None,
 ) -> int:
     """Write a run bag; return the number of messages. Receive times are stamps + ``recv_delay_ns``.
 
     The pose at period k is the path point at arc length ``speed`` t plus ``offset(t)`` along the left
     normal, yaw = segment heading + ``heading_offset``; wheels get ``voltage(t)`` (V), ``current(t)`` (A).
+    The bag carries the run-integrity record of a dr-ugv run (custom data, one node's /publish_counts, the
+    /run_outcome: ``outcome``, default goal or duration_limit); a message for which ``lose(topic, k)`` is
+    counted as published but not written, as a recorder that lost it would.
     """
     data = {'strategy': 'MBDR', 'N': str(N), 'scenario': 'synthetic', 'dead_zone_V': '0.5',
-            'saturation_V': '6'}
+            'saturation_V': '6', 'period_ns': str(round(T * 1e9)),
+            'period_topics': ','.join(t for t in PERIOD_TOPICS if t not in skip), 'publishers': PUBLISHER}
     data.update(custom_data or {})
     rng = np.random.default_rng(1)
     count = 0
+    published: dict[str, int] = {}
     with BagWriter(bag, custom_data=data, compression=compression) as w:
         for topic, (msgtype, qos) in TOPICS.items():
             if topic not in skip:
@@ -125,7 +138,10 @@ def write_run(
 
         def put(topic: str, t: float, msg) -> None:
             nonlocal count
-            if topic not in skip:
+            if topic in skip:
+                return
+            published[topic] = published.get(topic, 0) + 1
+            if not lose(topic, round((t - t0) / T)):
                 w.write(topic, round(t * 1e9) + recv_delay_ns, ser(msg, topic))
                 count += 1
 
@@ -163,7 +179,8 @@ def write_run(
                     point=M['geometry_msgs/msg/Point'](x=float(x) + 0.3, y=float(y), z=0.0)))
                 reached = reached or (goal_at_s is not None and tr >= goal_at_s)
                 put('/pursuit/tracking', t, status('pursuit', {
-                    'cross_track_error_m': f'{offset(tr):.6f}', 'heading_error_rad': f'{heading_offset:.6f}',
+                    'stamp_s': repr(t), 'cross_track_error_m': f'{offset(tr):.6f}',
+                    'heading_error_rad': f'{heading_offset:.6f}',
                     'goal_reached': 'true' if reached else 'false'}))
             for side in ('left', 'right'):
                 put(f'/{side}_wheel/voltage_cmd', t,
@@ -171,8 +188,15 @@ def write_run(
                 put(f'/{side}_wheel/controller_state', t, joint_state(
                     t, ['e', 'u_fb', 'u_ff'], (), (), [float(v) for v in rng.normal(0, 1, 3)]))
             put('/sensor/energy', t, status('sensor_gate', {
-                'samples': str(samples), 'energy_J': repr(samples * energy_per_sample)}))
+                'stamp_s': repr(t), 'samples': str(samples), 'energy_J': repr(samples * energy_per_sample)}))
             if k % round(1 / T) == 0:
                 put('/diagnostics', t, M['diagnostic_msgs/msg/DiagnosticArray'](
                     header=header(t, ''), status=[status('sim', {'rejected_nan': '0', 'stale': '0'})]))
+        counts = {topic: str(n) for topic, n in published.items()}
+        put('/publish_counts', t, M['diagnostic_msgs/msg/DiagnosticArray'](
+            header=header(t, ''), status=[status(PUBLISHER, counts)]))
+        said = outcome or ('goal' if reached else 'duration_limit')
+        error = 'synthetic fault' if said == 'aborted' else ''
+        put('/run_outcome', t, status('scenario_runner', {'outcome': said, 'node': '', 'error': error,
+                                                          'stamp_s': repr(t)}))
     return count

@@ -78,10 +78,13 @@ def test_read_raw_matches_anyreader(run_bag: Path) -> None:
             assert got == ref
 
 
-def test_writer_flushes_chunks_by_time(tmp_path: Path) -> None:
-    """A bounded chunk duration: about one chunk per second of receive time."""
+def test_writer_flushes_chunks_by_time(tmp_path: Path, monkeypatch) -> None:
+    """A bounded chunk duration: about one chunk per second of wall time (here 0.1 s per message), whatever
+    the messages' log times."""
     bag = tmp_path / 'b'
     data = TS.serialize_cdr(odometry(0.0, 1.0, 2.0, 0.3), 'nav_msgs/msg/Odometry')
+    wall = iter(range(0, 10**12, 100_000_000))
+    monkeypatch.setattr('dr_ugv_bringup.bagio.time.monotonic_ns', lambda: next(wall))
     with BagWriter(bag, chunk_duration_ns=1_000_000_000) as w:
         w.add_topic('/odom', 'nav_msgs/msg/Odometry', [qos_profile(5)])
         for k in range(100):

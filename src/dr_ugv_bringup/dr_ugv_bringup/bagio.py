@@ -386,7 +386,7 @@ def _chunk(buf: bytes | memoryview, b: int, e: int) -> tuple[str, int, int, int]
     compression, p = _str(buf, b + 28)
     (n,) = struct.unpack_from('<Q', buf, p)
     if p + 8 + n > e:
-        raise EOFError(b)
+        raise EOFError(b - 9)      # the chunk record's start
     return compression, p + 8, p + 8 + n, size
 
 
@@ -520,8 +520,11 @@ def read_raw(bag: Bag, topics: Iterable[str]) -> dict[str, RawMessages]:
             for chunk_bytes in extra:
                 pieces.append(chunk_bytes)
                 offset_base += len(chunk_bytes)
-        except (EOFError, struct.error, ValueError, IndexError) as exc:
-            raise CorruptBagError(f, f'corrupt MCAP data ({type(exc).__name__} {exc})') from None
+        except EOFError as exc:
+            raise CorruptBagError(f, f'corrupt MCAP data: the record at byte {exc.args[0]} is cut or its '
+                                     'length is corrupt') from None
+        except (struct.error, ValueError, IndexError) as exc:
+            raise CorruptBagError(f, f'corrupt MCAP data: {exc}') from None
     whole = np.frombuffer(pieces[0] if len(pieces) == 1 else b''.join(pieces), dtype=np.uint8)
     out = {}
     for t, parts in collected.items():
