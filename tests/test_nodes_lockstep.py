@@ -54,8 +54,10 @@ def run() -> dict[str, list[str]]:
         # repr: every field, floats exactly (shortest round-trip repr), NaN equal to NaN; not the CDR
         # bytes, whose alignment padding is not initialised
         out = {t: [repr(m) for m in probe.get(t)] for t in topics}
-    # several nodes publish /diagnostics: their interleaving is DDS's, each one's sequence is ours
+    # several nodes publish /diagnostics and /publish_counts: their interleaving is DDS's, each one's
+    # sequence is ours
     out['/diagnostics'].sort()
+    out['/publish_counts'].sort()
     assert scheduling == dict.fromkeys(scheduling, os.SCHED_BATCH)
     if len(os.sched_getaffinity(0)) > 1:   # each node on one CPU; a hand-off goes to another CPU
         assert all(len(c) == 1 for c in cpus.values()), cpus

@@ -85,7 +85,8 @@ def test_bad_parameters_stop_the_recorder_with_a_message_naming_them(tmp_path):
     proc = start('dr_ugv_bringup', 'recorder', env, '-p', f'output:={tmp_path / "b"}',
                  '-p', "topics:=['/x:no_pkg/msg/Nothing']")
     _, err = proc.communicate(timeout=30)
-    assert proc.returncode == 2 and "parameter 'topics': unknown message type 'no_pkg/msg/Nothing'" in err
+    assert proc.returncode == 2
+    assert "parameter 'topics': 'no_pkg/msg/Nothing' is not in a message package" in err
 
 
 def test_salvage_after_sigkill_recovers_the_complete_chunks(tmp_path):

@@ -181,5 +181,6 @@ def _check_counts(raw: RawMessages | None, publishers: list[str], counts: dict[s
             published[topic] = published.get(topic, 0) + n
     for topic, n in sorted(published.items()):
         held = counts.get(topic, bag.topics[topic].message_count if topic in bag.topics else 0)
-        if held != n:
+        # with a node unaccounted for, more recorded than reported is its messages; fewer is a loss
+        if held < n or (held > n and not missing):
             defects.append(f'{topic}: {n} messages published, {held} recorded')

@@ -274,8 +274,10 @@ class Recorder(Node):
             for topic, n in counts.items():
                 published[topic] = published.get(topic, 0) + n
         recorded = {t.name: t.message_count for t in self.bag.topics}
+        # with a node unaccounted for, more recorded than reported is its messages; fewer is a loss
+        complete = not self.missing_reports()
         return [f'{t}: {n} published, {recorded.get(t, 0)} recorded' for t, n in sorted(published.items())
-                if t in self.topics and recorded.get(t, 0) != n]
+                if t in self.topics and (recorded.get(t, 0) < n or (recorded.get(t, 0) > n and complete))]
 
     def drained(self, deadline: float) -> bool:
         """At a stop: every expected report is in (but a failed node's) with all its messages, or the time

@@ -479,14 +479,13 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     except ExternalShutdownException:
         pass
     finally:
-        if node is not None:
-            closing = getattr(node, 'on_shutdown', None)
-            if closing:
-                closing()
         if counts.node is not None and node.context.ok():
             counts.report(REPORT_WAIT_S)
         watchdog = _teardown_watchdog()
         if node is not None:
+            closing = getattr(node, 'on_shutdown', None)
+            if closing:
+                closing()
             node.destroy_node()
         rclpy.try_shutdown()
         watchdog.cancel()
