@@ -10,6 +10,7 @@ has taken what they published, the recorder last.
 """
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import time
@@ -61,9 +62,10 @@ class RunResult:
     bag: Path
     goal_reached: bool
     sim_time: float          # s of simulated time run
-    wall_time: float         # s
+    wall_time: float         # s, start-up and shutdown included
     periods: int
     outcome: str             # goal | duration_limit
+    speed: float             # simulated s per wall s from the first to the last /clock the runner received
 
 
 def message_type_name(cls: type) -> str:
@@ -132,9 +134,12 @@ def custom_data(scn: Scenario, period_topics: list[str], reporters: list[str]) -
     return [f'{k}={v}' for k, v in data.items()]
 
 
-def run_scenario(scn: Scenario, bag: Path, realtime: bool = False,
-                 duration: float | None = None) -> RunResult:
+def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: float | None = None,
+                 recorder_window: int = RECORDER_WINDOW) -> RunResult:
     """Run ``scn`` through the node graph, recording every topic into the bag folder ``bag``.
+
+    In lockstep the simulator stays within ``recorder_window`` periods of the recorder (0: not at all,
+    which only a benchmark of what the guarantee costs should choose).
 
     Raises :class:`RunError` when a node fails; the bag is then closed all the same, holds what was
     published up to the fault and says, on /run_outcome, that the run was aborted and why."""
@@ -160,7 +165,7 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False,
     # lockstep never runs more than RECORDER_WINDOW periods ahead of what the recorder holds.
     sim.overrides['wait_for_nodes'] = [*sim.overrides.get('wait_for_nodes', []), 'recorder_ready']
     sim.overrides['lockstep'] = not realtime
-    sim.overrides['recorder_window'] = 0 if realtime else RECORDER_WINDOW
+    sim.overrides['recorder_window'] = 0 if realtime else recorder_window
     graph = Graph([recorder, *specs], domain=fresh_domain_id(), use_sim_time=not realtime)
     started = time.monotonic()
     with Probe(['/pursuit/tracking', '/clock', PROGRESS, PUBLISH_COUNTS], domain=graph.domain,
@@ -172,6 +177,9 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False,
             outcome = _ordered_stop(graph, probe, outcome, scn.T)
         finally:
             results = graph.stop()
+        clocks = probe.messages['/clock']
+        speed = (len(clocks) - 1) * scn.T / max((clocks[-1][0] - clocks[0][0]) * 1e-9, 1e-9) \
+            if len(clocks) > 1 else math.nan
     for r in results.values():
         if r.name != outcome.node and r.returncode not in (0, -signal.SIGINT):
             log = bag.with_name(f'{bag.name}.{r.name}.log')
@@ -189,7 +197,7 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False,
                        f'({error_line(results["recorder"].stderr, results["recorder"].returncode)}); '
                        'try dr-ugv bag salvage')
     return RunResult(bag, outcome.kind == 'goal', outcome.last_period * scn.T, time.monotonic() - started,
-                     outcome.last_period, outcome.kind)
+                     outcome.last_period, outcome.kind, speed)
 
 
 @dataclass

@@ -27,7 +27,8 @@ from rosbags.typesys import Stores, get_typestore
 from .bagio import Bag, RawMessages
 from .stamps import cdr_string, diagnostic_status, stamps_ns
 
-__all__ = ['Verdict', 'verify', 'needed_topics', 'PUBLISH_COUNTS', 'RUN_OUTCOME', 'period_ranges']
+__all__ = ['Verdict', 'verify', 'needed_topics', 'PUBLISH_COUNTS', 'RUN_OUTCOME', 'period_ranges',
+           'publish_reports', 'published_totals']
 
 PUBLISH_COUNTS, RUN_OUTCOME = '/publish_counts', '/run_outcome'
 SCHEDULE, POSE, SPEEDS, REF = '/sensor/schedule', '/sensor/pose', '/sensor/wheel_speeds', '/wheel_speed_ref'
@@ -161,8 +162,8 @@ def _source(schedule: RawMessages, i: int) -> str:
     return cdr_string(d, end)[1]
 
 
-def _check_counts(raw: RawMessages | None, publishers: list[str], counts: dict[str, int], bag: Bag,
-                  defects: list[str]) -> None:
+def publish_reports(raw: RawMessages | None) -> dict[str, dict[str, int]]:
+    """Each node's /publish_counts report: node -> topic -> messages published (ValueError: a bad count)."""
     reports: dict[str, dict[str, int]] = {}
     store = get_typestore(Stores.ROS2_JAZZY)
     for i in range(len(raw) if raw is not None else 0):
@@ -171,15 +172,30 @@ def _check_counts(raw: RawMessages | None, publishers: list[str], counts: dict[s
             try:
                 reports[status.name] = {v.key: int(v.value) for v in status.values}
             except ValueError:
-                defects.append(f'{PUBLISH_COUNTS}: a count of {status.name} is not an integer')
-    missing = [n for n in publishers if n not in reports]
-    if missing:
-        defects.append(f'no publish counts from {", ".join(missing)}')
+                raise ValueError(f'{PUBLISH_COUNTS}: a count of {status.name} is not an integer') from None
+    return reports
+
+
+def published_totals(reports: Mapping[str, Mapping[str, int]]) -> dict[str, int]:
+    """Messages published per topic, over every report."""
     published: dict[str, int] = {}
     for report in reports.values():
         for topic, n in report.items():
             published[topic] = published.get(topic, 0) + n
-    for topic, n in sorted(published.items()):
+    return published
+
+
+def _check_counts(raw: RawMessages | None, publishers: list[str], counts: dict[str, int], bag: Bag,
+                  defects: list[str]) -> None:
+    try:
+        reports = publish_reports(raw)
+    except ValueError as exc:
+        defects.append(str(exc))
+        return
+    missing = [n for n in publishers if n not in reports]
+    if missing:
+        defects.append(f'no publish counts from {", ".join(missing)}')
+    for topic, n in sorted(published_totals(reports).items()):
         held = counts.get(topic, bag.topics[topic].message_count if topic in bag.topics else 0)
         # with a node unaccounted for, more recorded than reported is its messages; fewer is a loss
         if held < n or (held > n and not missing):
