@@ -16,8 +16,9 @@ def cdr(msg, msgtype: str) -> bytes:
     return bytes(TS.serialize_cdr(msg, msgtype))
 
 
-TRANSFORM = M['geometry_msgs/msg/Transform'](translation=M['geometry_msgs/msg/Vector3'](x=1.0, y=0.0, z=0.0),
-                                            rotation=M['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0))
+TRANSFORM = M['geometry_msgs/msg/Transform'](
+    translation=M['geometry_msgs/msg/Vector3'](x=1.0, y=0.0, z=0.0),
+    rotation=M['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0))
 CASES = {
     'sensor_msgs/msg/JointState': lambda t: joint_state(t, ['a', 'b'], [1.0], [2.0], [3.0]),
     'rosgraph_msgs/msg/Clock': lambda t: M['rosgraph_msgs/msg/Clock'](clock=stamp(t)),
