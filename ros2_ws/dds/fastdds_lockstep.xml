@@ -7,7 +7,8 @@
   their cost. Readers still NACK a sample they miss, and the writer resends it while it is in its history
   (KEEP_LAST depth, as with positive ACKs). Writers only: a reader with positive ACKs disabled would not
   match a writer that has them (any publisher outside the graph); a writer that has them disabled matches
-  every reader. docs/architecture.md has the measurements.
+  every reader. docs/architecture.md has the measurements. rmw_fastrtps gives a writer the profile named
+  after its topic where there is one.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -18,6 +19,13 @@
           <duration><sec>10</sec></duration>
         </disablePositiveAcks>
       </qos>
+    </data_writer>
+    <!-- Statements whose delivery a process waits for (wait_for_all_acked) before it exits: positive ACKs. -->
+    <data_writer profile_name="/publish_counts">
+      <qos><disablePositiveAcks><enabled>false</enabled></disablePositiveAcks></qos>
+    </data_writer>
+    <data_writer profile_name="/run_outcome">
+      <qos><disablePositiveAcks><enabled>false</enabled></disablePositiveAcks></qos>
     </data_writer>
   </profiles>
 </dds>

@@ -22,7 +22,9 @@ Run integrity (docs/architecture.md):
   when they stop. On SIGINT/SIGTERM the recorder keeps taking messages until every such node has reported
   (but the one a ``/run_outcome`` names as failed) and it holds as many messages of each topic as were
   published, at most ``close_timeout`` s; it stores the verdict in the custom data ``publish_check`` (``ok``
-  or the differences), then closes the bag completely (summary, footer, metadata.yaml). Without
+  or the differences), then closes the bag completely (summary, footer, metadata.yaml). While nodes report,
+  it says on ``/recorder/held_reports`` whose reported messages it holds (a node waits for that before it
+  exits, so nothing is lost with its writers). Without
   ``expect_reports`` it drains until nothing has arrived for 0.3 s. After a SIGKILL, ``dr-ugv bag salvage``
   recovers every complete chunk.
 """
@@ -32,7 +34,7 @@ import sys
 import time
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
@@ -46,7 +48,14 @@ from dr_ugv_bringup.bagio import BagWriter
 from dr_ugv_bringup.graph import PROGRESS, RUN_OUTCOME
 from dr_ugv_bringup.rosio import bag_qos, message_class
 from dr_ugv_bringup.stamps import stamp_ns
-from dr_ugv_control.nodes.common import PUBLISH_COUNTS, REPORT_QOS, LeanExecutor, PeriodClock, StopSignal
+from dr_ugv_control.nodes.common import (
+    HELD_REPORTS,
+    PUBLISH_COUNTS,
+    REPORT_QOS,
+    LeanExecutor,
+    PeriodClock,
+    StopSignal,
+)
 
 RECORD_QOS = {durable: QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                                   durability=durability)
@@ -191,6 +200,8 @@ class Recorder(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(flush_period, self.bag.flush, clock=steady)
         self.pub_progress = self.create_publisher(TimeReference, PROGRESS, REPORT_QOS)
+        self.pub_held = self.create_publisher(DiagnosticStatus, HELD_REPORTS, REPORT_QOS)
+        self.held: set[str] = set()             # reporting nodes whose reported messages are all here
         self.published_k = -1
         if self.progress.next:
             self.create_timer(PROGRESS_POLL, self._publish_progress, clock=steady)
@@ -234,7 +245,9 @@ class Recorder(Node):
             self.last_arrival = time.monotonic()
             if name == PUBLISH_COUNTS:
                 self._take_report(data)
-            elif name == RUN_OUTCOME:
+            if len(self.held) < len(self.reports):
+                self._confirm_held()
+            if name == RUN_OUTCOME:
                 outcome = deserialize_message(data, DiagnosticStatus)
                 self.failed_node = next((v.value for v in outcome.values if v.key == 'node'), '')
         return record
@@ -255,6 +268,27 @@ class Recorder(Node):
             except ValueError:
                 self.get_logger().error(f'{PUBLISH_COUNTS}: a count of {status.name} is not an integer')
 
+    def _confirm_held(self) -> None:
+        """Say which reporting nodes' messages are all here: for every topic a node reported, the bag
+        holds at least what the nodes reported so far published on it (a node that has not reported yet
+        can only add to what is held, so a shortfall is never hidden; the close check is exact)."""
+        published = self._published()
+        recorded = {t.name: t.message_count for t in self.bag.topics}
+        held = {node for node, counts in self.reports.items()
+                if all(recorded.get(t, 0) >= published[t] for t in counts if t in self.topics)}
+        if held - self.held:
+            self.held |= held
+            self.pub_held.publish(DiagnosticStatus(
+                level=DiagnosticStatus.OK, name='recorder', hardware_id='dr_ugv', message='held',
+                values=[KeyValue(key=n, value='held') for n in sorted(self.held)]))
+
+    def _published(self) -> dict[str, int]:
+        published: dict[str, int] = {}
+        for counts in self.reports.values():
+            for topic, n in counts.items():
+                published[topic] = published.get(topic, 0) + n
+        return published
+
     def _declared(self) -> set[str]:
         return {t.name for t in self.bag.topics}
 
@@ -269,10 +303,7 @@ class Recorder(Node):
 
     def mismatches(self) -> list[str]:
         """Topics whose recorded count differs from the sum of the reported published counts."""
-        published: dict[str, int] = {}
-        for counts in self.reports.values():
-            for topic, n in counts.items():
-                published[topic] = published.get(topic, 0) + n
+        published = self._published()
         recorded = {t.name: t.message_count for t in self.bag.topics}
         # with a node unaccounted for, more recorded than reported is its messages; fewer is a loss
         complete = not self.missing_reports()

@@ -30,7 +30,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 __all__ = ['SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS', 'CLOCK_QOS', 'REPORT_QOS',
-           'PUBLISH_COUNTS', 'ConfigError', 'Params', 'PeriodClock', 'Counters', 'InOrder', 'LeanExecutor',
+           'PUBLISH_COUNTS', 'HELD_REPORTS', 'ConfigError', 'Params', 'PeriodClock', 'Counters', 'InOrder',
+           'LeanExecutor',
            'PublishCounts', 'StopSignal', 'follow_no_clock', 'quaternion_to_yaw', 'run_node']
 
 # Every topic is reliable, and its depth is how far back a writer can resend a sample a reader missed on
@@ -60,6 +61,8 @@ REPORT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Re
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # Every node says here, when it stops, how many messages it published on each topic (PublishCounts).
 PUBLISH_COUNTS = '/publish_counts'
+# A recorder says here which nodes' reported messages it holds (a DiagnosticStatus, a value per node).
+HELD_REPORTS = '/recorder/held_reports'
 
 # A stamp counts as period k when it is within this of k T (ns); stamps made by PeriodClock are exact.
 STAMP_TOLERANCE_NS = 1000
@@ -366,8 +369,9 @@ class PublishCounts:
     Publishers made inside :meth:`counting` (the node's construction: a latched message may go out there)
     have their ``publish`` counted, but /parameter_events. The report is a DiagnosticArray stamped with the
     newest stamp the node published, one status named after the node with a value per topic;
-    :meth:`report` then waits until every reader has acknowledged every sample of every publisher of the
-    node (bounded), so that nothing is lost with the node's writers.
+    :meth:`report` then waits (bounded) until the recorder confirms it holds them all, so that nothing is
+    lost with the node's writers. (DDS acknowledgements cannot say it: a lockstep graph's writers do not
+    wait for positive ACKs, but the one of /publish_counts.)
     """
 
     def __init__(self):
@@ -419,18 +423,29 @@ class PublishCounts:
         return msg
 
     def report(self, timeout: float) -> bool:
-        """Publish the counts, then wait at most ``timeout`` s until every sample of the node is acknowledged
-        by every matched reader; False (and a warning) if not."""
+        """Publish the counts, then wait at most ``timeout`` s: where a recorder records the graph (it
+        publishes :data:`HELD_REPORTS`), until it says it holds every message the counts name; else until
+        the counts are acknowledged by their readers. False (and a warning) if not."""
         from rclpy.duration import Duration
         self._pub.publish(self.message())
+        name = self.node.get_fully_qualified_name()
+        if not self.node.count_publishers(HELD_REPORTS):
+            return self._pub.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9)))
+        held: set[str] = set()
+        sub = self.node.create_subscription(DiagnosticStatus, HELD_REPORTS,
+                                            lambda m: held.update(v.key for v in m.values), REPORT_QOS)
+        wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.node.context.handle)
         deadline = time.monotonic() + timeout
-        for pub in list(self.node.publishers):
-            left = max(0.0, deadline - time.monotonic())
-            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
-                self.node.get_logger().warn(f'{pub.topic_name}: not every sample was acknowledged by its '
-                                            f'readers within {timeout} s of the stop')
-                return False
-        return True
+        while name not in held and time.monotonic() < deadline:
+            wait_set.clear_entities()
+            wait_set.add_subscription(sub.handle)
+            wait_set.wait(int(min(0.1, max(0.0, deadline - time.monotonic())) * 1e9))
+            while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                sub.callback(taken[0])
+        if name not in held:
+            self.node.get_logger().warn(f'the recorder did not confirm within {timeout} s that it holds '
+                                        'every message this node published')
+        return name in held
 
 
 class StopSignal:
@@ -457,7 +472,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
 
     A :class:`ConfigError` at start-up is logged as one FATAL line naming the parameter (exit code 2).
     SIGINT and SIGTERM are a :class:`StopSignal`: the spin ends between callbacks, a clean exit (code 0),
-    after the node's :class:`PublishCounts` are reported and every sample it published is acknowledged.
+    after the node's :class:`PublishCounts` are reported (and, with a recorder, confirmed held).
     """
     faulthandler.enable()    # a crash in the DDS layer leaves a Python stack on stderr
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
@@ -494,7 +509,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
 
 
 TEARDOWN_S = 5.0
-# At most this long (s) for the readers to acknowledge a stopping node's last samples and its publish counts.
+# At most this long (s) for the recorder to confirm it holds what a stopping node published.
 REPORT_WAIT_S = 5.0
 
 
