@@ -1,0 +1,40 @@
+"""Every package declares, in its package.xml, every ROS package and Python library its code imports, and
+nothing it does not: `rosdep install --from-paths src` then gives a robot all that the nodes need."""
+import ast
+import sys
+import xml.etree.ElementTree as ET
+
+import pytest
+from rosproc import ROOT
+
+PACKAGES = ('dr_ugv_control', 'dr_ugv_sim', 'dr_ugv_pursuit', 'dr_ugv_bringup')
+# rosdep keys of the Python libraries: Debian's where it has one, rosdep's -pip keys where it has none.
+PYTHON_KEYS = {'yaml': 'python3-yaml', 'numpy': 'python3-numpy', 'scipy': 'python3-scipy',
+               'matplotlib': 'python3-matplotlib', 'lz4': 'python3-lz4', 'zstandard': 'python3-zstandard',
+               'control': 'python3-control-pip', 'mcap': 'python3-mcap-pip', 'rosbags': 'python3-rosbags-pip'}
+
+
+def imported(package: str) -> set[str]:
+    """Top-level modules imported anywhere in the package's Python files (its module and launch files)."""
+    out = set()
+    for f in (ROOT / 'src' / package).rglob('*.py'):
+        if 'setup.py' == f.name:
+            continue
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Import):
+                out |= {a.name.split('.')[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                out.add(node.module.split('.')[0])
+    return out - set(sys.stdlib_module_names) - {package, '__future__'}
+
+
+def declared(package: str) -> set[str]:
+    root = ET.parse(ROOT / 'src' / package / 'package.xml').getroot()
+    return {e.text for e in root if e.tag in ('depend', 'exec_depend')}
+
+
+@pytest.mark.parametrize('package', PACKAGES)
+def test_package_xml_declares_exactly_what_the_code_imports(package):
+    needed = {PYTHON_KEYS.get(m, m) for m in imported(package)}
+    assert needed - declared(package) == set(), 'imported but not declared'
+    assert declared(package) - needed == set(), 'declared but not imported'
