@@ -12,7 +12,7 @@ from dr_ugv_control.simulate import simulate
 from dr_ugv_control.strategies import STRATEGIES, make_strategy
 from dr_ugv_control.synthesis import design
 
-LOOP = Path(__file__).resolve().parents[1] / 'ros2_ws' / 'loops' / 'ugv.yaml'
+LOOP = Path(__file__).resolve().parents[1] / 'src' / 'dr_ugv_control' / 'loops' / 'ugv.yaml'
 
 
 def best_of(fn, repeats: int = 5) -> float:

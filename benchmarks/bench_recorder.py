@@ -22,9 +22,11 @@ import time
 from pathlib import Path
 
 from dr_ugv_bringup.bagio import open_bag
-from dr_ugv_bringup.graph import ROOT
-from dr_ugv_bringup.runner import recorded_topics, run_scenario
+from dr_ugv_bringup.graph import recorded_topics
+from dr_ugv_bringup.runner import run_scenario
 from dr_ugv_bringup.scenario import load_scenario
+from dr_ugv_bringup.stack import DEFAULT_SCENARIO
+from dr_ugv_control.share import executable
 
 RATES = [1000, 2000, 4000, 8000, 16000, 32000, 64000]
 
@@ -63,7 +65,7 @@ def trial(topics: list[str], rate: float, seconds: float) -> tuple[int, int, flo
     all_topics, durable = recorded_topics()
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / 'bag'
-        exe = ROOT / 'ros2_ws' / 'install' / 'dr_ugv_bringup' / 'lib' / 'dr_ugv_bringup' / 'recorder'
+        exe = executable('dr_ugv_bringup', 'recorder')
         wanted = [t for t in all_topics if t.split(':')[0] in topics]
         rec = subprocess.Popen([str(exe), '--ros-args', '-p', f'output:={bag}', '-p', f'topics:={wanted}',
                                 '-p', f'durable_topics:={[t for t in durable if t in topics] or [""]}'],
@@ -78,7 +80,7 @@ def trial(topics: list[str], rate: float, seconds: float) -> tuple[int, int, flo
 
 def offered_rate(duration: float) -> tuple[float, float]:
     """(messages per wall s, lockstep speed) of a scenario run without the recorder in the loop."""
-    scn = load_scenario(ROOT / 'ros2_ws' / 'scenarios' / 'h_path.yaml')
+    scn = load_scenario(DEFAULT_SCENARIO)
     with tempfile.TemporaryDirectory() as tmp:
         result = run_scenario(scn, Path(tmp) / 'bag', duration=duration, recorder_window=0)
         messages = open_bag(Path(tmp) / 'bag').message_count

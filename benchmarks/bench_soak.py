@@ -19,14 +19,14 @@ import tempfile
 from pathlib import Path
 
 from dr_ugv_bringup.bagio import open_bag, read_raw
-from dr_ugv_bringup.graph import ROOT
 from dr_ugv_bringup.runner import RECORDER_WINDOW, RunError, run_scenario
 from dr_ugv_bringup.scenario import load_scenario
+from dr_ugv_bringup.stack import DEFAULT_SCENARIO
 from dr_ugv_bringup.verify import PUBLISH_COUNTS, needed_topics, publish_reports, published_totals, verify
 
 
 def soak(window: int, runs: int, duration: float, folder: Path) -> None:
-    scn = load_scenario(ROOT / 'ros2_ws' / 'scenarios' / 'h_path.yaml')
+    scn = load_scenario(DEFAULT_SCENARIO)
     published: dict[str, int] = {}
     recorded: dict[str, int] = {}
     speeds, incomplete = [], 0

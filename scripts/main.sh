@@ -12,4 +12,4 @@ if [ -e "$out" ]; then
   stale="$out.previous"
   rm -rf "$stale" && mv "$out" "$stale" && echo "main: moved the previous results to $stale" >&2
 fi
-exec .venv/bin/dr-ugv scenario compare ros2_ws/scenarios/h_path.yaml --out "$out" "$@"
+exec .venv/bin/dr-ugv scenario compare --out "$out" "$@"     # the installed h_path scenario

@@ -17,6 +17,16 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   } >"$log" 2>&1 || { tail -20 "$log" >&2; echo "setup: pip install failed (full log: $log)" >&2; exit 1; }
   echo "$want" > "$stamp"
 fi
+# The venv finds the workspace's installs through the ament index, as `source install/setup.bash` would.
+.venv/bin/python - "$root/ros2_ws/install" <<'PY'
+import os, sys, sysconfig
+prefixes = os.pathsep.join(os.path.join(sys.argv[1], p)
+                           for p in ('dr_ugv_control', 'dr_ugv_sim', 'dr_ugv_pursuit', 'dr_ugv_bringup'))
+line = ("import os; os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join(dict.fromkeys("
+        f"{prefixes!r}.split(os.pathsep) + [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]))\n")
+with open(os.path.join(sysconfig.get_paths()['purelib'], 'dr_ugv_workspace.pth'), 'w') as f:
+    f.write(line)
+PY
 # colcon is quick (a few seconds) and keeps ros2_ws/install in step with the sources.
 (cd ros2_ws && COLCON_DEFAULTS_FILE="$PWD/colcon_defaults.yaml" ../.venv/bin/colcon --log-base log build >/dev/null) \
   || { echo "setup: colcon build failed; see ros2_ws/log/latest_build" >&2; exit 1; }

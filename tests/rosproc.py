@@ -6,9 +6,10 @@ import subprocess
 from pathlib import Path
 
 from dr_ugv_bringup.graph import die_with_parent, domain_id
+from dr_ugv_control import share
 
 ROOT = Path(__file__).resolve().parents[1]
-INSTALL = ROOT / 'ros2_ws' / 'install'
+INSTALL = ROOT / 'ros2_ws' / 'install'      # this workspace's colcon install
 
 
 def ros_env() -> dict[str, str]:
@@ -17,8 +18,8 @@ def ros_env() -> dict[str, str]:
 
 
 def executable(pkg: str, exe: str) -> Path:
-    """lib/<pkg>/<exe> of the colcon install, as `ros2 run` finds it."""
-    return INSTALL / pkg / 'lib' / pkg / exe
+    """lib/<pkg>/<exe> of the install, found through the ament index as `ros2 run` finds it."""
+    return share.executable(pkg, exe)
 
 
 def start(pkg: str, exe: str, env: dict[str, str], *ros_args: str) -> subprocess.Popen:

@@ -7,13 +7,14 @@ import numpy as np
 import pytest
 
 from dr_ugv_bringup.cli import main
+from dr_ugv_control import share
 from dr_ugv_control.loopfile import parse_loop
 from dr_ugv_control.simulate import simulate
 
 from conftest import UGV
 
 ROOT = Path(__file__).resolve().parents[1]
-UGV_FILE = ROOT / 'ros2_ws' / 'loops' / 'ugv.yaml'
+UGV_FILE = ROOT / 'src' / 'dr_ugv_control' / 'loops' / 'ugv.yaml'
 
 
 def run_json(capsys, *argv):
@@ -63,7 +64,7 @@ def test_bad_option_value_is_a_usage_error(capsys):
 
 
 def test_colcon_installed_executable_runs():
-    exe = ROOT / 'ros2_ws' / 'install' / 'dr_ugv_bringup' / 'lib' / 'dr_ugv_bringup' / 'dr-ugv'
+    exe = share.executable('dr_ugv_bringup', 'dr-ugv')
     out = subprocess.run([str(exe), 'design', str(UGV_FILE), '--json'], capture_output=True, text=True,
                          check=True, timeout=60)
     assert json.loads(out.stdout)['GR']['den'] == [1.0, -1.0]

@@ -1,22 +1,19 @@
 """The launch file for a full ROS 2 install (launch is not installable here): static checks only.
 
-It must start exactly the node graph that `dr-ugv scenario run` starts, with existing parameter files,
-and be installed by colcon where `ros2 launch dr_ugv_bringup h_path.launch.py` looks for it.
+It must start exactly the node graph that `dr-ugv scenario run` starts: both read one table
+(dr_ugv_bringup.stack), with installed parameter files; every argument has a default; and colcon installs
+it where `ros2 launch dr_ugv_bringup h_path.launch.py` looks for it.
 """
 import ast
 import re
 
-from rosproc import INSTALL, ROOT
+from rosproc import ROOT
 
-from dr_ugv_bringup.graph import NODES, stack
+from dr_ugv_bringup.graph import stack
+from dr_ugv_bringup.stack import NODE_TABLE, NODES
+from dr_ugv_control.share import resolve, share
 
 LAUNCH = ROOT / 'src' / 'dr_ugv_bringup' / 'launch' / 'h_path.launch.py'
-
-
-def launch_nodes():
-    tree = ast.parse(LAUNCH.read_text())
-    nodes = next(n for n in tree.body if isinstance(n, ast.Assign) and n.targets[0].id == 'NODES')
-    return ast.literal_eval(nodes.value)
 
 
 def entry_points(package):
@@ -24,17 +21,36 @@ def entry_points(package):
     return set(re.findall(r"'([\w-]+) = [\w.]+:main'", text))
 
 
-def test_the_launch_file_starts_the_graph_of_the_scenario_runner():
-    declared = launch_nodes()
-    assert [name for _, _, name, _ in declared] == list(NODES)
-    by_name = {spec.name: spec for spec in stack()}
-    for package, executable, name, params in declared:
+def test_the_launch_file_and_the_scenario_runner_start_one_graph():
+    tree = ast.parse(LAUNCH.read_text())
+    imported = {a.name for n in tree.body if isinstance(n, ast.ImportFrom)
+                and n.module == 'dr_ugv_bringup.stack' for a in n.names}
+    assert 'NODE_TABLE' in imported                       # the launch file's node list is the stack's
+    loops = [n for n in ast.walk(tree)
+             if isinstance(n, ast.For) and getattr(n.iter, 'id', '') == 'NODE_TABLE']
+    assert loops, 'the launch file starts a node for each entry of NODE_TABLE'
+    specs = stack()
+    assert [s.name for s in specs] == list(NODES)
+    for spec, (name, package, executable, params) in zip(specs, NODE_TABLE, strict=True):
         assert executable in entry_points(package), (package, executable)
-        assert (by_name[name].package, by_name[name].executable) == (package, executable)
-        assert (ROOT / 'ros2_ws' / 'params' / params).is_file()
-        assert f'ros2_ws/params/{params}' in by_name[name].params_files
+        assert (spec.name, spec.package, spec.executable) == (name, package, executable)
+        assert spec.params_files[-1].endswith(f'/config/{params}')
+        assert all(resolve(f).is_file() for f in spec.params_files)       # installed
 
 
-def test_colcon_installs_the_launch_file():
-    installed = INSTALL / 'dr_ugv_bringup' / 'share' / 'dr_ugv_bringup' / 'launch' / LAUNCH.name
+def test_every_launch_argument_has_a_default():
+    tree = ast.parse(LAUNCH.read_text())
+    declared = [n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, 'id', '') ==
+                'DeclareLaunchArgument']
+    assert len(declared) >= 6
+    assert all(any(k.arg == 'default_value' for k in n.keywords) for n in declared)
+
+
+def test_colcon_installs_the_launch_file_and_the_data():
+    installed = share('dr_ugv_bringup') / 'launch' / LAUNCH.name
     assert installed.read_text() == LAUNCH.read_text()
+    data = [('dr_ugv_bringup', 'config'), ('dr_ugv_bringup', 'scenarios'), ('dr_ugv_bringup', 'dds'),
+            ('dr_ugv_pursuit', 'paths'), ('dr_ugv_control', 'loops')]
+    for package, folder in data:
+        source = sorted(p.name for p in (ROOT / 'src' / package / folder).iterdir())
+        assert sorted(p.name for p in (share(package) / folder).iterdir()) == source, (package, folder)

@@ -5,8 +5,10 @@ import os
 import subprocess
 
 import pytest
+from rosproc import ROOT
+from rosproc import executable as installed
 
-from dr_ugv_bringup.graph import ROOT, Graph
+from dr_ugv_bringup.graph import Graph
 
 NODES = {('dr_ugv_control', 'wheel_controller'), ('dr_ugv_sim', 'diff_drive_sim'),
          ('dr_ugv_sim', 'sensor_gate'), ('dr_ugv_pursuit', 'pure_pursuit')}
@@ -30,9 +32,9 @@ def test_setup_py_declares_the_node_executables():
 
 
 @pytest.mark.parametrize('package,executable', sorted(NODES))
-def test_installed_executable_starts(package, executable):
-    exe = ROOT / 'ros2_ws' / 'install' / package / 'lib' / package / executable
+def test_installed_executable_starts(package, executable, tmp_path):
+    exe = installed(package, executable)
     assert exe.is_file() and os.access(exe, os.X_OK), f'{exe}: run ./scripts/setup.sh (colcon build)'
-    proc = subprocess.run([str(exe), '--ros-args', '-p', 'period:=-1.0'], cwd=ROOT, env=Graph([]).env(),
+    proc = subprocess.run([str(exe), '--ros-args', '-p', 'period:=-1.0'], cwd=tmp_path, env=Graph([]).env(),
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "parameter 'period'" in proc.stderr, proc.stderr

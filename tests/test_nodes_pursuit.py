@@ -7,8 +7,10 @@ import pytest
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 
-from dr_ugv_bringup.graph import ROOT, Graph, Probe, stack
+from dr_ugv_bringup.graph import Graph, Probe, stack
+from dr_ugv_bringup.stack import DEFAULT_PATH
 from dr_ugv_control.nodes.common import PeriodClock
+from dr_ugv_control.share import resolve
 from dr_ugv_pursuit.path import load_path
 from dr_ugv_pursuit.pursuit import PurePursuit
 
@@ -59,7 +61,7 @@ def test_the_robot_follows_the_h_path_to_its_end(strategy):
 def test_nan_and_stale_poses():
     """pure_pursuit alone; the probe plays /clock and the sensor. A good pose is answered with the core's
     references; a NaN pose with the last references again; a pose 2 s older than the clock with zero."""
-    path = load_path(ROOT / 'ros2_ws/paths/h_path.yaml')
+    path = load_path(resolve(DEFAULT_PATH))
     with Probe(['/wheel_speed_ref', '/diagnostics', '/pursuit/tracking'], announce=False) as probe, \
             Graph(stack(nodes=('pure_pursuit',), probe=None)) as graph:
         graph.start(probe)

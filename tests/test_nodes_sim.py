@@ -11,7 +11,8 @@ import pytest
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
-from dr_ugv_bringup.graph import ROOT, Graph, NodeSpec, Probe, domain_id, stack
+from dr_ugv_bringup.graph import Graph, NodeSpec, Probe, domain_id, stack
+from dr_ugv_bringup.stack import CONFIG
 from dr_ugv_control.nodes.common import PeriodClock
 from dr_ugv_control.patterns import MeasurementPattern
 
@@ -228,12 +229,12 @@ BAD = [
 def test_a_wrong_parameter_stops_the_node_with_one_message_naming_it(tmp_path):
     procs = []
     for i, (pkg, exe, overrides, needle) in enumerate(BAD):
-        spec = NodeSpec(pkg, exe, f'bad_{i}', ['ros2_ws/params/common.yaml'], overrides)
+        spec = NodeSpec(pkg, exe, f'bad_{i}', [CONFIG + 'common.yaml'], overrides)
         (tmp_path / str(i)).mkdir()
-        cmd = spec.command(ROOT, True, spec.write_overrides(tmp_path / str(i)))
+        cmd = spec.command(True, spec.write_overrides(tmp_path / str(i)))
         env = Graph([]).env()
-        procs.append((subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                       text=True), needle))
+        procs.append((subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                                       stderr=subprocess.PIPE, text=True), needle))
     for proc, needle in procs:
         out, err = proc.communicate(timeout=60)
         fatal = [line for line in (out + err).splitlines() if 'FATAL' in line]

@@ -139,7 +139,7 @@ def test_h_path_rejects_bad_sizes(kwargs, match):
 
 
 def test_shipped_h_path_file_is_the_one_metre_h():
-    path = load_path(REPO / 'ros2_ws' / 'paths' / 'h_path.yaml')
+    path = load_path(REPO / 'src' / 'dr_ugv_pursuit' / 'paths' / 'h_path.yaml')
     assert path.frame_id == 'odom'
     assert np.array_equal(path.points, h_path(1.0, 1.0).points)
 

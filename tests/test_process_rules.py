@@ -111,12 +111,16 @@ HUNG = textwrap.dedent('''
 ''')
 
 
-def test_a_process_that_ignores_the_stop_gets_sigabrt_and_leaves_its_stack(tmp_path):
-    exe = tmp_path / 'ros2_ws' / 'install' / 'fake' / 'lib' / 'fake' / 'hung'
+def test_a_process_that_ignores_the_stop_gets_sigabrt_and_leaves_its_stack(tmp_path, monkeypatch):
+    exe = tmp_path / 'lib' / 'fake' / 'hung'               # an installed package 'fake', as ament sees it
     exe.parent.mkdir(parents=True)
     exe.write_text(f'#!{sys.executable}\n{HUNG}')
     exe.chmod(0o755)
-    graph = Graph([NodeSpec('fake', 'hung', 'hung')], root=tmp_path, lockstep=False)
+    marker = tmp_path / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'fake'
+    marker.parent.mkdir(parents=True)
+    marker.touch()
+    monkeypatch.setenv('AMENT_PREFIX_PATH', f'{tmp_path}{os.pathsep}{os.environ["AMENT_PREFIX_PATH"]}')
+    graph = Graph([NodeSpec('fake', 'hung', 'hung')], lockstep=False)
     graph.start()
     deadline = time.monotonic() + 20
     while 'ready' not in graph.stderr('hung') and time.monotonic() < deadline:

@@ -27,7 +27,7 @@ def scenario(tmp_path_factory):
     folder = tmp_path_factory.mktemp('scenario')
     small = {'frame_id': 'odom', 'h_path': {'width': 0.3, 'height': 0.3}}
     (folder / 'h.yaml').write_text(yaml.safe_dump(small))
-    data = yaml.safe_load((ROOT / 'ros2_ws' / 'scenarios' / 'h_path.yaml').read_text())
+    data = yaml.safe_load((ROOT / 'src' / 'dr_ugv_bringup' / 'scenarios' / 'h_path.yaml').read_text())
     data.pop('compare')
     data.update(name='integrity', strategy='mbdr', N=3, disturbance={'amplitude': 0.3, 'omega': 0.2},
                 sensor={'kind': 'random', 'p_loss': 0.2})
@@ -75,7 +75,7 @@ def test_a_node_killed_mid_run_aborts_it_and_the_bag_keeps_what_was_published(sc
                                                                                 monkeypatch, victim):
     domain = runner.fresh_domain_id()
     monkeypatch.setattr(runner, 'fresh_domain_id', lambda: domain)
-    scn = scenario(path=str(ROOT / 'ros2_ws' / 'paths' / 'h_path.yaml'))     # the full H: a long run
+    scn = scenario(path='package://dr_ugv_pursuit/paths/h_path.yaml')     # the full H: a long run
     bag = tmp_path / 'bag'
     killed = []
 

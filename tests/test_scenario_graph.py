@@ -27,7 +27,7 @@ def small_h(tmp_path_factory):
     folder = tmp_path_factory.mktemp('scenario')
     small = {'frame_id': 'odom', 'h_path': {'width': 0.3, 'height': 0.3}}
     (folder / 'h.yaml').write_text(yaml.safe_dump(small))
-    data = yaml.safe_load((ROOT / 'ros2_ws' / 'scenarios' / 'h_path.yaml').read_text())
+    data = yaml.safe_load((ROOT / 'src' / 'dr_ugv_bringup' / 'scenarios' / 'h_path.yaml').read_text())
     data.update(path='h.yaml', model='plant', duration_limit=200.0, name='small_h')
     data.pop('compare')
     return lambda **changes: parse_scenario({**data, **changes}, str(folder / 'small.yaml'), base=folder)

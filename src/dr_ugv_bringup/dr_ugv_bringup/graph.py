@@ -1,9 +1,10 @@
 """The process graph: the installed node executables as separate processes on one DDS domain.
 
-Each node runs from the colcon install, exactly as ``ros2 run`` would start it::
+Each node runs from its install, found through the ament index exactly as ``ros2 run`` finds it::
 
-    ros2_ws/install/<pkg>/lib/<pkg>/<exe> --ros-args --params-file ros2_ws/params/common.yaml
-        --params-file ros2_ws/params/<node>.yaml --params-file <overrides>.yaml -p use_sim_time:=true
+    <prefix>/lib/<pkg>/<exe> --ros-args --params-file share/dr_ugv_bringup/config/common.yaml
+        --params-file share/dr_ugv_bringup/config/<node>.yaml --params-file <overrides>.yaml
+        -p use_sim_time:=true
 
 with its own ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. :class:`Graph` starts the nodes
 (all at once: the simulator waits for the others and the probe before t_0, so nothing misses period 0),
@@ -42,20 +43,18 @@ from dr_ugv_control.nodes.common import (
     LeanExecutor,
     PeriodClock,
 )
+from dr_ugv_control.share import executable, resolve
 
-__all__ = ['ROOT', 'LOCKSTEP_PROFILE', 'NODES', 'PUBLISHERS', 'PERIOD_TOPICS', 'PROGRESS', 'RUN_OUTCOME',
-           'publisher_count', 'NodeSpec', 'NodeResult',
+from .stack import LOCKSTEP_PROFILE, NODE_TABLE, NODES, params_files
+
+__all__ = ['LOCKSTEP_PROFILE', 'NODES', 'PUBLISHERS', 'PERIOD_TOPICS', 'PROGRESS', 'RUN_OUTCOME',
+           'publisher_count', 'recorded_topics', 'NodeSpec', 'NodeResult',
            'Graph', 'Probe', 'stack', 'domain_id', 'fresh_domain_id', 'die_with_parent', 'batch_scheduling',
            'LOCKSTEP_SLOTS', 'lockstep_cpu', 'lockstep_child', 'topic_types']
-
-ROOT = Path(os.environ.get('DR_UGV_ROOT', Path(__file__).resolve().parents[3]))
-
 
 _runs = itertools.count(1)
 PR_SET_PDEATHSIG = 1
 _prctl = getattr(ctypes.CDLL(None, use_errno=True), 'prctl', None)     # Linux only
-# Fast DDS profile of lockstep graphs: writers do not wait for positive ACKs (see the file)
-LOCKSTEP_PROFILE = 'ros2_ws/dds/fastdds_lockstep.xml'
 ABORT_WAIT_S = 5.0     # Graph.stop: from SIGABRT (stacks on stderr) to SIGKILL
 BLOCK = 10      # domains per process: 10 blocks in 1..100, the ids valid for Fast DDS on Linux
 
@@ -149,9 +148,22 @@ def topic_types() -> dict[str, tuple[type, QoSProfile]]:
     return table
 
 
+def message_type_name(cls: type) -> str:
+    return f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
+
+
+def recorded_topics() -> tuple[list[str], list[str]]:
+    """``/name:pkg/msg/Type`` for every topic of the stack that this installation can carry, and the
+    names of those whose publishers are transient local."""
+    table = sorted(topic_types().items())
+    return ([f'{name}:{message_type_name(cls)}' for name, (cls, _) in table],
+            [name for name, (_, qos) in table if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL])
+
+
 @dataclass
 class NodeSpec:
-    """One node process: package, executable, node name, parameter files (from the root), -p overrides."""
+    """One node process: package, executable, node name, parameter files (paths, or package:// names of
+    installed files), -p overrides."""
 
     package: str
     executable: str
@@ -159,15 +171,13 @@ class NodeSpec:
     params_files: list[str] = field(default_factory=list)
     overrides: dict[str, Any] = field(default_factory=dict)
 
-    def command(self, root: Path = ROOT, use_sim_time: bool = True, overrides_file: Path | None = None) \
-            -> list[str]:
+    def command(self, use_sim_time: bool = True, overrides_file: Path | None = None) -> list[str]:
         """The command line. The overrides go in ``overrides_file`` (written by :meth:`write_overrides`), a
         node-specific params file given last: rcl lets a node-specific section of a params file win over
-        ``-p``, so ``-p`` would lose against ros2_ws/params/<node>.yaml."""
-        exe = root / 'ros2_ws' / 'install' / self.package / 'lib' / self.package / self.executable
-        cmd = [str(exe), '--ros-args', '-r', f'__node:={self.name}']
+        ``-p``, so ``-p`` would lose against config/<node>.yaml."""
+        cmd = [str(executable(self.package, self.executable)), '--ros-args', '-r', f'__node:={self.name}']
         for f in self.params_files:
-            cmd += ['--params-file', str(root / f)]
+            cmd += ['--params-file', str(resolve(f))]
         if overrides_file is not None:
             cmd += ['--params-file', str(overrides_file)]
         cmd += ['-p', f'use_sim_time:={"true" if use_sim_time else "false"}']
@@ -186,7 +196,6 @@ PROGRESS = '/recorder/progress'
 # Said by the runner once the run has ended, before the recorder closes: goal, duration_limit or aborted.
 RUN_OUTCOME = '/run_outcome'
 
-NODES = ('diff_drive_sim', 'sensor_gate', 'pure_pursuit', 'left_wheel_controller', 'right_wheel_controller')
 # Which node publishes each topic (topics not listed: every node, e.g. /diagnostics).
 PUBLISHERS = {
     **dict.fromkeys(('/clock', '/odom', '/tf', '/joint_states', '/wheel_currents', '/wheel_encoders'),
@@ -217,20 +226,9 @@ def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dic
     a node name to extra -p values; ``nodes`` selects which of the five to start. The simulator waits
     before t_0 for the other nodes and for the ``probe`` node (None: no probe)."""
     N = N if N is not None else (1 if strategy == 'fast' else 3)
-    common = 'ros2_ws/params/common.yaml'
-    table = {
-        'diff_drive_sim': NodeSpec('dr_ugv_sim', 'diff_drive_sim', 'diff_drive_sim',
-                                   [common, 'ros2_ws/params/diff_drive_sim.yaml']),
-        'sensor_gate': NodeSpec('dr_ugv_sim', 'sensor_gate', 'sensor_gate',
-                                [common, 'ros2_ws/params/sensor_gate.yaml']),
-        'pure_pursuit': NodeSpec('dr_ugv_pursuit', 'pure_pursuit', 'pure_pursuit',
-                                 [common, 'ros2_ws/params/pure_pursuit.yaml'],
-                                 {'path_file': str(ROOT / 'ros2_ws/paths/h_path.yaml')}),
-    }
+    table = {name: NodeSpec(package, exe, name, params_files(name)) for name, package, exe, _ in NODE_TABLE}
     for wheel in ('left', 'right'):
-        table[f'{wheel}_wheel_controller'] = NodeSpec(
-            'dr_ugv_control', 'wheel_controller', f'{wheel}_wheel_controller',
-            [common, 'ros2_ws/params/wheel_controller.yaml'], {'strategy': strategy})
+        table[f'{wheel}_wheel_controller'].overrides['strategy'] = strategy
     wait = [n for n in nodes if n != 'diff_drive_sim'] + ([probe] if probe else [])
     if wait:
         table['diff_drive_sim'].overrides['wait_for_nodes'] = wait
@@ -257,11 +255,10 @@ class Graph:
     (:func:`lockstep_child`), with the Fast DDS profile :data:`LOCKSTEP_PROFILE` (unless
     FASTRTPS_DEFAULT_PROFILES_FILE is set already)."""
 
-    def __init__(self, specs: list[NodeSpec], domain: int | None = None, root: Path = ROOT,
-                 use_sim_time: bool = True, lockstep: bool | None = None):
+    def __init__(self, specs: list[NodeSpec], domain: int | None = None, use_sim_time: bool = True,
+                 lockstep: bool | None = None):
         self.specs = specs
         self.domain = domain_id() if domain is None else domain
-        self.root = root
         self.use_sim_time = use_sim_time
         self.lockstep = use_sim_time if lockstep is None else lockstep
         self.procs: dict[str, tuple[subprocess.Popen, Any]] = {}
@@ -274,15 +271,15 @@ class Graph:
                    PYTHONUNBUFFERED='1')
         env.pop('ROS_STATIC_PEERS', None)
         if self.lockstep:
-            env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(self.root / LOCKSTEP_PROFILE))
+            env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(resolve(LOCKSTEP_PROFILE)))
         return env
 
     def _spawn(self, spec: NodeSpec) -> None:
         err = tempfile.TemporaryFile(mode='w+')
-        command = spec.command(self.root, self.use_sim_time, spec.write_overrides(self.tmp.name))
+        command = spec.command(self.use_sim_time, spec.write_overrides(self.tmp.name))
         setup = functools.partial(lockstep_child, lockstep_cpu(spec.name)) if self.lockstep \
             else die_with_parent
-        proc = subprocess.Popen(command, cwd=self.root, env=self.env(), preexec_fn=setup,
+        proc = subprocess.Popen(command, env=self.env(), preexec_fn=setup,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
         self.procs[spec.name] = (proc, err)
 

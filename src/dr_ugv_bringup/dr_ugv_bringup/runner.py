@@ -19,7 +19,6 @@ from importlib.metadata import version
 from pathlib import Path
 
 from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy
 
 from dr_ugv_control.loopfile import PID
 from dr_ugv_control.nodes.common import PUBLISH_COUNTS, PeriodClock
@@ -34,13 +33,13 @@ from .graph import (
     Probe,
     fresh_domain_id,
     publisher_count,
+    recorded_topics,
     stack,
-    topic_types,
 )
 from .scenario import WHEELS, Scenario, ScenarioError
 from .stamps import STAMP_KEY
 
-__all__ = ['RunError', 'RunResult', 'run_scenario', 'scenario_overrides', 'recorded_topics']
+__all__ = ['RunError', 'RunResult', 'run_scenario', 'scenario_overrides']
 
 # Wall seconds without /clock progress before a run is declared stalled.
 STALL_TIMEOUT = 30.0
@@ -68,20 +67,8 @@ class RunResult:
     speed: float             # simulated s per wall s from the first to the last /clock the runner received
 
 
-def message_type_name(cls: type) -> str:
-    return f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
-
-
-def recorded_topics() -> tuple[list[str], list[str]]:
-    """``/name:pkg/msg/Type`` for every topic of the stack that this installation can carry, and the
-    names of those whose publishers are transient local."""
-    table = sorted(topic_types().items())
-    return ([f'{name}:{message_type_name(cls)}' for name, (cls, _) in table],
-            [name for name, (_, qos) in table if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL])
-
-
 def scenario_overrides(scn: Scenario, duration: float | None = None) -> dict[str, dict]:
-    """Parameter overrides of each node for the scenario (see ros2_ws/params/*.yaml for the names)."""
+    """Parameter overrides of each node for the scenario (names: dr_ugv_bringup's config/*.yaml)."""
     common = {'period': scn.T, 'N': scn.N, 'wheel_radius': scn.geometry.wheel_radius,
               'wheel_separation': scn.geometry.wheel_separation}
     pose = scn.initial_pose

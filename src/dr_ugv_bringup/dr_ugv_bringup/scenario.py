@@ -19,6 +19,7 @@ from typing import Any
 import yaml
 
 from dr_ugv_control.loopfile import LoopFileError, LoopSpec, parse_loop
+from dr_ugv_control.share import resolve
 from dr_ugv_control.strategies import STRATEGIES
 from dr_ugv_control.synthesis import SynthesisError, design
 from dr_ugv_pursuit.path import PathFileError, Polyline, load_path
@@ -74,8 +75,12 @@ class Scenario:
         return yaml.safe_dump(self.data, sort_keys=False)
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    path = Path(path)
+def load_scenario(name: str | Path) -> Scenario:
+    """The scenario file ``name``: a path, or ``package://<pkg>/<file>`` (an installed one)."""
+    try:
+        path = resolve(name, Path.cwd())
+    except ValueError as exc:
+        raise ScenarioError(f'{name}: {exc}') from None
     try:
         data = yaml.safe_load(path.read_text())
     except OSError as exc:
@@ -103,10 +108,10 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Path = Path('.')
         raise fail('name', f'must be a plain name ({PLAIN_NAME}: it names bag folders), got {data["name"]!r}')
     if data['strategy'] not in STRATEGIES:
         raise fail('strategy', f'must be one of {", ".join(STRATEGIES)}, got {data["strategy"]!r}')
-    path_file = (base / str(data['path'])).resolve()
     try:
+        path_file = resolve(str(data['path']), base).resolve()
         path = load_path(path_file)
-    except PathFileError as exc:
+    except (PathFileError, ValueError) as exc:
         raise fail('path', str(exc)) from None
     duration = data['duration_limit']
     if isinstance(duration, bool) or not isinstance(duration, int | float) or not duration > 0:

@@ -10,11 +10,13 @@ import numpy as np
 import yaml
 from rosbags.typesys import Stores, get_typestore
 
+from dr_ugv_control.share import resolve
+
 from .bagio import BagError, open_bag, read_raw
-from .graph import ROOT
 from .metrics import analyze_bags, format_summary, format_table, report_json, write_csv
 from .runner import RunError, run_scenario
 from .scenario import ScenarioError, grid, load_scenario, parse_scenario, run_name
+from .stack import DEFAULT_SCENARIO
 from .stamps import stamps_ns
 from .verify import PUBLISH_COUNTS, RUN_OUTCOME
 
@@ -36,10 +38,12 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                     'recorder as separate processes (their own DDS domain), run them in lockstep on /clock '
                     'as fast as the machine allows (or at wall-clock pace), stop at the goal or the '
                     'duration limit, and report the run from its bag.')
-    p.add_argument('scenario', metavar='SCENARIO', help='scenario file (YAML)')
+    p.add_argument('scenario', metavar='SCENARIO', nargs='?', default=DEFAULT_SCENARIO,
+                   help=f'scenario file (YAML; default {DEFAULT_SCENARIO}, installed)')
     p.add_argument('--strategy', help='override the strategy (fast, ic, ic-realign, mbdr)')
     p.add_argument('--N', type=int, help='override N')
-    p.add_argument('--out', metavar='BAG', help='bag folder (default bags/<scenario>/<run>)')
+    p.add_argument('--out', metavar='BAG', help='bag folder (default bags/<scenario>/<run>, from the working '
+                                                'directory)')
     p.add_argument('--realtime', action='store_true', help='wall-clock pace instead of lockstep')
     p.set_defaults(func=_run)
 
@@ -47,7 +51,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         'compare', help='the strategy x N x case grid of the scenario, then the comparison table',
         description="Run every run of the scenario's compare grid, then print the table of `bag report` "
                     'with the first run as the baseline; writes report.json, report.csv and plots/.')
-    p.add_argument('scenario', metavar='SCENARIO', help='scenario file (YAML)')
+    p.add_argument('scenario', metavar='SCENARIO', nargs='?', default=DEFAULT_SCENARIO,
+                   help=f'scenario file (YAML; default {DEFAULT_SCENARIO}, installed)')
     p.add_argument('--out', metavar='DIR', help='bags and report folder (default bags/<scenario>)')
     p.add_argument('--realtime', action='store_true', help='wall-clock pace instead of lockstep')
     p.set_defaults(func=_compare)
@@ -78,7 +83,7 @@ def _guard(verb: str, fn) -> int:
 def _run(args) -> int:
     def go() -> int:
         scn = _overridden(args)
-        bag = Path(args.out) if args.out else ROOT / 'bags' / scn.name / run_name(scn, scn.name)
+        bag = Path(args.out) if args.out else Path('bags') / scn.name / run_name(scn, scn.name)
         result = run_scenario(scn, bag, realtime=args.realtime)
         goal = 'reached' if result.goal_reached else 'not reached'
         print(f'{bag}: {result.periods} periods, {result.sim_time:.1f} s simulated in '
@@ -90,7 +95,7 @@ def _run(args) -> int:
 def _compare(args) -> int:
     def go() -> int:
         scn = load_scenario(args.scenario)
-        out = Path(args.out) if args.out else ROOT / 'bags' / scn.name
+        out = Path(args.out) if args.out else Path('bags') / scn.name
         bags = []
         for name, run in grid(scn):
             bag = out / name
@@ -124,7 +129,8 @@ def _replay(args) -> int:
         text = bag.custom_data.get('scenario_yaml')
         if not text:
             raise BagError(bag.path, 'no scenario in the custom data (not recorded by dr-ugv scenario run)')
-        base = Path(bag.custom_data.get('scenario_dir', ROOT / 'ros2_ws' / 'scenarios'))
+        base = Path(bag.custom_data['scenario_dir']) if 'scenario_dir' in bag.custom_data \
+            else resolve(DEFAULT_SCENARIO).parent
         scn = parse_scenario(yaml.safe_load(text), f'{bag.path} (custom data)', base=base)
         last = _last_clock(bag)
         out = Path(args.out) if args.out else bag.path.with_name(bag.path.name + '.replay')

@@ -1,34 +1,35 @@
 """The dr-ugv node graph on a full ROS 2 install: `ros2 launch dr_ugv_bringup h_path.launch.py`.
 
-The same five nodes and parameter files that `dr-ugv scenario run` starts (there without `launch`,
-which is not available as pip wheels). Arguments: strategy (fast | ic | ic-realign | mbdr), N,
-params_dir (the workspace's ros2_ws/params), path_file, use_sim_time, lockstep. Record with
-`ros2 bag record -s mcap --use-sim-time -a`, or the dr-ugv recorder node. For lockstep speed, start it as
-`dr-ugv scenario run` starts its nodes (docs/architecture.md); the node processes inherit both:
-`FASTRTPS_DEFAULT_PROFILES_FILE=ros2_ws/dds/fastdds_lockstep.xml chrt -b 0 ros2 launch dr_ugv_bringup …`.
+The same five nodes and installed parameter files that `dr-ugv scenario run` starts (one table,
+dr_ugv_bringup.stack; there without `launch`, which is not available as pip wheels). Arguments, all
+optional: strategy (fast | ic | ic-realign | mbdr), N, path_file (package://<pkg>/<file> or a path),
+use_sim_time, lockstep, record (true: the dr-ugv recorder records the stack's topics into bag, with the
+simulator in its lockstep loop). For lockstep speed, start it as `dr-ugv scenario run` starts its nodes
+(docs/architecture.md); the node processes inherit both: `FASTRTPS_DEFAULT_PROFILES_FILE=<the prefix of
+dr_ugv_bringup>/share/dr_ugv_bringup/dds/fastdds_lockstep.xml chrt -b 0 ros2 launch dr_ugv_bringup
+h_path.launch.py`.
 """
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
+from launch_ros.substitutions import FindPackageShare
 
-NODES = [  # (package, executable, node name, params file)
-    ('dr_ugv_sim', 'diff_drive_sim', 'diff_drive_sim', 'diff_drive_sim.yaml'),
-    ('dr_ugv_sim', 'sensor_gate', 'sensor_gate', 'sensor_gate.yaml'),
-    ('dr_ugv_pursuit', 'pure_pursuit', 'pure_pursuit', 'pure_pursuit.yaml'),
-    ('dr_ugv_control', 'wheel_controller', 'left_wheel_controller', 'wheel_controller.yaml'),
-    ('dr_ugv_control', 'wheel_controller', 'right_wheel_controller', 'wheel_controller.yaml'),
-]
+from dr_ugv_bringup.stack import DEFAULT_PATH, NODE_TABLE
+
+RECORDER_WINDOW = 100   # as dr_ugv_bringup.runner: the simulator stays this close to the recorder
 
 
 def generate_launch_description() -> LaunchDescription:
     arg = LaunchConfiguration
-    params = arg('params_dir')
+    config = PathJoinSubstitution([FindPackageShare('dr_ugv_bringup'), 'config'])
+    record = arg('record')
     overrides = {'use_sim_time': ParameterValue(arg('use_sim_time'), value_type=bool),
                  'N': ParameterValue(arg('N'), value_type=int)}
     nodes = []
-    for package, executable, name, params_file in NODES:
+    for name, package, executable, params_file in NODE_TABLE:
         extra = dict(overrides)
         if executable == 'wheel_controller':
             extra['strategy'] = arg('strategy')
@@ -36,16 +37,25 @@ def generate_launch_description() -> LaunchDescription:
             extra['path_file'] = arg('path_file')
         if executable == 'diff_drive_sim':
             extra['lockstep'] = ParameterValue(arg('lockstep'), value_type=bool)
-            extra['wait_for_nodes'] = [n for _, _, n, _ in NODES if n != 'diff_drive_sim']
+            others = [n for n, *_ in NODE_TABLE if n != 'diff_drive_sim']
+            extra['wait_for_nodes'] = others
+            extra['recorder_window'] = ParameterValue(
+                PythonExpression([f'{RECORDER_WINDOW} if "', record, '" == "true" else 0']), value_type=int)
         nodes.append(Node(package=package, executable=executable, name=name, output='screen',
-                          parameters=[PathJoinSubstitution([params, 'common.yaml']),
-                                      PathJoinSubstitution([params, params_file]), extra]))
+                          parameters=[PathJoinSubstitution([config, 'common.yaml']),
+                                      PathJoinSubstitution([config, params_file]), extra]))
+    recorder = Node(package='dr_ugv_bringup', executable='recorder', name='recorder', output='screen',
+                    condition=IfCondition(record),
+                    parameters=[{'output': arg('bag'), 'use_sim_time': ParameterValue(arg('use_sim_time'),
+                                                                                       value_type=bool)}])
     return LaunchDescription([
         DeclareLaunchArgument('strategy', default_value='mbdr', description='fast | ic | ic-realign | mbdr'),
         DeclareLaunchArgument('N', default_value='3', description='position sensor every N fast periods'),
-        DeclareLaunchArgument('params_dir', description='the ros2_ws/params folder of the workspace'),
-        DeclareLaunchArgument('path_file', description='path YAML, e.g. ros2_ws/paths/h_path.yaml'),
+        DeclareLaunchArgument('path_file', default_value=DEFAULT_PATH,
+                              description='path YAML: package://<pkg>/<file> or a path'),
         DeclareLaunchArgument('use_sim_time', default_value='true'),
         DeclareLaunchArgument('lockstep', default_value='true', description='false: wall-clock pace'),
-        *nodes,
+        DeclareLaunchArgument('record', default_value='false', description='true: record to bag'),
+        DeclareLaunchArgument('bag', default_value='bags/launch', description='bag folder (must not exist)'),
+        *nodes, recorder,
     ])

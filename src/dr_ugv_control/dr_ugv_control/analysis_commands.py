@@ -53,11 +53,11 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser(
         'paper', help="regenerate the paper's Figs. 10-20 and 22 and a claim-by-claim report",
-        description='Simulate and analyse the examples of the paper from ros2_ws/loops; write PNG figures '
+        description='Simulate and analyse the examples of the paper from their loop files; write PNG figures '
                     'and report.md into DIR.')
     p.add_argument('--out', required=True, metavar='DIR')
     p.add_argument('--loops', metavar='DIR', help='directory of the example loop files '
-                                                  '(default ros2_ws/loops)')
+                                                  '(default: the installed share/dr_ugv_control/loops)')
     p.set_defaults(func=_paper)
 
 

@@ -1,7 +1,7 @@
 """Reproduction of the paper's analysis (Figs. 10-20 and 22) and a claim-by-claim report.
 
-:func:`reproduce` reads the loop files of the examples (``ros2_ws/loops``), simulates and
-analyses the three strategies, writes the PNG figures and ``report.md`` into ``out`` and returns
+:func:`reproduce` reads the loop files of the examples (installed in ``share/dr_ugv_control/loops``),
+simulates and analyses the three strategies, writes the PNG figures and ``report.md`` into ``out`` and returns
 the claims. Every number in the report is computed here; nothing is copied from the paper.
 """
 from __future__ import annotations
@@ -17,6 +17,7 @@ from .loopfile import load_loop
 from .loops import ANALYSIS_STRATEGIES, loop_parts, periodic_loop
 from .plots import NicholsCurve, NicholsPanel, plot_dr_bode, plot_nichols_qft, plot_time_responses
 from .qft import Spec, StrategyQFT, analyze_strategy, gain_scan, margins_from_mu, open_loop
+from .share import share
 from .simulate import simulate
 from .synthesis import Design, design
 
@@ -42,9 +43,8 @@ class Claim:
 
 
 def default_loops_dir() -> Path:
-    """``ros2_ws/loops`` of the source tree (this file is src/dr_ugv_control/dr_ugv_control/)."""
-    here = Path(__file__).resolve().parents[3] / 'ros2_ws' / 'loops'
-    return here if here.is_dir() else Path.cwd() / 'ros2_ws' / 'loops'
+    """The installed loop files of the examples: share/dr_ugv_control/loops."""
+    return share('dr_ugv_control') / 'loops'
 
 
 def _rho(d: Design, strategy: str, plant: str = 'real', gain: float = 1.0) -> float:

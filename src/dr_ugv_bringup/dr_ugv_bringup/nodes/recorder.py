@@ -1,6 +1,7 @@
 """Recorder node: every topic of a run, as received (raw CDR), into a rosbag2 bag on MCAP.
 
-Parameters: ``output`` (bag folder, must not exist), ``topics`` (``name:pkg/msg/Type`` entries),
+Parameters: ``output`` (bag folder, must not exist; default ``bags/dr_ugv_<date-time>`` from the working
+directory), ``topics`` (``name:pkg/msg/Type`` entries; default: every topic of the dr-ugv stack),
 ``durable_topics`` (the topics whose publishers are transient local), ``custom_data`` (``key=value``
 entries, stored in metadata.yaml), ``flush_period`` (s, wall time), ``log_time`` (``receive``: the
 recorder's clock, as rosbag2; ``stamp``: the message's own stamp, see dr_ugv_bringup.stamps), and for a
@@ -45,7 +46,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import TimeReference
 
 from dr_ugv_bringup.bagio import BagWriter
-from dr_ugv_bringup.graph import PROGRESS, RUN_OUTCOME
+from dr_ugv_bringup.graph import PERIOD_TOPICS, PROGRESS, RUN_OUTCOME, recorded_topics
 from dr_ugv_bringup.rosio import bag_qos, message_class
 from dr_ugv_bringup.stamps import stamp_ns
 from dr_ugv_control.nodes.common import (
@@ -145,8 +146,9 @@ class Recorder(Node):
         def param(name, default, description):
             return self.declare_parameter(name, default, ParameterDescriptor(
                 description=description, read_only=True)).value
-        output = param('output', '', 'bag folder to create (must not exist)')
-        topic_entries = param('topics', [''], "topics to record, as '/name:pkg/msg/Type'")
+        output = param('output', '', 'bag folder to create (must not exist; default bags/dr_ugv_<time>)')
+        topic_entries = param('topics', [''], "topics to record, as '/name:pkg/msg/Type' (default: the "
+                              "dr-ugv stack's, with its period_topics)")
         durable = param('durable_topics', [''], 'topics whose publishers offer transient local durability')
         custom = param('custom_data', [''], "'key=value' entries stored in the bag's custom data")
         expect = param('expect_publishers', [''], "'topic=count': publishers each subscription must match "
@@ -166,8 +168,11 @@ class Recorder(Node):
                                                 'counts on /publish_counts when they stop') if e]
         self.close_timeout = param('close_timeout', 10.0, 'at a stop, wait at most this long (s, wall) for '
                                    'the expected reports and their messages')
-        if not output:
-            raise RecorderError("parameter 'output': the bag folder is required")
+        if not output:       # as `ros2 bag record`: a new folder named for the time, here under bags/
+            output = time.strftime('bags/dr_ugv_%Y_%m_%d-%H_%M_%S')
+        if not [e for e in topic_entries if e]:     # the stack's topics, one message per period on most
+            topic_entries, durable = recorded_topics()
+            period_topics = [t for t in PERIOD_TOPICS if t in {e.split(':')[0] for e in topic_entries}]
         if not flush_period > 0:
             raise RecorderError(f"parameter 'flush_period': must be > 0 s, got {flush_period}")
         if self.log_time not in ('receive', 'stamp'):

@@ -39,6 +39,7 @@ from dr_ugv_control.nodes.common import (
     quaternion_to_yaw,
     run_node,
 )
+from dr_ugv_control.share import resolve
 from dr_ugv_pursuit.path import PathFileError, load_path
 from dr_ugv_pursuit.pursuit import PurePursuit, PursuitParams
 
@@ -69,8 +70,9 @@ class PurePursuitNode(Node):
         super().__init__('pure_pursuit')
         p = Params(self)
         T = p.double('period', 0.1, 'fast period T, s (stamps are on its grid)', 0.0, 10.0, low_open=True)
-        path_file = p.string('path_file', 'ros2_ws/paths/h_path.yaml',
-                             'path YAML (dr_ugv_pursuit.path); a relative name is from the working dir')
+        path_file = p.string('path_file', 'package://dr_ugv_pursuit/paths/h_path.yaml',
+                             'path YAML (dr_ugv_pursuit.path): package://<pkg>/<file> (installed) or a path, '
+                             'relative to the working directory')
         self.max_age = p.double('max_pose_age', 0.5, 'a pose older than this by the node clock, s, stops the '
                                                     'robot (0 disables)', 0.0, 3600.0)
         defaults = PursuitParams()
@@ -82,8 +84,8 @@ class PurePursuitNode(Node):
         with p.core("'lookahead' .. 'rotate_gain'"):
             params = PursuitParams(**values)
         try:
-            path = load_path(FilePath(path_file).expanduser())
-        except PathFileError as err:
+            path = load_path(resolve(path_file, FilePath.cwd()))
+        except (PathFileError, ValueError) as err:
             raise ConfigError(self.get_name(), f"parameter 'path_file': {err}") from None
         self.pursuit = PurePursuit(path, params)
         self.clock_ = PeriodClock(T)

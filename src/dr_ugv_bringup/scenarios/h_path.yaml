@@ -5,7 +5,7 @@ name: h_path
 T: 0.1                      # fast (control) period, s (eq. 13)
 N: 3                        # the sensor is read every N*T (paper: T0 = 0.3 s)
 strategy: mbdr              # fast | ic | ic-realign | mbdr
-path: ../paths/h_path.yaml  # relative to this file
+path: package://dr_ugv_pursuit/paths/h_path.yaml  # installed; a plain path: relative to this file
 duration_limit: 400.0       # simulated seconds before the run is stopped
 seed: 0                     # sensor losses
 

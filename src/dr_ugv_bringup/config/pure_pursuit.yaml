@@ -1,7 +1,7 @@
 # pure_pursuit: pure pursuit on the position samples (dr_ugv_pursuit.pursuit defaults).
 pure_pursuit:
   ros__parameters:
-    path_file: ros2_ws/paths/h_path.yaml   # relative to the working directory
+    path_file: package://dr_ugv_pursuit/paths/h_path.yaml   # installed; a plain path: from the working dir
     max_pose_age: 0.5         # s by the node clock; older poses stop the robot (0 disables)
     lookahead: 0.15
     speed: 0.03
