@@ -56,7 +56,7 @@ def test_salvage_of_a_healthy_bag_keeps_every_message(bags, tmp_path, capsys):
 
 
 def test_compare_bags_finds_a_changed_message_and_accepts_an_identical_run(tmp_path):
-    from dr_ugv_bringup.scenario_commands import compare_bags
+    from dr_ugv_bringup.comparison import compare_bags
     for name, offset in (('a', 0.02), ('b', 0.02), ('c', 0.021)):
         write_run(tmp_path / name, LINE, duration_s=3.0, offset=lambda t, o=offset: o)
     assert compare_bags(tmp_path / 'a', tmp_path / 'b') == []

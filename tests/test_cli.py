@@ -1,6 +1,7 @@
 """The dr-ugv command line contract (design, simulate), in process and as the installed executable."""
 import json
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -68,3 +69,14 @@ def test_colcon_installed_executable_runs():
     out = subprocess.run([str(exe), 'design', str(UGV_FILE), '--json'], capture_output=True, text=True,
                          check=True, timeout=60)
     assert json.loads(out.stdout)['GR']['den'] == [1.0, -1.0]
+
+
+@pytest.mark.parametrize('argv', [['--help'], ['scenario', 'run', '--help'], ['simulate', 'x.yaml']])
+def test_help_and_argument_errors_answer_without_the_heavy_imports(argv):
+    """python-control takes over a second to import, rclpy and matplotlib a good part of one: help and an
+    argument error must not wait for them."""
+    code = ('import sys\nfrom dr_ugv_bringup.cli import main\ntry:\n    main(sys.argv[1:])\n'
+            'except SystemExit:\n    pass\n'
+            'print(sorted(m for m in ("rclpy", "scipy", "matplotlib", "control") if m in sys.modules))')
+    out = subprocess.run([sys.executable, '-c', code, *argv], capture_output=True, text=True, timeout=60)
+    assert out.stdout.strip().splitlines()[-1] == '[]', out.stdout + out.stderr

@@ -10,29 +10,20 @@ import time
 from pathlib import Path
 
 import pytest
-import yaml
-from rosproc import ROOT
+from rosproc import small_h
 
 from dr_ugv_bringup import runner
 from dr_ugv_bringup.bagio import IncompleteBagError, NotABagError, salvage
+from dr_ugv_bringup.comparison import compare_bags
 from dr_ugv_bringup.graph import NODES
 from dr_ugv_bringup.metrics import analyze
 from dr_ugv_bringup.runner import RunError, run_scenario
-from dr_ugv_bringup.scenario import parse_scenario
-from dr_ugv_bringup.scenario_commands import compare_bags
 
 
 @pytest.fixture(scope='module')
 def scenario(tmp_path_factory):
-    folder = tmp_path_factory.mktemp('scenario')
-    small = {'frame_id': 'odom', 'h_path': {'width': 0.3, 'height': 0.3}}
-    (folder / 'h.yaml').write_text(yaml.safe_dump(small))
-    data = yaml.safe_load((ROOT / 'src' / 'dr_ugv_bringup' / 'scenarios' / 'h_path.yaml').read_text())
-    data.pop('compare')
-    data.update(name='integrity', strategy='mbdr', N=3, disturbance={'amplitude': 0.3, 'omega': 0.2},
-                sensor={'kind': 'random', 'p_loss': 0.2})
-    return lambda path='h.yaml', **changes: parse_scenario({**data, 'path': path, **changes},
-                                                           str(folder / 's.yaml'), base=folder)
+    return small_h(tmp_path_factory.mktemp('scenario'), name='integrity', strategy='mbdr', N=3,
+                   disturbance={'amplitude': 0.3, 'omega': 0.2}, sensor={'kind': 'random', 'p_loss': 0.2})
 
 
 def graph_processes(domain: int) -> list[int]:

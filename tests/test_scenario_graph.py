@@ -4,18 +4,16 @@ A small H (0.3 m legs) keeps each run to a few seconds of wall time.
 """
 import numpy as np
 import pytest
-import yaml
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
-from rosproc import ROOT
+from rosproc import small_h as make_small_h
 
 from dr_ugv_bringup.bagio import open_bag
 from dr_ugv_bringup.cli import main
+from dr_ugv_bringup.comparison import compare_bags
 from dr_ugv_bringup.metrics import analyze
 from dr_ugv_bringup.offline import run_offline
 from dr_ugv_bringup.runner import RunError, run_scenario
-from dr_ugv_bringup.scenario import parse_scenario
-from dr_ugv_bringup.scenario_commands import compare_bags
 
 PER_PERIOD = ['/clock', '/odom', '/joint_states', '/wheel_currents', '/wheel_encoders', '/sensor/schedule',
               '/sensor/energy', '/left/voltage_cmd', '/right/voltage_cmd', '/left/controller_state',
@@ -24,13 +22,8 @@ PER_PERIOD = ['/clock', '/odom', '/joint_states', '/wheel_currents', '/wheel_enc
 
 @pytest.fixture(scope='module')
 def small_h(tmp_path_factory):
-    folder = tmp_path_factory.mktemp('scenario')
-    small = {'frame_id': 'odom', 'h_path': {'width': 0.3, 'height': 0.3}}
-    (folder / 'h.yaml').write_text(yaml.safe_dump(small))
-    data = yaml.safe_load((ROOT / 'src' / 'dr_ugv_bringup' / 'scenarios' / 'h_path.yaml').read_text())
-    data.update(path='h.yaml', model='plant', duration_limit=200.0, name='small_h')
-    data.pop('compare')
-    return lambda **changes: parse_scenario({**data, **changes}, str(folder / 'small.yaml'), base=folder)
+    return make_small_h(tmp_path_factory.mktemp('scenario'), model='plant', duration_limit=200.0,
+                        name='small_h')
 
 
 def commands(bag):

@@ -5,13 +5,8 @@ import argparse
 import json
 import sys
 
-import numpy as np
-
-from .bagio import BagError, salvage
-from .metrics import analyze_bags, format_table, report_json, write_csv
-from .verify import period_ranges
-
 __all__ = ['add_subcommands']
+# The handlers import the bag modules when they run: `dr-ugv --help` answers without them.
 
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
@@ -59,6 +54,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
 
 
 def _report(args) -> int:
+    from .metrics import analyze_bags, format_table, report_json, write_csv
     runs, errors = analyze_bags(args.bags, args.allow_incomplete)
     for err in errors:
         print(f'dr-ugv bag report: {err}', file=sys.stderr)
@@ -79,6 +75,7 @@ def _report(args) -> int:
 
 
 def _replay(args) -> int:
+    from .bagio import BagError
     from .player import replay
     try:
         result = replay(args.bag, args.rate, args.topics, args.wait)
@@ -95,6 +92,10 @@ def _replay(args) -> int:
 
 
 def _salvage(args) -> int:
+    import numpy as np
+
+    from .bagio import BagError, salvage
+    from .verify import period_ranges
     try:
         result = salvage(args.bag, args.out)
     except BagError as exc:

@@ -7,7 +7,7 @@ import sys
 from dr_ugv_bringup import bag_commands, scenario_commands
 from dr_ugv_control import analysis_commands
 from dr_ugv_control import commands as control_commands
-from dr_ugv_control.commands import CORE_ERRORS
+from dr_ugv_control.commands import core_errors
 
 DESCRIPTION = """\
 Dual-rate wheel-speed control for a differential-drive UGV whose output (wheel speed and
@@ -36,7 +36,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except argparse.ArgumentTypeError as exc:
         parser.exit(2, f'dr-ugv {args.command}: error: {exc}\n')
-    except CORE_ERRORS as exc:
+    except Exception as exc:
+        if not isinstance(exc, core_errors()):
+            raise
         print(f'dr-ugv {args.command}: {exc}', file=sys.stderr)
         return 1
 

@@ -477,7 +477,12 @@ class Probe:
                 if any(len(self.messages[t]) < K for t in topics):
                     return False
             return all(set(range(K)) <= self.by_period(t, period).keys() for t in topics)
-        self.wait_for(done, timeout, graph, f'periods 0…{K - 1} on {", ".join(topics)}')
+        try:
+            self.wait_for(done, timeout, graph, f'periods 0…{K - 1} on {", ".join(topics)}')
+        except TimeoutError as exc:
+            missing = {t: sorted(set(range(K)) - self.by_period(t, period).keys()) for t in topics}
+            held = '; '.join(f'{t}: {len(ks)} missing from {ks[0]}' for t, ks in missing.items() if ks)
+            raise TimeoutError(f'{exc} ({held})') from None
 
     def close(self) -> None:
         rclpy.try_shutdown(context=self.context)

@@ -7,16 +7,11 @@ import math
 
 import numpy as np
 
-from .drfreq import loop_freqresp
-from .lifting import spectral_radius
-from .loopfile import load_loop
-from .loops import ANALYSIS_STRATEGIES, loop_parts, periodic_loop
-from .synthesis import design
+from .names import ANALYSIS_STRATEGIES
 
 __all__ = ['add_subcommands']
 
 INPUTS = ('reference', 'disturbance')
-GAINS = np.logspace(-2, 3, 101)
 
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
@@ -78,6 +73,11 @@ def _check_nyquist(omega: np.ndarray, T: float) -> None:
 
 
 def _analyze(args) -> int:
+    from .drfreq import loop_freqresp
+    from .lifting import spectral_radius
+    from .loopfile import load_loop
+    from .loops import loop_parts, periodic_loop
+    from .synthesis import design
     d = design(load_loop(args.loop))
     omega = args.omega if args.omega is not None else np.logspace(-3, 0, 200) * math.pi / d.T
     _check_nyquist(omega, d.T)
@@ -103,7 +103,10 @@ def _analyze(args) -> int:
 
 
 def _qft(args) -> int:
+    from .loopfile import load_loop
     from .qft import Spec, analyze_strategy, gain_scan, margins_from_mu
+    from .synthesis import design
+    gains = np.logspace(-2, 3, 101)
     if not 0 < args.mu < 1:
         raise argparse.ArgumentTypeError(f'--mu: must be in (0, 1), got {args.mu}')
     if not args.delta_w0 > 0:
@@ -114,7 +117,7 @@ def _qft(args) -> int:
     spec = Spec(args.mu, args.delta_w0)
     strategies = tuple(dict.fromkeys(args.strategy or ANALYSIS_STRATEGIES))
     res = {s: analyze_strategy(d, s, spec, omega) for s in strategies}
-    scans = {s: gain_scan(d, s, spec, omega, GAINS) for s in strategies}
+    scans = {s: gain_scan(d, s, spec, omega, gains) for s in strategies}
     mg = margins_from_mu(args.mu)
     if args.plot:
         from .paper import nichols_panel

@@ -5,21 +5,23 @@ import argparse
 import json
 import math
 
-import control as ct
-import numpy as np
+from .names import STRATEGIES
 
-from .loopfile import LoopFileError, load_loop
-from .simulate import simulate
-from .strategies import STRATEGIES
-from .synthesis import SynthesisError, design
-
-__all__ = ['add_subcommands', 'tf_json']
-
-CORE_ERRORS = (LoopFileError, SynthesisError)
+__all__ = ['add_subcommands', 'tf_json', 'core_errors']
+# The command modules import the core (python-control, scipy, rclpy) in their handlers, not at import:
+# `dr-ugv --help` and an argument error answer without waiting for them.
 
 
-def tf_json(tf: ct.TransferFunction) -> dict:
-    """{"num", "den", "dt"} with den[0] = 1 (descending powers of z)."""
+def core_errors() -> tuple[type[Exception], ...]:
+    """The core's errors that a command reports as one line."""
+    from .loopfile import LoopFileError
+    from .synthesis import SynthesisError
+    return (LoopFileError, SynthesisError)
+
+
+def tf_json(tf) -> dict:
+    """{"num", "den", "dt"} of a python-control transfer function, den[0] = 1 (descending powers of z)."""
+    import numpy as np
     num = np.atleast_1d(np.squeeze(tf.num[0][0])).astype(float)
     den = np.atleast_1d(np.squeeze(tf.den[0][0])).astype(float)
     return {'num': (num / den[0]).tolist(), 'den': (den / den[0]).tolist(), 'dt': float(tf.dt)}
@@ -52,6 +54,10 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
 
 
 def _design(args) -> int:
+    import numpy as np
+
+    from .loopfile import load_loop
+    from .synthesis import design
     d = design(load_loop(args.loop))
     if args.json:
         print(json.dumps({'GR': tf_json(d.GR), 'G1': tf_json(d.G1), 'G2': tf_json(d.G2)}))
@@ -64,6 +70,10 @@ def _design(args) -> int:
 
 
 def _simulate(args) -> int:
+    import numpy as np
+
+    from .loopfile import load_loop
+    from .simulate import simulate
     spec = load_loop(args.loop)
     K = args.steps
     t = np.arange(K) * spec.T

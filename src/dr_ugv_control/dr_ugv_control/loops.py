@@ -18,11 +18,11 @@ import control as ct
 import numpy as np
 
 from . import lifting as lf
+from .names import ANALYSIS_STRATEGIES
 
 __all__ = ['ANALYSIS_STRATEGIES', 'LoopParts', 'LoopBuilder', 'periodic_loop', 'closed_loop',
            'lifted_loop_algebra', 'loop_parts']
 
-ANALYSIS_STRATEGIES = ('fast', 'ic', 'mbdr')
 INPUTS = ('r', 'd')
 OUTPUTS = ('y', 'u')
 

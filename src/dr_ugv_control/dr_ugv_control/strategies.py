@@ -20,6 +20,7 @@ what it does with a missing one.
 from __future__ import annotations
 
 from .blocks import DiscreteBlock
+from .names import STRATEGIES
 from .synthesis import Design
 
 __all__ = ['Strategy', 'FastPI', 'Inferential', 'MBDR', 'STRATEGIES', 'make_strategy']
@@ -145,7 +146,6 @@ class MBDR(Strategy):
         self.ignored = 0
 
 
-STRATEGIES = ('fast', 'ic', 'ic-realign', 'mbdr')
 
 
 def make_strategy(name: str, design: Design) -> Strategy:
