@@ -1,0 +1,77 @@
+"""Start-up costs: `dr-ugv --help`, each installed node from exec to its start-up line, a short scenario run.
+
+Each figure is the median of ``--repeat`` trials, printed beside the cost of `python -c pass` in the venv
+(its .pth bootstrapper re-executes every process once) measured in the same run. Targets (issue 11):
+`dr-ugv --help` <= 0.5 s, a node ready <= 1.5 s after exec, a 20-simulated-second run <= 5 s.
+
+Run: .venv/bin/python benchmarks/bench_startup.py [--repeat 5]
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from dr_ugv_bringup.runner import run_scenario
+from dr_ugv_bringup.scenario import load_scenario
+from dr_ugv_bringup.stack import DEFAULT_SCENARIO, NODE_TABLE
+from dr_ugv_control.share import executable
+
+# The line each node logs once it is built (tests/test_installed_nodes.py uses the same ones).
+UP = {'diff_drive_sim': 'simulation, T =', 'sensor_gate': 'gate: T =', 'pure_pursuit': 'following ',
+      'wheel_controller': 'controller for', 'recorder': 'recording'}
+
+
+def wall(cmd: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
+    return time.perf_counter() - t0
+
+
+def node_ready(package: str, exe: str, cwd: str) -> float:
+    """Seconds from exec to the node's start-up line (then SIGINT)."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([str(executable(package, exe))], cwd=cwd, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    ready = threading.Event()
+
+    def watch() -> None:
+        for line in proc.stderr:
+            if UP[exe] in line:
+                ready.set()
+    threading.Thread(target=watch, daemon=True).start()
+    ready.wait(60)
+    took = time.perf_counter() - t0
+    proc.send_signal(signal.SIGINT)
+    proc.wait(30)
+    return took
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--repeat', type=int, default=5)
+    args = parser.parse_args()
+    med = statistics.median
+    base = med(wall([sys.executable, '-c', 'pass']) for _ in range(args.repeat))
+    print(f'python -c pass (baseline): {base:.2f} s')
+    dr_ugv = str(Path(sys.executable).with_name('dr-ugv'))
+    helped = med(wall([dr_ugv, '--help']) for _ in range(args.repeat))
+    print(f'dr-ugv --help: {helped:.2f} s ({helped / base:.1f}x the baseline; target <= 0.5 s)')
+    with tempfile.TemporaryDirectory() as tmp:
+        for package, exe in sorted({(p, e) for _, p, e, _ in NODE_TABLE} | {('dr_ugv_bringup', 'recorder')}):
+            took = med(node_ready(package, exe, tmp) for _ in range(args.repeat))
+            print(f'{exe}: ready {took:.2f} s after exec ({took / base:.1f}x the baseline; target <= 1.5 s)')
+        scn = load_scenario(DEFAULT_SCENARIO)
+        runs = [run_scenario(scn, Path(tmp) / f'run{i}', duration=20.0).wall_time for i in range(args.repeat)]
+        print(f'a 20-simulated-second scenario run: {med(runs):.2f} s wall (min {min(runs):.2f}, '
+              f'max {max(runs):.2f}; target <= 5 s)')
+
+
+if __name__ == '__main__':
+    main()
