@@ -29,32 +29,28 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ['SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS', 'CLOCK_QOS', 'REPORT_QOS',
-           'PUBLISH_COUNTS', 'HELD_REPORTS', 'ConfigError', 'Params', 'PeriodClock', 'Counters', 'InOrder',
-           'LeanExecutor',
-           'PublishCounts', 'StopSignal', 'follow_no_clock', 'quaternion_to_yaw', 'run_node']
+__all__ = ['STREAM_QOS', 'SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS', 'CLOCK_QOS',
+           'REPORT_QOS', 'PUBLISH_COUNTS', 'HELD_REPORTS', 'ConfigError', 'Params', 'PeriodClock', 'Counters',
+           'InOrder', 'LeanExecutor', 'PublishCounts', 'StopSignal', 'follow_no_clock', 'quaternion_to_yaw',
+           'run_node']
 
 # Every topic is reliable, and its depth is how far back a writer can resend a sample a reader missed on
 # the transport (and what a late transient-local subscriber gets): 1000 periods are 1.25 s of wall time at
 # 80x real time; at 100 a test's probe lost bursts of ~50 periods (docs/architecture.md, QoS).
 DEPTH = 1000
-# Sensor-data topics: not rclpy's qos_profile_sensor_data (best effort, keep last 5) but reliable and
-# transient local, so that no lockstep period is lost and a late subscriber still gets the first ones.
-SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
+# Every stream of the stack (per-period and per-sample topics, analysis outputs, /clock): reliable and
+# transient local, keep last DEPTH. Not rclpy's qos_profile_sensor_data (best effort, keep last 5): no
+# lockstep period may be lost. Transient local because a subscriber's side of a match can complete before
+# the publisher's: a volatile writer then drops the first samples for a reader that had already matched it
+# (a recorder or probe missed period 0 of a volatile topic on a loaded machine); a durable one resends
+# them. A best-effort or volatile subscriber still matches.
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# The rest of the lockstep chain: schedule, references, commands.
-LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
-                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# Outputs for analysis (internal signals, tracking feedback, energy, diagnostics).
-RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
-                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+# The names the nodes use, by topic family; one profile (docs/architecture.md, QoS).
+SENSOR_QOS = LOCKSTEP_QOS = RELIABLE_QOS = TF_QOS = CLOCK_QOS = STREAM_QOS
 # Published once and kept for late subscribers (/path).
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
-                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
-                       reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 # A statement whose newest value is all that matters (/publish_counts, /recorder/progress, the run outcome):
 # kept for a subscriber that matches late.
 REPORT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
