@@ -197,6 +197,7 @@ class Recorder(Node):
         self.reports: dict[str, dict[str, int]] = {}    # node -> topic -> messages it published
         self.failed_node = ''                    # named by a /run_outcome 'aborted'
         self.last_arrival = time.monotonic()
+        self.declared: set[str] = set()          # topics declared in the bag (at their first message)
         self._subs = [self.create_subscription(message_class(t), name, self._callback(name, t),
                                                RECORD_QOS[name in durable], raw=True)
                       for name, t in self.topics.items()]
@@ -235,7 +236,7 @@ class Recorder(Node):
         stamped = self.log_time == 'stamp'
 
         def record(data: bytes) -> None:
-            if name not in self._declared():
+            if name not in self.declared:
                 self._declare(name)
             stamp = stamp_ns(msgtype, data)
             if stamp is not None:
@@ -294,12 +295,10 @@ class Recorder(Node):
                 published[topic] = published.get(topic, 0) + n
         return published
 
-    def _declared(self) -> set[str]:
-        return {t.name for t in self.bag.topics}
-
     def _declare(self, name: str) -> None:
         offers = [bag_qos(info.qos_profile) for info in self.get_publishers_info_by_topic(name)]
         self.bag.add_topic(name, self.topics[name], offers)
+        self.declared.add(name)
 
     def missing_reports(self, but_failed: bool = False) -> list[str]:
         """Expected nodes that have not reported their publish counts (``but_failed``: but a failed one)."""
@@ -326,7 +325,7 @@ class Recorder(Node):
         return not self.missing_reports(but_failed=True) and not self.mismatches()
 
     def close(self) -> None:
-        for name in self.topics.keys() - self._declared():
+        for name in self.topics.keys() - self.declared:
             self._declare(name)
         self._publish_progress()
         if self.expect_reports:
