@@ -32,6 +32,7 @@ import yaml
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from dr_ugv_control.names import PROGRESS, RUN_OUTCOME
 from dr_ugv_control.nodes.common import (
     LATCHED_QOS,
     LOCKSTEP_QOS,
@@ -190,11 +191,6 @@ class NodeSpec:
         path.write_text(yaml.safe_dump({self.name: {'ros__parameters': dict(self.overrides)}}))
         return path
 
-
-# Not recorded: the recorder's own statement of what it holds (nodes/recorder.py), read by runners and probes.
-PROGRESS = '/recorder/progress'
-# Said by the runner once the run has ended, before the recorder closes: goal, duration_limit or aborted.
-RUN_OUTCOME = '/run_outcome'
 
 # Which node publishes each topic (topics not listed: every node, e.g. /diagnostics).
 PUBLISHERS = {

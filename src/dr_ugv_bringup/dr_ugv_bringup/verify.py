@@ -24,13 +24,14 @@ from dataclasses import dataclass
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
+from dr_ugv_control.names import PUBLISH_COUNTS, RUN_OUTCOME
+
 from .bagio import Bag, RawMessages
 from .stamps import cdr_string, diagnostic_status, stamps_ns
 
 __all__ = ['Verdict', 'verify', 'needed_topics', 'PUBLISH_COUNTS', 'RUN_OUTCOME', 'period_ranges',
            'publish_reports', 'published_totals']
 
-PUBLISH_COUNTS, RUN_OUTCOME = '/publish_counts', '/run_outcome'
 SCHEDULE, POSE, SPEEDS, REF = '/sensor/schedule', '/sensor/pose', '/sensor/wheel_speeds', '/wheel_speed_ref'
 FEEDBACK = ('/pursuit/tracking', '/pursuit/lookahead_point')
 

@@ -29,6 +29,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from dr_ugv_control.names import HELD_REPORTS, PUBLISH_COUNTS
+
 __all__ = ['STREAM_QOS', 'SENSOR_QOS', 'LOCKSTEP_QOS', 'RELIABLE_QOS', 'LATCHED_QOS', 'TF_QOS', 'CLOCK_QOS',
            'REPORT_QOS', 'PUBLISH_COUNTS', 'HELD_REPORTS', 'ConfigError', 'Params', 'PeriodClock', 'Counters',
            'InOrder', 'LeanExecutor', 'PublishCounts', 'StopSignal', 'follow_no_clock', 'quaternion_to_yaw',
@@ -55,10 +57,6 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=R
 # kept for a subscriber that matches late.
 REPORT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# Every node says here, when it stops, how many messages it published on each topic (PublishCounts).
-PUBLISH_COUNTS = '/publish_counts'
-# A recorder says here which nodes' reported messages it holds (a DiagnosticStatus, a value per node).
-HELD_REPORTS = '/recorder/held_reports'
 
 # A stamp counts as period k when it is within this of k T (ns); stamps made by PeriodClock are exact.
 STAMP_TOLERANCE_NS = 1000

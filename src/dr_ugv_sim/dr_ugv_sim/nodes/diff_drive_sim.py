@@ -44,6 +44,7 @@ try:  # part of every ROS 2 install; missing from the pip wheels this workspace 
 except ImportError:  # pragma: no cover - depends on the installation
     TFMessage = None
 
+from dr_ugv_control.names import PROGRESS
 from dr_ugv_control.nodes.common import (
     CLOCK_QOS,
     DEPTH,
@@ -152,7 +153,7 @@ class DiffDriveSimNode(Node):
                                      LOCKSTEP_QOS)
         self.recorded = -1          # the recorder holds every message of the periods up to this one
         if self.lockstep and self.window:
-            self.create_subscription(TimeReference, '/recorder/progress', self.on_progress, REPORT_QOS)
+            self.create_subscription(TimeReference, PROGRESS, self.on_progress, REPORT_QOS)
         self.started = False
         self.ready_polls = 0
         self.wall: list[float] = []
