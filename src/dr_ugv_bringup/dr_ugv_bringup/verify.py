@@ -18,7 +18,7 @@ by bagio while reading: damage there is a CorruptBagError. No ROS import.
 """
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +30,7 @@ from .bagio import Bag, RawMessages
 from .stamps import cdr_string, diagnostic_status, stamps_ns
 
 __all__ = ['Verdict', 'verify', 'needed_topics', 'PUBLISH_COUNTS', 'RUN_OUTCOME', 'period_ranges',
-           'publish_reports', 'published_totals']
+           'publish_reports', 'published_totals', 'count_mismatches']
 
 SCHEDULE, POSE, SPEEDS, REF = '/sensor/schedule', '/sensor/pose', '/sensor/wheel_speeds', '/wheel_speed_ref'
 FEEDBACK = ('/pursuit/tracking', '/pursuit/lookahead_point')
@@ -186,6 +186,19 @@ def published_totals(reports: Mapping[str, Mapping[str, int]]) -> dict[str, int]
     return published
 
 
+def count_mismatches(reports: Mapping[str, Mapping[str, int]], recorded: Mapping[str, int],
+                     every_node_reported: bool, topics: Collection[str] | None = None) -> list[str]:
+    """Topics (of ``topics``, default all) whose ``recorded`` count is not what the ``reports`` say was
+    published. With a node unaccounted for, more recorded than reported is its messages; fewer is a loss.
+    The recorder's check at close and the bag's verification are this one rule."""
+    out = []
+    for topic, n in sorted(published_totals(reports).items()):
+        held = recorded.get(topic, 0)
+        if (topics is None or topic in topics) and (held < n or (held > n and every_node_reported)):
+            out.append(f'{topic}: {n} messages published, {held} recorded')
+    return out
+
+
 def _check_counts(raw: RawMessages | None, publishers: list[str], counts: dict[str, int], bag: Bag,
                   defects: list[str]) -> None:
     try:
@@ -196,8 +209,5 @@ def _check_counts(raw: RawMessages | None, publishers: list[str], counts: dict[s
     missing = [n for n in publishers if n not in reports]
     if missing:
         defects.append(f'no publish counts from {", ".join(missing)}')
-    for topic, n in sorted(published_totals(reports).items()):
-        held = counts.get(topic, bag.topics[topic].message_count if topic in bag.topics else 0)
-        # with a node unaccounted for, more recorded than reported is its messages; fewer is a loss
-        if held < n or (held > n and not missing):
-            defects.append(f'{topic}: {n} messages published, {held} recorded')
+    held = {**{t: info.message_count for t, info in bag.topics.items()}, **counts}
+    defects += count_mismatches(reports, held, not missing)

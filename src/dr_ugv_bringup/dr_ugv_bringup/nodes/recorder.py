@@ -49,6 +49,7 @@ from dr_ugv_bringup.bagio import BagWriter
 from dr_ugv_bringup.graph import PERIOD_TOPICS, PROGRESS, RUN_OUTCOME, recorded_topics
 from dr_ugv_bringup.rosio import bag_qos, message_class
 from dr_ugv_bringup.stamps import stamp_ns
+from dr_ugv_bringup.verify import count_mismatches, published_totals
 from dr_ugv_control.nodes.common import (
     HELD_REPORTS,
     PUBLISH_COUNTS,
@@ -278,7 +279,7 @@ class Recorder(Node):
         """Say which reporting nodes' messages are all here: for every topic a node reported, the bag
         holds at least what the nodes reported so far published on it (a node that has not reported yet
         can only add to what is held, so a shortfall is never hidden; the close check is exact)."""
-        published = self._published()
+        published = published_totals(self.reports)
         recorded = {t.name: t.message_count for t in self.bag.topics}
         held = {node for node, counts in self.reports.items()
                 if all(recorded.get(t, 0) >= published[t] for t in counts if t in self.topics)}
@@ -287,13 +288,6 @@ class Recorder(Node):
             self.pub_held.publish(DiagnosticStatus(
                 level=DiagnosticStatus.OK, name='recorder', hardware_id='dr_ugv', message='held',
                 values=[KeyValue(key=n, value='held') for n in sorted(self.held)]))
-
-    def _published(self) -> dict[str, int]:
-        published: dict[str, int] = {}
-        for counts in self.reports.values():
-            for topic, n in counts.items():
-                published[topic] = published.get(topic, 0) + n
-        return published
 
     def _declare(self, name: str) -> None:
         offers = [bag_qos(info.qos_profile) for info in self.get_publishers_info_by_topic(name)]
@@ -307,12 +301,8 @@ class Recorder(Node):
 
     def mismatches(self) -> list[str]:
         """Topics whose recorded count differs from the sum of the reported published counts."""
-        published = self._published()
         recorded = {t.name: t.message_count for t in self.bag.topics}
-        # with a node unaccounted for, more recorded than reported is its messages; fewer is a loss
-        complete = not self.missing_reports()
-        return [f'{t}: {n} published, {recorded.get(t, 0)} recorded' for t, n in sorted(published.items())
-                if t in self.topics and (recorded.get(t, 0) < n or (recorded.get(t, 0) > n and complete))]
+        return count_mismatches(self.reports, recorded, not self.missing_reports(), self.topics)
 
     def drained(self, deadline: float) -> bool:
         """At a stop: every expected report is in (but a failed node's) with all its messages, or the time
