@@ -167,6 +167,7 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: flo
         clocks = probe.messages['/clock']
         speed = (len(clocks) - 1) * scn.T / max((clocks[-1][0] - clocks[0][0]) * 1e-9, 1e-9) \
             if len(clocks) > 1 else math.nan
+    # A node whose DDS teardown fails after its work is done (rare, in rcl_node_fini) lost nothing: warned.
     for r in results.values():
         if r.name != outcome.node and r.returncode not in (0, -signal.SIGINT):
             log = bag.with_name(f'{bag.name}.{r.name}.log')
