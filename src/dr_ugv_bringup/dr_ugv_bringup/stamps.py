@@ -19,7 +19,8 @@ import struct
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
-__all__ = ['STAMP_KEY', 'stamp_ns', 'stamps_ns', 'cdr_string', 'diagnostic_status', 'has_leading_stamp']
+__all__ = ['STAMP_KEY', 'stamp_ns', 'stamps_ns', 'cdr_string', 'diagnostic_status', 'status_value',
+           'has_leading_stamp']
 
 STAMP_KEY = 'stamp_s'
 DIAGNOSTIC_STATUS = 'diagnostic_msgs/msg/DiagnosticStatus'
@@ -51,10 +52,8 @@ def cdr_string(d: bytes | memoryview, p: int) -> tuple[int, str]:
     return p + 4 + n, bytes(d[p + 4:p + 3 + n]).decode('utf-8')
 
 
-def diagnostic_status(d: bytes | memoryview) -> dict[str, object]:
-    """The strings of a CDR DiagnosticStatus: ``name``, ``message``, ``hardware_id``, ``values`` (a dict).
-
-    Raises ValueError or struct.error on a malformed message."""
+def _status_values(d: bytes | memoryview) -> tuple[tuple[str, str, str], int, int]:
+    """A CDR DiagnosticStatus's (name, message, hardware_id), the offset of its values and their count."""
     if len(d) < 4 or d[0] != 0 or d[1] != 1:
         raise ValueError('not little-endian plain CDR')
     p, name = cdr_string(d, 5)
@@ -62,12 +61,30 @@ def diagnostic_status(d: bytes | memoryview) -> dict[str, object]:
     p, hardware_id = cdr_string(d, p)
     p += -(p - 4) % 4
     (n,) = struct.unpack_from('<I', d, p)
-    p += 4
+    return (name, message, hardware_id), p + 4, n
+
+
+def diagnostic_status(d: bytes | memoryview) -> dict[str, object]:
+    """The strings of a CDR DiagnosticStatus: ``name``, ``message``, ``hardware_id``, ``values`` (a dict).
+
+    Raises ValueError or struct.error on a malformed message."""
+    (name, message, hardware_id), p, n = _status_values(d)
     values = {}
     for _ in range(n):
         p, key = cdr_string(d, p)
         p, values[key] = cdr_string(d, p)
     return {'name': name, 'message': message, 'hardware_id': hardware_id, 'values': values}
+
+
+def status_value(d: bytes | memoryview, key: str) -> str | None:
+    """The value of ``key`` in a CDR DiagnosticStatus, read no further than that key (None: absent)."""
+    _, p, n = _status_values(d)
+    for _ in range(n):
+        p, k = cdr_string(d, p)
+        p, value = cdr_string(d, p)
+        if k == key:
+            return value
+    return None
 
 
 def _seconds_to_ns(text: object) -> int | None:
@@ -91,7 +108,7 @@ def stamp_ns(msgtype: str, data: bytes | memoryview) -> int | None:
                 return sec * 1_000_000_000 + nsec
             return None
         if msgtype == DIAGNOSTIC_STATUS:
-            return _seconds_to_ns(diagnostic_status(data)['values'].get(STAMP_KEY))
+            return _seconds_to_ns(status_value(data, STAMP_KEY))
     except (ValueError, struct.error, UnicodeDecodeError):
         return None
     return None
