@@ -9,7 +9,8 @@ import time
 import numpy as np
 import pytest
 from nav_msgs.msg import Odometry
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, TimeReference
+from std_msgs.msg import Header
 
 from dr_ugv_bringup.graph import Graph, NodeSpec, Probe, domain_id, stack
 from dr_ugv_bringup.stack import CONFIG
@@ -251,3 +252,22 @@ def test_every_node_exits_cleanly_on_sigint_and_sigterm(sig):
     assert {n: r.returncode for n, r in results.items()} == dict.fromkeys(results, 0), \
         {n: r.stderr[-500:] for n, r in results.items()}
     assert domain_id() == graph.domain
+
+
+def test_in_lockstep_the_simulator_waits_for_the_recorder_within_its_window():
+    """With recorder_window W the simulator publishes period k only once /recorder/progress has reached
+    k - W: here the probe plays the controllers and a recorder that holds nothing, then periods up to 6."""
+    W = 4
+    sim = {'duration': 5.0, 'wait_for_subscribers': 1, 'recorder_window': W}
+    with Probe(['/odom'], announce=False) as probe, \
+            Graph(stack(nodes=('diff_drive_sim',), overrides={'diff_drive_sim': sim})) as graph:
+        drive(probe, lambda k: (1.0, 1.0))
+        progress = probe.publisher('/recorder/progress')
+        graph.start(probe)
+        probe.wait_periods(['/odom'], W, 30, graph)             # periods 0 … W - 1 need nothing held
+        time.sleep(1.0)                                          # at lockstep speed: dozens of periods
+        assert sorted(probe.by_period('/odom')) == list(range(W))
+        progress.publish(TimeReference(header=Header(stamp=CLOCK.stamp(6)), time_ref=CLOCK.stamp(6)))
+        probe.wait_periods(['/odom'], 6 + W + 1, 30, graph)
+        time.sleep(1.0)
+        assert sorted(probe.by_period('/odom')) == list(range(6 + W + 1))

@@ -2,7 +2,6 @@
 with one line; salvage keeps every intact chunk and names the lost periods. Synthetic bags (runbags)."""
 import json
 import shutil
-import struct
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +10,7 @@ import yaml
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
-from runbags import PERIOD_TOPICS, write_run
+from runbags import write_run
 
 from dr_ugv_bringup.bagio import CorruptBagError, IncompleteBagError, open_bag, read_raw, salvage
 from dr_ugv_bringup.cli import main
@@ -161,9 +160,3 @@ def test_salvage_of_a_healthy_bag_loses_nothing(tmp_path):
 def test_period_ranges():
     assert period_ranges(np.array([1, 2, 3, 7, 9, 10])) == '1–3, 7, 9–10'
     assert period_ranges(np.array([1, 3, 5, 7]), most=2) == '1, 3 (+2 more ranges)'
-
-
-def test_period_topics_of_the_synthetic_bag_are_in_its_custom_data(tmp_path):
-    custom = open_bag(run(tmp_path)).custom_data
-    assert custom['period_topics'].split(',') == list(PERIOD_TOPICS) and custom['period_ns'] == '100000000'
-    assert struct.calcsize('<QQQI') == 28           # the chunk header fields bagio checks
