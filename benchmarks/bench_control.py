@@ -31,7 +31,7 @@ def main() -> None:
     print(f'UGV loop {LOOP.name}: T = {spec.T} s, N = {spec.N}')
     print(f'{"strategy":<12}{"update (µs)":>14}{"simulator (sim s / wall s)":>30}')
     for name in STRATEGIES:
-        strategy = make_strategy(name, des)
+        strategy = make_strategy(name, des.controllers)
 
         def run_updates(strategy=strategy):
             for k in range(updates):

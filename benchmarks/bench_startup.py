@@ -21,7 +21,10 @@ from pathlib import Path
 from dr_ugv_bringup.runner import run_scenario
 from dr_ugv_bringup.scenario import load_scenario
 from dr_ugv_bringup.stack import DEFAULT_SCENARIO, NODE_TABLE
-from dr_ugv_control.share import executable
+from dr_ugv_control.controllers import save_controllers
+from dr_ugv_control.loopfile import load_loop
+from dr_ugv_control.share import executable, resolve
+from dr_ugv_control.synthesis import design
 
 # The line each node logs once it is built (tests/test_installed_nodes.py uses the same ones).
 UP = {'diff_drive_sim': 'simulation, T =', 'sensor_gate': 'gate: T =', 'pure_pursuit': 'following ',
@@ -34,10 +37,10 @@ def wall(cmd: list[str]) -> float:
     return time.perf_counter() - t0
 
 
-def node_ready(package: str, exe: str, cwd: str) -> float:
+def node_ready(package: str, exe: str, cwd: str, args: tuple[str, ...] = ()) -> float:
     """Seconds from exec to the node's start-up line (then SIGINT)."""
     t0 = time.perf_counter()
-    proc = subprocess.Popen([str(executable(package, exe))], cwd=cwd, stdout=subprocess.DEVNULL,
+    proc = subprocess.Popen([str(executable(package, exe)), *args], cwd=cwd, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
     ready = threading.Event()
 
@@ -67,6 +70,13 @@ def main() -> None:
         for package, exe in sorted({(p, e) for _, p, e, _ in NODE_TABLE} | {('dr_ugv_bringup', 'recorder')}):
             took = med(node_ready(package, exe, tmp) for _ in range(args.repeat))
             print(f'{exe}: ready {took:.2f} s after exec ({took / base:.1f}x the baseline; target <= 1.5 s)')
+        # As a scenario run starts it: given its controllers file, it needs no python-control.
+        save_controllers(design(load_loop(resolve('package://dr_ugv_control/loops/ugv.yaml'))).controllers,
+                         Path(tmp) / 'c.yaml')
+        given = ('--ros-args', '-p', f'controllers_file:={Path(tmp) / "c.yaml"}')
+        took = med(node_ready('dr_ugv_control', 'wheel_controller', tmp, given) for _ in range(args.repeat))
+        print(f'wheel_controller with a controllers file: ready {took:.2f} s after exec ({took / base:.1f}x '
+              'the baseline; target <= 1.5 s)')
         scn = load_scenario(DEFAULT_SCENARIO)
         runs = [run_scenario(scn, Path(tmp) / f'run{i}', duration=20.0).wall_time for i in range(args.repeat)]
         print(f'a 20-simulated-second scenario run: {med(runs):.2f} s wall (min {min(runs):.2f}, '

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from dr_ugv_control.actuator import Actuator
-from dr_ugv_control.blocks import DiscreteBlock, pid_discrete, zoh
+from dr_ugv_control.blocks import DiscreteBlock, DiscreteTF
+from dr_ugv_control.synthesis import discrete_tf, pid_discrete, zoh
 
 
 def coeffs(tf):
@@ -20,7 +21,7 @@ def test_pid_discretization_is_the_velocity_form_difference_equation():
     Kp, Ti, Td, T = 8, 3.2, 0.2, 0.1
     q0, q1, q2 = Kp * (1 + Td / T), -Kp * (1 + 2 * Td / T - T / Ti), Kp * Td / T
     e = np.random.default_rng(1).normal(size=50)
-    block = DiscreteBlock(pid_discrete(Kp, Ti, Td, T))
+    block = DiscreteBlock(discrete_tf(pid_discrete(Kp, Ti, Td, T)))
     u_prev, ep, epp = 0.0, 0.0, 0.0
     for ek in e:
         u = u_prev + q0 * ek + q1 * ep + q2 * epp
@@ -32,7 +33,7 @@ def test_block_matches_python_control_forced_response():
     sys = ct.tf([0.5, -0.2, 0.1], [1, -1.2, 0.5, -0.1], 0.1)
     u = np.random.default_rng(2).normal(size=40)
     ref = ct.forced_response(sys, np.arange(40) * 0.1, u).outputs
-    block = DiscreteBlock(sys)
+    block = DiscreteBlock(discrete_tf(sys))
     np.testing.assert_allclose([block.step(x) for x in u], ref, atol=1e-12)
     block.reset()
     assert block.free_output() == 0.0
@@ -46,9 +47,13 @@ def test_zoh_of_first_order_is_analytic():
     np.testing.assert_allclose(num, K * (1 - a), rtol=1e-12)
 
 
-def test_block_refuses_continuous_systems():
+def test_continuous_and_improper_systems_are_refused():
     with pytest.raises(ValueError, match='discrete'):
-        DiscreteBlock(ct.tf([1], [1, 1]))
+        discrete_tf(ct.tf([1], [1, 1]))
+    with pytest.raises(ValueError, match='improper'):
+        DiscreteTF((1.0, 2.0, 3.0), (1.0, 0.5), 0.1)
+    with pytest.raises(ValueError, match='dt > 0'):
+        DiscreteTF((1.0,), (1.0, 0.5), 0.0)
 
 
 def test_actuator_saturates_then_removes_the_dead_zone():

@@ -32,6 +32,16 @@ def test_design_json_contract(capsys):
     assert out['G1']['dt'] == pytest.approx(0.3) and out['G2']['dt'] == pytest.approx(0.1)
 
 
+def test_design_writes_the_controllers_file_a_node_runs(capsys, tmp_path):
+    from dr_ugv_control.controllers import load_controllers
+    from dr_ugv_control.loopfile import load_loop
+    from dr_ugv_control.synthesis import design
+    assert main(['design', str(UGV_FILE), '--controllers-out', str(tmp_path / 'c.yaml')]) == 0
+    assert load_controllers(tmp_path / 'c.yaml') == design(load_loop(UGV_FILE)).controllers
+    with pytest.raises(SystemExit, match=r'--controllers-out .*/no/c.yaml: cannot write: No such file'):
+        main(['design', str(UGV_FILE), '--controllers-out', str(tmp_path / 'no' / 'c.yaml')])
+
+
 def test_simulate_json_is_the_simulator_with_the_disturbance(capsys):
     out = run_json(capsys, 'simulate', str(UGV_FILE), '--strategy', 'ic', '--steps', '40',
                    '--disturbance', '2,0.2', '--reference', 'step:0.5', '--json')

@@ -1,6 +1,7 @@
 """wheel_controller over DDS: closed around the real sim, against the core's offline simulator; NaN and stale
 samples with the probe playing sensor and planner."""
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -8,6 +9,7 @@ from sensor_msgs.msg import JointState, TimeReference
 
 from dr_ugv_bringup.graph import Graph, Probe, stack
 from dr_ugv_control.actuator import Actuator
+from dr_ugv_control.controllers import save_controllers
 from dr_ugv_control.loopfile import parse_loop
 from dr_ugv_control.nodes.common import PeriodClock
 from dr_ugv_control.simulate import simulate
@@ -34,12 +36,13 @@ def answer_references(probe: Probe, r: dict[str, float]) -> None:
     probe.subscribe('/sensor/schedule', on_schedule)
 
 
-def closed_loop(strategies: dict[str, str], N: int, K: int, r: dict[str, float]):
-    """Run sim + gate + two controllers for K periods; per wheel (command u, wheel speed y) arrays."""
+def closed_loop(strategies: dict[str, str], N: int, K: int, r: dict[str, float], right: dict | None = None):
+    """Run sim + gate + two controllers for K periods; per wheel (command u, wheel speed y) arrays.
+    ``right``: more parameters of the right wheel controller."""
     nodes = ('diff_drive_sim', 'sensor_gate', 'left_wheel_controller', 'right_wheel_controller')
     overrides = {'diff_drive_sim': {'duration': K * T, **LINEAR},
                  'left_wheel_controller': {'strategy': strategies['left']},
-                 'right_wheel_controller': {'strategy': strategies['right']}}
+                 'right_wheel_controller': {'strategy': strategies['right'], **(right or {})}}
     topics = ['/left/voltage_cmd', '/right/voltage_cmd', '/joint_states']
     with Probe(topics, announce=False) as probe, Graph(stack(N=N, overrides=overrides, nodes=nodes)) as graph:
         answer_references(probe, r)
@@ -70,9 +73,13 @@ def test_ic_and_mbdr_match_the_offline_simulator_and_track_the_step():
         assert np.all(np.abs(y[30:] - r[wheel]) < 0.02 * r[wheel]), (wheel, y[30:])
 
 
-def test_fast_pi_matches_the_offline_simulator():
+def test_fast_pi_matches_the_offline_simulator_synthesised_or_from_a_controllers_file(tmp_path):
+    # The left controller synthesises its loop from its parameters; the right one is given the loop's
+    # controllers file, as a scenario run does. Both are the offline simulator's loop.
     K, r = 40, {'left': 1.0, 'right': -0.5}
-    run = closed_loop({'left': 'fast', 'right': 'fast'}, N=1, K=K, r=r)
+    save_controllers(design(replace(UGV, N=1)).controllers, tmp_path / 'c.yaml')
+    run = closed_loop({'left': 'fast', 'right': 'fast'}, N=1, K=K, r=r,
+                      right={'controllers_file': str(tmp_path / 'c.yaml'), 'pid.Kp': 60.0})
     for wheel in ('left', 'right'):
         ref = simulate(design(UGV), 'fast', K, r=r[wheel], actuator=Actuator())
         np.testing.assert_allclose(run[wheel][0], ref.u, rtol=0, atol=1e-9)
@@ -136,7 +143,7 @@ def test_nan_sample_is_a_lost_sample_and_a_stale_sensor_stops_the_loop(strategy)
     # (0 V, not stepped) while the newest sample is older than 1 s, i.e. from k = dead + 11; reset and
     # restarted at the first slow-grid period with a fresh sample.
     des = design(UGV)
-    ctl = make_strategy(strategy, des)
+    ctl = make_strategy(strategy, des.controllers)
     expected, expected_running, last = [], [], 0
     for k in range(K):
         yk = y[k] if sampled[k] and math.isfinite(y[k]) else None
@@ -146,7 +153,7 @@ def test_nan_sample_is_a_lost_sample_and_a_stale_sensor_stops_the_loop(strategy)
             expected_running.append(0.0)
             continue
         if k == back:
-            ctl = make_strategy(strategy, des)
+            ctl = make_strategy(strategy, des.controllers)
         expected.append(ctl.update(1.0, yk))
         expected_running.append(1.0)
     np.testing.assert_allclose(u, expected, rtol=0, atol=1e-12)

@@ -131,7 +131,7 @@ def test_example2_real_plant_single_rate_unstable_ic_and_mbdr_stable(ex2):
 
 def test_missing_samples_do_what_the_docs_say():
     d = design(parse_loop(UGV_MISMATCH))
-    fast, ic, mbdr = (make_strategy(s, d) for s in ('fast', 'ic', 'mbdr'))
+    fast, ic, mbdr = (make_strategy(s, d.controllers) for s in ('fast', 'ic', 'mbdr'))
     for s in (fast, ic, mbdr):
         s.update(1.0, 0.4)
         s.update(1.0, None)

@@ -2,9 +2,8 @@ import control as ct
 import numpy as np
 import pytest
 
-from dr_ugv_control.blocks import zoh
 from dr_ugv_control.loopfile import parse_loop
-from dr_ugv_control.synthesis import SynthesisError, design, resample_zoh
+from dr_ugv_control.synthesis import SynthesisError, design, resample_zoh, zoh
 
 from conftest import EX1_MODEL, EX2_MODEL, UGV
 

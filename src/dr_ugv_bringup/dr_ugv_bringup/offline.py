@@ -50,7 +50,7 @@ def run_offline(scenario: Scenario) -> OfflineRun:
                                        initial_pose=scenario.initial_pose, disturbance=scenario.disturbance))
     gate = SensorGate(scenario.sensor)
     planner = PurePursuit(scenario.path, scenario.pursuit)
-    wheels = [make_strategy(scenario.strategy, design(scenario.loops[w])) for w in WHEELS]
+    wheels = [make_strategy(scenario.strategy, design(scenario.loops[w]).controllers) for w in WHEELS]
     K = int(round(scenario.duration_limit / scenario.T))
     rows: list[tuple] = []
     refs = (0.0, 0.0)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import signal
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, fields, replace
 from importlib.metadata import version
@@ -20,8 +21,10 @@ from pathlib import Path
 
 from rclpy.duration import Duration
 
+from dr_ugv_control.controllers import save_controllers
 from dr_ugv_control.loopfile import PID
 from dr_ugv_control.nodes.common import PUBLISH_COUNTS, PeriodClock
+from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.pursuit import PursuitParams
 
 from .graph import (
@@ -67,8 +70,12 @@ class RunResult:
     speed: float             # simulated s per wall s from the first to the last /clock the runner received
 
 
-def scenario_overrides(scn: Scenario, duration: float | None = None) -> dict[str, dict]:
-    """Parameter overrides of each node for the scenario (names: dr_ugv_bringup's config/*.yaml)."""
+def scenario_overrides(scn: Scenario, duration: float | None = None,
+                       controllers_dir: Path | None = None) -> dict[str, dict]:
+    """Parameter overrides of each node for the scenario (names: dr_ugv_bringup's config/*.yaml).
+
+    With ``controllers_dir``, each wheel's controllers are synthesised here and written there, and the
+    wheel controllers are given the file instead of the loop (so they start without python-control)."""
     common = {'period': scn.T, 'N': scn.N, 'wheel_radius': scn.geometry.wheel_radius,
               'wheel_separation': scn.geometry.wheel_separation}
     pose = scn.initial_pose
@@ -95,8 +102,13 @@ def scenario_overrides(scn: Scenario, duration: float | None = None) -> dict[str
         if not isinstance(loop.controller, PID):
             raise ScenarioError(f'{scn.source}: controller: the wheel controller node takes a PID '
                                 '({kind: pid, Kp, Ti, Td})')
-        out[f'{w}_wheel_controller'] = {
-            **common, 'strategy': scn.strategy,
+        out[f'{w}_wheel_controller'] = {**common, 'strategy': scn.strategy}
+        if controllers_dir is not None:
+            path = Path(controllers_dir) / f'{w}_controllers.yaml'
+            save_controllers(design(loop).controllers, path)
+            out[f'{w}_wheel_controller']['controllers_file'] = str(path)
+            continue
+        out[f'{w}_wheel_controller'] |= {
             'plant.num': _coeffs(loop.plant.num), 'plant.den': _coeffs(loop.plant.den),
             'model.num': _coeffs(loop.model.num), 'model.den': _coeffs(loop.model.den),
             'pid.Kp': loop.controller.Kp, 'pid.Ti': loop.controller.Ti, 'pid.Td': loop.controller.Td,
@@ -133,7 +145,13 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: flo
     bag = Path(bag).resolve()
     if bag.exists():
         raise RunError(f'{bag}: the bag folder exists already (choose another --out)')
-    overrides = scenario_overrides(scn, duration)
+    with tempfile.TemporaryDirectory(prefix='dr-ugv-controllers-') as controllers:
+        return _run(scn, bag, realtime, duration, recorder_window, Path(controllers))
+
+
+def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recorder_window: int,
+         controllers_dir: Path) -> RunResult:
+    overrides = scenario_overrides(scn, duration, controllers_dir)
     specs = stack(scn.strategy, scn.N, overrides, probe='scenario_runner')
     topics, durable = recorded_topics()
     names = {spec.name for spec in specs}

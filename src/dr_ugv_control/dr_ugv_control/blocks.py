@@ -1,62 +1,64 @@
-"""Stateful discrete-time LTI blocks and the paper's PID discretization.
+"""Stateful discrete-time SISO blocks, in numpy alone.
 
-A :class:`DiscreteBlock` is the run-time form of a SISO python-control system at one sampling
-period: it keeps the state x(k) and advances it one sample per :meth:`DiscreteBlock.step`.
-The same object runs in the offline simulator, in the ROS nodes and in the tests.
+A :class:`DiscreteTF` is a discrete transfer function as plain coefficients; a :class:`DiscreteBlock` is its
+run-time form: it keeps the state x(k) and advances it one sample per :meth:`DiscreteBlock.step`. The same
+object runs in the offline simulator, in the ROS nodes and in the tests. Neither imports python-control, so
+that a node that is handed its coefficients starts without it (the synthesis, :mod:`.synthesis`, makes them).
 """
 from __future__ import annotations
 
-import control as ct
+import math
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ['DiscreteBlock', 'pid_discrete', 'zoh', 'as_tf']
+__all__ = ['DiscreteTF', 'DiscreteBlock']
 
 
-def as_tf(sys: ct.LTI) -> ct.TransferFunction:
-    """The SISO transfer function of ``sys`` with a monic denominator (den[0] = 1)."""
-    tf = ct.tf(sys)
-    num = np.atleast_1d(np.squeeze(tf.num[0][0])).astype(float)
-    den = np.atleast_1d(np.squeeze(tf.den[0][0])).astype(float)
-    return ct.tf(num / den[0], den / den[0], tf.dt)
+@dataclass(frozen=True)
+class DiscreteTF:
+    """num(z) / den(z), coefficients in descending powers of z, den monic, at the period dt (s)."""
 
+    num: tuple[float, ...]
+    den: tuple[float, ...]
+    dt: float
 
-def zoh(sys: ct.LTI, period: float) -> ct.TransferFunction:
-    """Exact zero-order-hold discretization of a continuous SISO system at ``period`` (s)."""
-    return as_tf(ct.sample_system(ct.ss(sys), period, method='zoh'))
+    def __post_init__(self):
+        num = tuple(float(c) for c in np.atleast_1d(self.num))
+        den = tuple(float(c) for c in np.atleast_1d(self.den))
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f'a discrete transfer function needs a period dt > 0, got {self.dt!r}')
+        if not den or den[0] == 0 or not all(map(math.isfinite, num + den)):
+            raise ValueError('a discrete transfer function needs finite coefficients and den[0] != 0')
+        if len(num) > len(den):
+            raise ValueError(f'improper transfer function: {len(num)} numerator and {len(den)} denominator '
+                             'coefficients')
+        object.__setattr__(self, 'num', tuple(c / den[0] for c in num))
+        object.__setattr__(self, 'den', tuple(c / den[0] for c in den))
+        object.__setattr__(self, 'dt', float(self.dt))
 
-
-def pid_discrete(Kp: float, Ti: float, Td: float, T: float) -> ct.TransferFunction:
-    """The paper's discrete PID [49]: (q0 + q1 z^-1 + q2 z^-2) / (1 - z^-1) at period T.
-
-    q0 = Kp(1 + Td/T), q1 = -Kp(1 + 2 Td/T - T/Ti), q2 = Kp Td/T. With Kp = 6, Ti = 0.12,
-    Td = 0, T = 0.1 it gives eq. 13, (6z - 1)/(z - 1). ``Ti = inf`` removes the integral action.
-    """
-    q0 = Kp * (1 + Td / T)
-    q1 = -Kp * (1 + 2 * Td / T - T / Ti)
-    q2 = Kp * Td / T
-    if Td == 0:
-        return ct.tf([q0, q1], [1, -1], T)
-    return ct.tf([q0, q1, q2], [1, -1, 0], T)
+    def as_dict(self) -> dict[str, list[float] | float]:
+        return {'num': list(self.num), 'den': list(self.den), 'dt': self.dt}
 
 
 class DiscreteBlock:
-    """A SISO discrete LTI system with state, stepped once per sample.
+    """A :class:`DiscreteTF` with state, stepped once per sample.
 
-    x(k+1) = A x(k) + B u(k),  y(k) = C x(k) + D u(k).
+    x(k+1) = A x(k) + B u(k),  y(k) = C x(k) + D u(k), in the controllable canonical form (the realization
+    scipy's tf2ss gives).
     """
 
-    def __init__(self, sys: ct.LTI):
-        if not ct.isdtime(sys, strict=True):
-            raise ValueError('DiscreteBlock needs a discrete-time system (dt > 0)')
-        if sys.ninputs != 1 or sys.noutputs != 1:
-            raise ValueError('DiscreteBlock is SISO')
-        ss = ct.ss(sys)
-        self.dt = float(ss.dt)
-        self.A = np.asarray(ss.A, dtype=float)
-        self.B = np.asarray(ss.B, dtype=float).reshape(-1)
-        self.C = np.asarray(ss.C, dtype=float).reshape(-1)
-        self.D = float(np.asarray(ss.D).reshape(-1)[0])
-        self.x = np.zeros(self.A.shape[0])
+    def __init__(self, tf: DiscreteTF):
+        den = np.asarray(tf.den)
+        num = np.r_[np.zeros(len(den) - len(tf.num)), tf.num]
+        n = len(den) - 1
+        self.dt = tf.dt
+        self.A = np.eye(n, k=-1)
+        self.A[0, :] = -den[1:]
+        self.B = np.eye(n)[0] if n else np.zeros(0)
+        self.D = float(num[0])
+        self.C = num[1:] - self.D * den[1:]
+        self.x = np.zeros(n)
 
     @property
     def strictly_proper(self) -> bool:
@@ -72,6 +74,6 @@ class DiscreteBlock:
         self.x = self.A @ self.x + self.B * u
         return y
 
-    def reset(self, x: np.ndarray | None = None) -> None:
-        """Set the state to ``x`` (zero by default)."""
-        self.x = np.zeros(self.A.shape[0]) if x is None else np.array(x, dtype=float).reshape(-1)
+    def reset(self) -> None:
+        """Set the state to zero."""
+        self.x = np.zeros(self.A.shape[0])

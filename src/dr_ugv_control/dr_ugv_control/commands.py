@@ -7,7 +7,7 @@ import math
 
 from .names import STRATEGIES
 
-__all__ = ['add_subcommands', 'tf_json', 'core_errors']
+__all__ = ['add_subcommands', 'core_errors']
 # The command modules import the core (python-control, scipy, rclpy) in their handlers, not at import:
 # `dr-ugv --help` and an argument error answer without waiting for them.
 
@@ -19,14 +19,6 @@ def core_errors() -> tuple[type[Exception], ...]:
     return (LoopFileError, SynthesisError)
 
 
-def tf_json(tf) -> dict:
-    """{"num", "den", "dt"} of a python-control transfer function, den[0] = 1 (descending powers of z)."""
-    import numpy as np
-    num = np.atleast_1d(np.squeeze(tf.num[0][0])).astype(float)
-    den = np.atleast_1d(np.squeeze(tf.den[0][0])).astype(float)
-    return {'num': (num / den[0]).tolist(), 'den': (den / den[0]).tolist(), 'dt': float(tf.dt)}
-
-
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         'design', help='synthesize G_R^T and the MBDR pair G1^{NT}, G2^T for a loop file',
@@ -35,6 +27,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                     'G_R^T/(1 + G_R^T G_m^T) (ripple-free) at T, with M = G_R G_m/(1 + G_R G_m).')
     p.add_argument('loop', help='loop file (YAML)')
     p.add_argument('--json', action='store_true', help='print {"GR", "G1", "G2"} as {num, den, dt}')
+    p.add_argument('--controllers-out', metavar='YAML',
+                   help='write the controllers file that a wheel_controller node runs on numpy alone '
+                        '(parameter controllers_file)')
     p.set_defaults(func=_design)
 
     p = sub.add_parser(
@@ -56,14 +51,22 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
 def _design(args) -> int:
     import numpy as np
 
+    from .controllers import save_controllers
     from .loopfile import load_loop
     from .synthesis import design
     d = design(load_loop(args.loop))
+    c = d.controllers
+    if args.controllers_out:
+        try:
+            save_controllers(c, args.controllers_out)
+        except OSError as err:
+            raise SystemExit(f'dr-ugv design: --controllers-out {args.controllers_out}: cannot write: '
+                             f'{err.strerror}') from None
     if args.json:
-        print(json.dumps({'GR': tf_json(d.GR), 'G1': tf_json(d.G1), 'G2': tf_json(d.G2)}))
+        print(json.dumps({'GR': c.GR.as_dict(), 'G1': c.G1.as_dict(), 'G2': c.G2.as_dict()}))
     else:
-        for name, tf in (('G_R^T', d.GR), ('G1^NT', d.G1), ('G2^T', d.G2)):
-            j = tf_json(tf)
+        for name, tf in (('G_R^T', c.GR), ('G1^NT', c.G1), ('G2^T', c.G2)):
+            j = tf.as_dict()
             print(f'{name} (dt = {j["dt"]:g} s): num {np.round(j["num"], 6).tolist()} '
                   f'den {np.round(j["den"], 6).tolist()}')
     return 0

@@ -16,7 +16,7 @@ from .blocks import DiscreteBlock
 from .loopfile import LoopSpec
 from .patterns import MeasurementPattern
 from .strategies import make_strategy
-from .synthesis import Design, design
+from .synthesis import Design, design, discrete_tf
 
 __all__ = ['SimResult', 'simulate', 'default_pattern']
 
@@ -57,8 +57,8 @@ def simulate(loop: LoopSpec | Design, strategy: str, K: int, r: np.ndarray | flo
     d = np.broadcast_to(np.asarray(d, dtype=float), (K,))
     pattern = pattern or default_pattern(strategy, des.N)
     actuator = actuator or Actuator()
-    controller = make_strategy(strategy, des)
-    plant = DiscreteBlock(des.plant_T)
+    controller = make_strategy(strategy, des.controllers)
+    plant = DiscreteBlock(discrete_tf(des.plant_T))
     y, u, ua = np.empty(K), np.empty(K), np.empty(K)
     measured = pattern.mask(K)
     for k in range(K):

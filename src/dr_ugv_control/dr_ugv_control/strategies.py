@@ -20,8 +20,8 @@ what it does with a missing one.
 from __future__ import annotations
 
 from .blocks import DiscreteBlock
+from .controllers import Controllers
 from .names import STRATEGIES
-from .synthesis import Design
 
 __all__ = ['Strategy', 'FastPI', 'Inferential', 'MBDR', 'STRATEGIES', 'make_strategy']
 
@@ -148,12 +148,13 @@ class MBDR(Strategy):
 
 
 
-def make_strategy(name: str, design: Design) -> Strategy:
-    """The strategy ``name`` (one of STRATEGIES) built from a synthesized design."""
+def make_strategy(name: str, controllers: Controllers) -> Strategy:
+    """The strategy ``name`` (one of STRATEGIES) running ``controllers`` (``Design.controllers``)."""
+    c = controllers
     if name == 'fast':
-        return FastPI(design.GR)
+        return FastPI(c.GR)
     if name in ('ic', 'ic-realign'):
-        return Inferential(design.GR, design.model_T, realign=name == 'ic-realign')
+        return Inferential(c.GR, c.model_T, realign=name == 'ic-realign')
     if name == 'mbdr':
-        return MBDR(design.G1, design.G2, design.N)
+        return MBDR(c.G1, c.G2, c.N)
     raise ValueError(f'unknown strategy {name!r} (expected one of {", ".join(STRATEGIES)})')

@@ -20,10 +20,12 @@ import control as ct
 import numpy as np
 from scipy import linalg
 
-from .blocks import as_tf, pid_discrete, zoh
+from .blocks import DiscreteTF
+from .controllers import Controllers
 from .loopfile import PID, LoopSpec
 
-__all__ = ['SynthesisError', 'Design', 'design', 'resample_zoh', 'pid_continuous']
+__all__ = ['SynthesisError', 'Design', 'design', 'resample_zoh', 'pid_continuous', 'pid_discrete', 'zoh',
+           'as_tf', 'discrete_tf']
 
 # Pole-zero pairs closer than this (relative) are cancelled when simplifying a transfer function.
 CANCEL_TOL = 1e-7
@@ -50,6 +52,49 @@ class Design:
     MT: ct.TransferFunction
     MNT: ct.TransferFunction
     variant: str
+
+    @property
+    def controllers(self) -> Controllers:
+        """The discrete controllers a strategy runs, as plain coefficients."""
+        return Controllers(self.T, self.N, self.variant, discrete_tf(self.GR), discrete_tf(self.model_T),
+                           discrete_tf(self.G1), discrete_tf(self.G2))
+
+
+def as_tf(sys: ct.LTI) -> ct.TransferFunction:
+    """The SISO transfer function of ``sys`` with a monic denominator (den[0] = 1)."""
+    tf = ct.tf(sys)
+    num = np.atleast_1d(np.squeeze(tf.num[0][0])).astype(float)
+    den = np.atleast_1d(np.squeeze(tf.den[0][0])).astype(float)
+    return ct.tf(num / den[0], den / den[0], tf.dt)
+
+
+def discrete_tf(sys: ct.LTI) -> DiscreteTF:
+    """The coefficients of a discrete SISO system (for :class:`~.blocks.DiscreteBlock`)."""
+    if not ct.isdtime(sys, strict=True):
+        raise ValueError('a discrete-time system (dt > 0) is needed')
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise ValueError('a SISO system is needed')
+    num, den = _coeffs(sys)
+    return DiscreteTF(tuple(num), tuple(den), float(sys.dt))
+
+
+def zoh(sys: ct.LTI, period: float) -> ct.TransferFunction:
+    """Exact zero-order-hold discretization of a continuous SISO system at ``period`` (s)."""
+    return as_tf(ct.sample_system(ct.ss(sys), period, method='zoh'))
+
+
+def pid_discrete(Kp: float, Ti: float, Td: float, T: float) -> ct.TransferFunction:
+    """The paper's discrete PID [49]: (q0 + q1 z^-1 + q2 z^-2) / (1 - z^-1) at period T.
+
+    q0 = Kp(1 + Td/T), q1 = -Kp(1 + 2 Td/T - T/Ti), q2 = Kp Td/T. With Kp = 6, Ti = 0.12,
+    Td = 0, T = 0.1 it gives eq. 13, (6z - 1)/(z - 1). ``Ti = inf`` removes the integral action.
+    """
+    q0 = Kp * (1 + Td / T)
+    q1 = -Kp * (1 + 2 * Td / T - T / Ti)
+    q2 = Kp * Td / T
+    if Td == 0:
+        return ct.tf([q0, q1], [1, -1], T)
+    return ct.tf([q0, q1, q2], [1, -1, 0], T)
 
 
 def design(spec: LoopSpec) -> Design:

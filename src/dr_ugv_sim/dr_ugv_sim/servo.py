@@ -2,11 +2,10 @@
 
 G(s) = W(s)/V(s) = K / (tau s + 1), K = 0.1276 rad/s per V, tau = 0.1235 s (eq. 12). The command u(k) is
 clipped to the battery and passed through the friction dead zone
-(:class:`dr_ugv_control.actuator.Actuator`), held over [kT, (k+1)T) and integrated by the control core's
-exact ZOH discretization (:func:`dr_ugv_control.blocks.zoh` in a
-:class:`~dr_ugv_control.blocks.DiscreteBlock`), the very discretization of the offline simulator.
-Within the period the speed is the exact first-order trajectory
-(:class:`FirstOrderSegment`); the wheel angle, its integral, is the second state of the augmented system
+(:class:`dr_ugv_control.actuator.Actuator`) and held over [kT, (k+1)T). Within the period the speed is the
+exact first-order trajectory (:class:`FirstOrderSegment`), so w((k+1)T) is the exact ZOH step of eq. 12
+(python-control's ``c2d(G, T, 'zoh')`` is the test's reference); the same class runs in the node and the
+offline simulator; the wheel angle, its integral, is the second state of the augmented system
 [w, theta]' = [-1/tau 0; 1 0][w, theta] + [K/tau; 0] v, whose ZOH solution is closed form.
 
 Armature model for energy: i = (V - k_e w) / R_a with V the terminal voltage (battery-clipped command; the
@@ -17,11 +16,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import control as ct
 import numpy as np
 
 from dr_ugv_control.actuator import Actuator
-from dr_ugv_control.blocks import DiscreteBlock, zoh
 
 from .energy import armature_current, held_voltage_energy, mean_current
 
@@ -70,11 +67,6 @@ class ServoParams:
     def actuator(self) -> Actuator:
         """The command-to-motor voltage path: battery clip, then dead zone."""
         return Actuator(saturation=self.saturation, dead_zone=self.dead_zone)
-
-    @property
-    def process(self) -> ct.TransferFunction:
-        """G(s) = K / (tau s + 1), eq. 12."""
-        return ct.tf([self.gain], [self.tau, 1.0])
 
 
 @dataclass(frozen=True)
@@ -140,12 +132,11 @@ class WheelServo:
         self.period = float(period)
         self._actuator = params.actuator
         self._battery = Actuator(saturation=params.saturation)
-        self._block = DiscreteBlock(zoh(params.process, self.period))
         self.reset()
 
     def reset(self, speed: float = 0.0, angle: float = 0.0) -> None:
         """Set the wheel speed (rad/s) and angle (rad); clear energy and the saturation/dead-zone counters."""
-        self._block.reset(np.array([speed / self._block.C[0]]))
+        self._speed = float(speed)
         self.angle = float(angle)
         self.energy = 0.0
         self.voltage = 0.0
@@ -156,7 +147,7 @@ class WheelServo:
     @property
     def speed(self) -> float:
         """Wheel speed w(kT), rad/s."""
-        return self._block.free_output()
+        return self._speed
 
     @property
     def time_saturated(self) -> float:
@@ -176,7 +167,7 @@ class WheelServo:
         voltage = self._battery(u)
         effective = self._actuator(u)
         segment = FirstOrderSegment(self.speed, p.gain * effective, p.tau)
-        self._block.step(effective)
+        self._speed = float(segment.speed(self.period))
         increment = float(segment.integral(self.period))
         self.angle += increment
         self.voltage = voltage

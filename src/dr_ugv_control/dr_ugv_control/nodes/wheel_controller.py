@@ -24,6 +24,11 @@ and the strategy is reset; it restarts on the first slow-grid period (k mod N = 
 which is also how it starts, so that the MBDR slow grid of the strategy is the gate's k mod N = 0.
 The sample age is counted in stamps; the node reads no clock, so it sets its ``use_sim_time`` false (it
 would only wake it on every /clock).
+
+The loop: either a controllers file (``controllers_file``, written by ``dr-ugv design --controllers-out``
+or by the scenario runner: the discrete controllers as coefficients, run on numpy alone), or the plant,
+model and PID parameters, from which the node synthesises them with python-control at start-up (which
+costs about a second more).
 """
 from __future__ import annotations
 
@@ -33,9 +38,8 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, TimeReference
 
-from dr_ugv_control.loopfile import LoopFileError, parse_loop
+from dr_ugv_control.controllers import Controllers, ControllersFileError, load_controllers
 from dr_ugv_control.strategies import STRATEGIES, make_strategy
-from dr_ugv_control.synthesis import SynthesisError, design
 
 from .common import (
     LOCKSTEP_QOS,
@@ -56,7 +60,7 @@ __all__ = ['WheelControllerNode', 'main']
 _KEY_TO_PARAM = {'T': 'period', 'N': 'N', 'controller': 'pid'}
 
 
-def _loop_error(node_name: str, err: LoopFileError) -> ConfigError:
+def _loop_error(node_name: str, err: ValueError) -> ConfigError:
     # err: '<source>: <key>: <message>' -> name the ROS parameter
     _, key, message = (str(err).split(': ', 2) + ['', ''])[:3]
     head, _, tail = key.partition('.')
@@ -95,24 +99,18 @@ class WheelControllerNode(Node):
                                          ('model-matching', 'ripple-free')),
                      'resample': p.string('mbdr.resample', 'log', 'M^NT from M^T', ('log', 'hold'))},
         }
+        controllers_file = p.string('controllers_file', '', 'discrete controllers (dr-ugv design '
+                                    '--controllers-out); empty: synthesised from plant, model, pid, mbdr')
         self.max_age = p.double('max_sample_age', 1.0, 'newest valid sample older than this (s) stops the '
                                                       'loop: u = 0 V (0 disables)', 0.0, 3600.0)
         diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps '
                                                    '(0: never)', 0.0, 3600.0)
-        try:
-            spec = parse_loop(loop, 'parameters')
-            self.design = design(spec)
-        except LoopFileError as err:
-            raise _loop_error(self.get_name(), err) from None
-        except SynthesisError as err:
-            raise ConfigError(self.get_name(), f"parameters 'model.*', 'pid.*', 'mbdr.variant': "
-                                               f"{str(err).split(': ', 1)[-1]}") from None
-        unstable = [z for z in self.design.MT.poles() if abs(z) >= 1.0]
-        if unstable:
-            raise ConfigError(self.get_name(), "parameters 'pid.*', 'model.*': unstable design: the closed "
-                                               f"loop M^T has poles {np.round(unstable, 4).tolist()}")
-        self.strategy = make_strategy(strategy, self.design)
-        probe = make_strategy(strategy, self.design)
+        if controllers_file:
+            self.controllers = self._load(controllers_file, T, N)
+        else:
+            self.controllers = self._synthesise(loop)
+        self.strategy = make_strategy(strategy, self.controllers)
+        probe = make_strategy(strategy, self.controllers)
         probe.update(0.0, 0.0)
         self.signal_names = ['r', 'y', 'u', 'running', *probe.signals]
         self.N = N
@@ -135,6 +133,35 @@ class WheelControllerNode(Node):
         self.create_subscription(JointState, '/sensor/wheel_speeds', self.on_sample, SENSOR_QOS)
         self.create_subscription(JointState, '/wheel_speed_ref', self.on_reference, LOCKSTEP_QOS)
         self.get_logger().info(f'{strategy} controller for {self.joint}: T = {T} s, N = {N}')
+
+    def _load(self, path: str, T: float, N: int) -> Controllers:
+        try:
+            controllers = load_controllers(path)
+        except ControllersFileError as err:
+            raise ConfigError(self.get_name(), f"parameter 'controllers_file': {err}") from None
+        for name, value, given in (('period', T, controllers.T), ('N', N, controllers.N)):
+            if not math.isclose(value, given, rel_tol=1e-12):
+                raise ConfigError(self.get_name(), f"parameter '{name}': {value}, but the controllers file "
+                                                   f"{path} is designed for {given}")
+        return controllers
+
+    def _synthesise(self, loop: dict) -> Controllers:
+        # Imported here: python-control costs about a second of start-up, which a node given its
+        # controllers file does not pay.
+        from dr_ugv_control.loopfile import LoopFileError, parse_loop
+        from dr_ugv_control.synthesis import SynthesisError, design
+        try:
+            des = design(parse_loop(loop, 'parameters'))
+        except LoopFileError as err:
+            raise _loop_error(self.get_name(), err) from None
+        except SynthesisError as err:
+            raise ConfigError(self.get_name(), f"parameters 'model.*', 'pid.*', 'mbdr.variant': "
+                                               f"{str(err).split(': ', 1)[-1]}") from None
+        unstable = [z for z in des.MT.poles() if abs(z) >= 1.0]
+        if unstable:
+            raise ConfigError(self.get_name(), "parameters 'pid.*', 'model.*': unstable design: the closed "
+                                               f"loop M^T has poles {np.round(unstable, 4).tolist()}")
+        return des.controllers
 
     # -- inputs ------------------------------------------------------------------------------------
     def _period(self, stamp, buffer) -> int | None:

@@ -1,0 +1,83 @@
+"""The discrete controllers of one wheel loop as plain coefficients, and their file.
+
+:class:`Controllers` is all a strategy runs: G_R^T and the IC model G_m^T at T, and the MBDR pair G1^{NT}
+and G2^T. The synthesis (:func:`.synthesis.design`, python-control) makes it; a *controllers file* holds it,
+so that whoever has python-control designs once (``dr-ugv design --controllers-out F``, the scenario
+runner) and a wheel_controller node that is given the file starts on numpy alone.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .blocks import DiscreteTF
+
+__all__ = ['Controllers', 'ControllersFileError', 'load_controllers', 'save_controllers']
+
+_TFS = ('GR', 'model_T', 'G1', 'G2')
+_VARIANTS = ('model-matching', 'ripple-free')
+
+
+class ControllersFileError(ValueError):
+    """A controllers file that cannot be read, or is not what :func:`save_controllers` writes."""
+
+
+@dataclass(frozen=True)
+class Controllers:
+    """G_R^T, G_m^T (IC model), G1^{NT} and G2^T of one loop at the fast period T (s) and ratio N."""
+
+    T: float
+    N: int
+    variant: str
+    GR: DiscreteTF
+    model_T: DiscreteTF
+    G1: DiscreteTF
+    G2: DiscreteTF
+
+    def __post_init__(self):
+        for key in _TFS:
+            want = self.T * (self.N if key == 'G1' else 1)
+            if not math.isclose(getattr(self, key).dt, want, rel_tol=1e-12):
+                raise ValueError(f'{key}: period {getattr(self, key).dt} s, expected {want} s')
+
+    def as_dict(self) -> dict[str, Any]:
+        return {'T': self.T, 'N': self.N, 'variant': self.variant,
+                **{key: {k: v for k, v in getattr(self, key).as_dict().items() if k != 'dt'} for key in _TFS}}
+
+
+def save_controllers(controllers: Controllers, path: str | Path) -> None:
+    """Write ``controllers`` as YAML (floats as Python's repr: they read back bit for bit)."""
+    Path(path).write_text(yaml.safe_dump(controllers.as_dict(), sort_keys=False))
+
+
+def load_controllers(path: str | Path) -> Controllers:
+    """Read a controllers file; every error is a :class:`ControllersFileError` naming the file and key."""
+    try:
+        data = yaml.safe_load(Path(path).read_text(encoding='utf-8'))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
+        raise ControllersFileError(f'{path}: cannot read: {getattr(err, "strerror", None) or err}') from None
+    if not isinstance(data, dict):
+        raise ControllersFileError(f'{path}: not a controllers file (a mapping with T, N, variant, '
+                                   f'{", ".join(_TFS)})')
+    missing = [k for k in ('T', 'N', 'variant', *_TFS) if k not in data]
+    if missing:
+        raise ControllersFileError(f'{path}: {missing[0]}: missing')
+    T, N, variant = data['T'], data['N'], data['variant']
+    if isinstance(T, bool) or not isinstance(T, (int, float)) or not (math.isfinite(T) and T > 0):
+        raise ControllersFileError(f'{path}: T: a period > 0 s, got {T!r}')
+    if isinstance(N, bool) or not isinstance(N, int) or N < 1:
+        raise ControllersFileError(f'{path}: N: an integer >= 1, got {N!r}')
+    if variant not in _VARIANTS:
+        raise ControllersFileError(f'{path}: variant: one of {", ".join(_VARIANTS)}, got {variant!r}')
+    tfs = {}
+    for key in _TFS:
+        spec = data[key]
+        try:
+            tfs[key] = DiscreteTF(tuple(spec['num']), tuple(spec['den']), T * (N if key == 'G1' else 1))
+        except (TypeError, KeyError, ValueError) as err:
+            raise ControllersFileError(f'{path}: {key}: num and den, lists of numbers ({err})') from None
+    return Controllers(float(T), N, variant, **tfs)
