@@ -22,14 +22,15 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
 from dr_ugv_bringup.graph import die_with_parent, fresh_domain_id
-from dr_ugv_control.nodes.common import LOCKSTEP_QOS, LeanExecutor, StopSignal
+from dr_ugv_ros.node import LeanExecutor, StopSignal
+from dr_ugv_ros.qos import STREAM_QOS
 
 
 def echo(domain: int) -> None:
     rclpy.init(domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('hop_echo')
-    pub = node.create_publisher(JointState, '/pong', LOCKSTEP_QOS)
-    node.create_subscription(JointState, '/ping', pub.publish, LOCKSTEP_QOS)
+    pub = node.create_publisher(JointState, '/pong', STREAM_QOS)
+    node.create_subscription(JointState, '/ping', pub.publish, STREAM_QOS)
     try:
         LeanExecutor(node, StopSignal()).spin()
     except rclpy.executors.ExternalShutdownException:
@@ -44,7 +45,7 @@ def ping(rounds: int) -> dict:
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     rclpy.init(domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('hop_ping')
-    pub = node.create_publisher(JointState, '/ping', LOCKSTEP_QOS)
+    pub = node.create_publisher(JointState, '/ping', STREAM_QOS)
     trips: list[float] = []
     sent = [0.0]
 
@@ -58,7 +59,7 @@ def ping(rounds: int) -> dict:
             send()
         else:
             rclpy.try_shutdown()
-    node.create_subscription(JointState, '/pong', on_pong, LOCKSTEP_QOS)
+    node.create_subscription(JointState, '/pong', on_pong, STREAM_QOS)
     deadline = time.monotonic() + 30
     while pub.get_subscription_count() < 1 or node.count_publishers('/pong') < 1:
         if time.monotonic() > deadline:

@@ -26,8 +26,9 @@ import os
 import statistics
 import time
 
-from dr_ugv_bringup.graph import Graph, Probe, batch_scheduling, stack
-from dr_ugv_control.nodes.common import PeriodClock
+from dr_ugv_bringup.graph import Graph, Probe, batch_scheduling
+from dr_ugv_bringup.stack import stack
+from dr_ugv_ros.periods import PeriodClock
 
 T = 0.1
 

@@ -6,6 +6,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 py=${PYTHON:-python3}
+packages=$(for f in src/*/package.xml; do basename "$(dirname "$f")"; done)
 [ -x .venv/bin/python ] || "$py" -m venv .venv
 stamp=.venv/.dr-ugv-installed
 want=$(cat requirements.txt src/*/setup.py src/*/setup.cfg src/*/package.xml | sha1sum | cut -d' ' -f1)
@@ -13,15 +14,14 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   log=.venv/pip-install.log
   { .venv/bin/python -m pip install --upgrade pip &&
     .venv/bin/python -m pip install -r requirements.txt &&
-    .venv/bin/python -m pip install --no-deps $(printf -- '-e src/%s ' dr_ugv_control dr_ugv_sim dr_ugv_pursuit dr_ugv_bringup)
+    .venv/bin/python -m pip install --no-deps $(printf -- '-e src/%s ' $packages)
   } >"$log" 2>&1 || { tail -20 "$log" >&2; echo "setup: pip install failed (full log: $log)" >&2; exit 1; }
   echo "$want" > "$stamp"
 fi
 # The venv finds the workspace's installs through the ament index, as `source install/setup.bash` would.
-.venv/bin/python - "$root/ros2_ws/install" <<'PY'
+.venv/bin/python - "$root/ros2_ws/install" $packages <<'PY'
 import os, sys, sysconfig
-prefixes = os.pathsep.join(os.path.join(sys.argv[1], p)
-                           for p in ('dr_ugv_control', 'dr_ugv_sim', 'dr_ugv_pursuit', 'dr_ugv_bringup'))
+prefixes = os.pathsep.join(os.path.join(sys.argv[1], p) for p in sys.argv[2:])
 line = ("import os; os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join(dict.fromkeys("
         f"{prefixes!r}.split(os.pathsep) + [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]))\n")
 with open(os.path.join(sysconfig.get_paths()['purelib'], 'dr_ugv_workspace.pth'), 'w') as f:

@@ -1,9 +1,14 @@
-"""Shared fixtures: the paper's loops as loop-file dictionaries; a DDS domain of its own for each test."""
+"""Shared fixtures: the paper's loops as loop-file dictionaries; the ``dds`` marker on every test under
+tests/dds/, each with a DDS domain of its own. No rclpy here: ``pytest -m "not dds"`` never imports it."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from dr_ugv_bringup.graph import fresh_domain_id
 from dr_ugv_control.loopfile import parse_loop
+
+ROOT = Path(__file__).resolve().parents[1]      # the repository
+DDS_TESTS = Path(__file__).resolve().parent / 'dds'
 
 EX1_MODEL = {'num': [1.5], 'den': [1, 2, 0.75]}                      # 1.5/((s+0.5)(s+1.5))
 EX1_REAL = {'num': np.polymul([1.5], [10, 1]).tolist(),             # x (10s+1)/(100s+1)
@@ -37,9 +42,17 @@ def ex2():
     return {'T': 1, 'N': 4, 'plant': EX2_MODEL, 'controller': {'num': [3.5, -3], 'den': [1, -1], 'dt': 1}}
 
 
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if DDS_TESTS in item.path.parents:
+            item.add_marker(pytest.mark.dds)
+
+
 @pytest.fixture(autouse=True)
-def own_dds_domain(monkeypatch):
-    """Each test gets a domain no recent test of this process used: participants of a graph that just
+def own_dds_domain(request, monkeypatch):
+    """Each DDS test gets a domain no recent test of this process used: participants of a graph that just
     stopped linger in discovery and would otherwise satisfy the next test's start checks. The next of the
     process's block, or of the block $DR_UGV_DOMAIN_ID chooses (monkeypatch restores it after the test)."""
-    monkeypatch.setenv('DR_UGV_DOMAIN_ID', str(fresh_domain_id()))
+    if request.node.get_closest_marker('dds'):
+        from dr_ugv_bringup.graph import fresh_domain_id
+        monkeypatch.setenv('DR_UGV_DOMAIN_ID', str(fresh_domain_id()))

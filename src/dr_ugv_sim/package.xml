@@ -7,6 +7,7 @@
   <maintainer email="dev@dr-ugv.invalid">dr-ugv developers</maintainer>
   <license>BSD-3-Clause</license>
 
+  <exec_depend>dr_ugv_ros</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>dr_ugv_control</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -16,7 +17,6 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
 
-  <exec_depend>python3-control-pip</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

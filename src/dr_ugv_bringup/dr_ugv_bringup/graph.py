@@ -23,35 +23,31 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 import rclpy
-import yaml
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from dr_ugv_control.names import PROGRESS, RUN_OUTCOME
-from dr_ugv_control.nodes.common import (
-    LATCHED_QOS,
-    LOCKSTEP_QOS,
-    PUBLISH_COUNTS,
-    RELIABLE_QOS,
-    REPORT_QOS,
-    SENSOR_QOS,
-    TF_QOS,
-    LeanExecutor,
-    PeriodClock,
+from dr_ugv_control.share import resolve
+from dr_ugv_ros.interfaces import (
+    BY_NAME,
+    PERIOD_TOPICS,
+    PROGRESS,
+    RUN_OUTCOME,
+    TOPICS,
 )
-from dr_ugv_control.share import executable, resolve
+from dr_ugv_ros.node import LeanExecutor
+from dr_ugv_ros.periods import PeriodClock
+from dr_ugv_ros.qos import PROFILES
 
-from .stack import LOCKSTEP_PROFILE, NODE_TABLE, NODES, params_files
+from .rosio import message_class
+from .stack import LOCKSTEP_PROFILE, NODES, NodeSpec, publisher_count
 
-__all__ = ['LOCKSTEP_PROFILE', 'NODES', 'PUBLISHERS', 'PERIOD_TOPICS', 'PROGRESS', 'RUN_OUTCOME',
-           'publisher_count', 'recorded_topics', 'NodeSpec', 'NodeResult',
-           'Graph', 'Probe', 'stack', 'domain_id', 'fresh_domain_id', 'die_with_parent', 'batch_scheduling',
-           'LOCKSTEP_SLOTS', 'lockstep_cpu', 'lockstep_child', 'topic_types']
+__all__ = ['LOCKSTEP_PROFILE', 'NODES', 'PERIOD_TOPICS', 'PROGRESS', 'RUN_OUTCOME', 'recorded_topics',
+           'NodeResult', 'Graph', 'Probe', 'domain_id', 'fresh_domain_id', 'die_with_parent',
+           'batch_scheduling', 'LOCKSTEP_SLOTS', 'lockstep_cpu', 'lockstep_child', 'topic_types']
 
 _runs = itertools.count(1)
 PR_SET_PDEATHSIG = 1
@@ -81,9 +77,9 @@ _BATCH = os.sched_param(0)     # made here, not in a forked child (see die_with_
 def batch_scheduling() -> None:
     """This process under SCHED_BATCH: a lockstep period is a chain of hand-offs between the node
     processes, and under the default policy every reader a publish wakes preempts the publisher in the
-    middle of its period (≈ 9 involuntary switches per period in the simulator alone). A batch task does
+    middle of its period. A batch task does
     not preempt on wake-up: the publisher finishes its period, the reader runs on the other core or next.
-    Throughput over latency, which is what a lockstep run wants (+10–15 % measured); not for nodes paced
+    Throughput over latency, which is what a lockstep run wants (docs/performance.md); not for nodes paced
     by the wall clock."""
     os.sched_setscheduler(0, os.SCHED_BATCH, _BATCH)
 
@@ -92,7 +88,7 @@ def batch_scheduling() -> None:
 # sim -> gate -> (planner) -> both controllers -> sim; consecutive stages get different CPUs, and so do the
 # two controllers, which run in parallel. On 2 CPUs: sim, planner and left controller on one, gate and right
 # controller on the other. Unpinned under SCHED_BATCH, a woken reader often waited behind its publisher on
-# the same CPU while the other idled (≈ 25 % idle time with runnable tasks).
+# the same CPU while the other idled (docs/performance.md).
 LOCKSTEP_SLOTS = {'diff_drive_sim': 0, 'sensor_gate': 1, 'pure_pursuit': 2, 'right_wheel_controller': 3,
                   'left_wheel_controller': 4}
 
@@ -120,120 +116,23 @@ def domain_id() -> int:
 
 
 def topic_types() -> dict[str, tuple[type, QoSProfile]]:
-    """Every topic of the stack: message type and the QoS its publisher offers (docs/architecture.md)."""
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from geometry_msgs.msg import PointStamped, PoseStamped
-    from nav_msgs.msg import Odometry
-    from nav_msgs.msg import Path as PathMsg
-    from rosgraph_msgs.msg import Clock
-    from sensor_msgs.msg import JointState, TimeReference
-    table = {
-        '/clock': (Clock, RELIABLE_QOS), '/odom': (Odometry, SENSOR_QOS),
-        '/joint_states': (JointState, SENSOR_QOS), '/wheel_currents': (JointState, SENSOR_QOS),
-        '/wheel_encoders': (JointState, SENSOR_QOS), '/sensor/pose': (PoseStamped, SENSOR_QOS),
-        '/sensor/wheel_speeds': (JointState, SENSOR_QOS), '/sensor/schedule': (TimeReference, LOCKSTEP_QOS),
-        '/sensor/energy': (DiagnosticStatus, RELIABLE_QOS), '/wheel_speed_ref': (JointState, LOCKSTEP_QOS),
-        '/left/voltage_cmd': (JointState, LOCKSTEP_QOS), '/right/voltage_cmd': (JointState, LOCKSTEP_QOS),
-        '/left/controller_state': (JointState, RELIABLE_QOS),
-        '/right/controller_state': (JointState, RELIABLE_QOS), '/path': (PathMsg, LATCHED_QOS),
-        '/pursuit/lookahead_point': (PointStamped, RELIABLE_QOS),
-        '/pursuit/tracking': (DiagnosticStatus, RELIABLE_QOS),
-        '/diagnostics': (DiagnosticArray, RELIABLE_QOS), PUBLISH_COUNTS: (DiagnosticArray, REPORT_QOS),
-        RUN_OUTCOME: (DiagnosticStatus, REPORT_QOS),
-    }
-    try:
-        from tf2_msgs.msg import TFMessage
-        table['/tf'] = (TFMessage, TF_QOS)
-    except ImportError:  # not in this workspace's pip wheels (see diff_drive_sim)
-        pass
+    """Every topic of the interface table that this installation can carry: message class and the QoS its
+    publisher offers (tf2_msgs has no pip wheel: /tf only where it is installed)."""
+    table = {}
+    for t in TOPICS:
+        try:
+            table[t.name] = (message_class(t.type), PROFILES[t.qos])
+        except ValueError:
+            continue
     return table
-
-
-def message_type_name(cls: type) -> str:
-    return f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
 
 
 def recorded_topics() -> tuple[list[str], list[str]]:
     """``/name:pkg/msg/Type`` for every topic of the stack that this installation can carry, and the
     names of those whose publishers are transient local."""
-    table = sorted(topic_types().items())
-    return ([f'{name}:{message_type_name(cls)}' for name, (cls, _) in table],
+    table = sorted((name, v) for name, v in topic_types().items() if BY_NAME[name].recorded)
+    return ([f'{name}:{BY_NAME[name].type}' for name, _ in table],
             [name for name, (_, qos) in table if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL])
-
-
-@dataclass
-class NodeSpec:
-    """One node process: package, executable, node name, parameter files (paths, or package:// names of
-    installed files), -p overrides."""
-
-    package: str
-    executable: str
-    name: str
-    params_files: list[str] = field(default_factory=list)
-    overrides: dict[str, Any] = field(default_factory=dict)
-
-    def command(self, use_sim_time: bool = True, overrides_file: Path | None = None) -> list[str]:
-        """The command line. The overrides go in ``overrides_file`` (written by :meth:`write_overrides`), a
-        node-specific params file given last: rcl lets a node-specific section of a params file win over
-        ``-p``, so ``-p`` would lose against config/<node>.yaml."""
-        cmd = [str(executable(self.package, self.executable)), '--ros-args', '-r', f'__node:={self.name}']
-        for f in self.params_files:
-            cmd += ['--params-file', str(resolve(f))]
-        if overrides_file is not None:
-            cmd += ['--params-file', str(overrides_file)]
-        cmd += ['-p', f'use_sim_time:={"true" if use_sim_time else "false"}']
-        return cmd
-
-    def write_overrides(self, directory: str | Path) -> Path | None:
-        if not self.overrides:
-            return None
-        path = Path(directory) / f'{self.name}.overrides.yaml'
-        path.write_text(yaml.safe_dump({self.name: {'ros__parameters': dict(self.overrides)}}))
-        return path
-
-
-# Which node publishes each topic (topics not listed: every node, e.g. /diagnostics).
-PUBLISHERS = {
-    **dict.fromkeys(('/clock', '/odom', '/tf', '/joint_states', '/wheel_currents', '/wheel_encoders'),
-                    ['diff_drive_sim']),
-    **dict.fromkeys(('/sensor/pose', '/sensor/wheel_speeds', '/sensor/schedule', '/sensor/energy'),
-                    ['sensor_gate']),
-    **dict.fromkeys(('/wheel_speed_ref', '/path', '/pursuit/lookahead_point', '/pursuit/tracking'),
-                    ['pure_pursuit']),
-    **{f'/{w}/{t}': [f'{w}_wheel_controller'] for w in ('left', 'right') for t in ('voltage_cmd',
-                                                                                   'controller_state')},
-    RUN_OUTCOME: [],
-}
-# The topics with exactly one message per fast period, all from the first period to the last.
-PERIOD_TOPICS = ('/clock', '/odom', '/tf', '/joint_states', '/wheel_currents', '/wheel_encoders',
-                 '/sensor/schedule', '/sensor/energy', '/left/voltage_cmd', '/right/voltage_cmd',
-                 '/left/controller_state', '/right/controller_state')
-
-
-def publisher_count(topic: str, names: set[str]) -> int:
-    """How many of the nodes ``names`` publish ``topic``."""
-    return len(names & set(PUBLISHERS.get(topic, names)))
-
-
-def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dict[str, Any]] | None = None,
-          nodes: tuple[str, ...] = NODES, probe: str | None = 'probe') -> list[NodeSpec]:
-    """The standard graph with ``strategy`` on both wheels. N defaults to 1 for ``fast`` (the paper's
-    single-rate loop measures every period) and 3 otherwise; it is set on every node. ``overrides`` maps
-    a node name to extra -p values; ``nodes`` selects which of the five to start. The simulator waits
-    before t_0 for the other nodes and for the ``probe`` node (None: no probe)."""
-    N = N if N is not None else (1 if strategy == 'fast' else 3)
-    table = {name: NodeSpec(package, exe, name, params_files(name)) for name, package, exe, _ in NODE_TABLE}
-    for wheel in ('left', 'right'):
-        table[f'{wheel}_wheel_controller'].overrides['strategy'] = strategy
-    wait = [n for n in nodes if n != 'diff_drive_sim'] + ([probe] if probe else [])
-    if wait:
-        table['diff_drive_sim'].overrides['wait_for_nodes'] = wait
-    specs = []
-    for name in nodes:
-        spec = table[name]
-        spec.overrides = {'N': N, **spec.overrides, **(overrides or {}).get(name, {})}
-        specs.append(spec)
-    return specs
 
 
 @dataclass
@@ -383,8 +282,7 @@ class Probe:
         self.subscriptions: dict[str, Any] = {}
         self.lock = threading.Lock()
         self.messages: dict[str, list[tuple[int, Any]]] = {}
-        from sensor_msgs.msg import TimeReference
-        self.types = {**topic_types(), PROGRESS: (TimeReference, REPORT_QOS)}
+        self.types = topic_types()
         self.handlers: dict[str, list[Callable[[Any], None]]] = {}
         self.publishers: dict[str, Any] = {}
         for topic in topics:

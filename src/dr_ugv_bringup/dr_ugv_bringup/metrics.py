@@ -65,6 +65,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dr_ugv_ros.interfaces import BY_NAME, WHEELS
+
 from .bagio import (
     Bag,
     BagError,
@@ -89,14 +91,11 @@ ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS = '/odom', '/path', '/joint_states', '/
 WHEEL_SPEED_REF, SCHEDULE, SENSOR_ENERGY, TRACKING = (
     '/wheel_speed_ref', '/sensor/schedule', '/sensor/energy', '/pursuit/tracking')
 JOINT_STATE, DIAGNOSTIC = 'sensor_msgs/msg/JointState', 'diagnostic_msgs/msg/DiagnosticStatus'
-TYPES = {
-    ODOM: 'nav_msgs/msg/Odometry', PATH: 'nav_msgs/msg/Path', JOINT_STATES: JOINT_STATE,
-    WHEEL_CURRENTS: JOINT_STATE, WHEEL_SPEED_REF: JOINT_STATE, SCHEDULE: 'sensor_msgs/msg/TimeReference',
-    SENSOR_ENERGY: DIAGNOSTIC, TRACKING: DIAGNOSTIC,
-}
+# The types the analysis decodes, from the interface table.
+TYPES = {t: BY_NAME[t].type for t in (ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS, WHEEL_SPEED_REF, SCHEDULE,
+                                       SENSOR_ENERGY, TRACKING)}
 REQUIRED = (ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS, WHEEL_SPEED_REF, TRACKING)
 VOLTAGE_CMD = re.compile(r'^/(\w+)/voltage_cmd$')
-WHEELS = ('left', 'right')
 GOAL_KEY, SAMPLES_KEY, ENERGY_KEY = 'goal_reached', 'samples', 'energy_J'
 _TRUE = {'true', '1', 'yes', 'on'}
 _XTE_BLOCK = 1 << 21  # poses x segments per block of the projection

@@ -15,10 +15,11 @@ import numpy as np
 from dr_ugv_control.strategies import make_strategy
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.pursuit import PurePursuit
+from dr_ugv_ros.interfaces import WHEELS
 from dr_ugv_sim.diff_drive import DiffDriveParams, DiffDriveSim
 from dr_ugv_sim.gate import SensorGate
 
-from .scenario import WHEELS, Scenario
+from .scenario import Scenario
 
 __all__ = ['OfflineRun', 'run_offline']
 

@@ -23,23 +23,14 @@ from rclpy.duration import Duration
 
 from dr_ugv_control.controllers import save_controllers
 from dr_ugv_control.loopfile import PID
-from dr_ugv_control.nodes.common import PUBLISH_COUNTS, PeriodClock
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.pursuit import PursuitParams
+from dr_ugv_ros.interfaces import PUBLISH_COUNTS, WHEELS
+from dr_ugv_ros.periods import PeriodClock
 
-from .graph import (
-    PERIOD_TOPICS,
-    PROGRESS,
-    RUN_OUTCOME,
-    Graph,
-    NodeSpec,
-    Probe,
-    fresh_domain_id,
-    publisher_count,
-    recorded_topics,
-    stack,
-)
-from .scenario import WHEELS, Scenario, ScenarioError
+from .graph import PERIOD_TOPICS, PROGRESS, RUN_OUTCOME, Graph, Probe, fresh_domain_id, recorded_topics
+from .scenario import Scenario, ScenarioError
+from .stack import NodeSpec, publisher_count, stack
 from .stamps import STAMP_KEY
 
 __all__ = ['RunError', 'RunResult', 'run_scenario', 'scenario_overrides']

@@ -24,6 +24,7 @@ from dr_ugv_control.strategies import STRATEGIES
 from dr_ugv_control.synthesis import SynthesisError, design
 from dr_ugv_pursuit.path import PathFileError, Polyline, load_path
 from dr_ugv_pursuit.pursuit import PursuitParams
+from dr_ugv_ros.interfaces import WHEELS
 from dr_ugv_sim.diff_drive import OutputDisturbance
 from dr_ugv_sim.gate import GateParams
 from dr_ugv_sim.kinematics import DiffDriveGeometry, Pose2D
@@ -33,7 +34,6 @@ __all__ = ['ScenarioError', 'Scenario', 'load_scenario', 'parse_scenario', 'grid
 
 KEYS = {'name', 'T', 'N', 'strategy', 'path', 'duration_limit', 'seed', 'robot', 'servo', 'actuator',
         'model', 'controller', 'mbdr', 'disturbance', 'sensor', 'pursuit', 'compare'}
-WHEELS = ('left', 'right')
 
 
 class ScenarioError(ValueError):

@@ -1,12 +1,22 @@
 """The dr-ugv node graph, one definition for `dr-ugv scenario run` (graph.py) and the launch file.
 
 Each node: its name, package, executable and parameter file, installed under share/dr_ugv_bringup/config
-(``common.yaml`` first, for every node). No ROS import: the launch file reads it too.
+(``common.yaml`` first, for every node); :func:`stack` makes the command lines of a graph of them. No ROS
+import: the launch file reads it too.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from dr_ugv_control.share import executable, resolve
+from dr_ugv_ros.interfaces import publishers
+
 __all__ = ['CONFIG', 'NODES', 'NODE_TABLE', 'params_files', 'DEFAULT_PATH', 'LOCKSTEP_PROFILE',
-           'DEFAULT_SCENARIO']
+           'DEFAULT_SCENARIO', 'NodeSpec', 'stack', 'publisher_count']
 
 CONFIG = 'package://dr_ugv_bringup/config/'
 # (node name, package, executable, parameter file), in start order: the simulator first.
@@ -28,3 +38,60 @@ def params_files(name: str) -> list[str]:
     """The parameter files of node ``name``: common.yaml, then its own."""
     own = next(f for n, _, _, f in NODE_TABLE if n == name)
     return [CONFIG + 'common.yaml', CONFIG + own]
+
+
+@dataclass
+class NodeSpec:
+    """One node process: package, executable, node name, parameter files (paths, or package:// names of
+    installed files), -p overrides."""
+
+    package: str
+    executable: str
+    name: str
+    params_files: list[str] = field(default_factory=list)
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+    def command(self, use_sim_time: bool = True, overrides_file: Path | None = None) -> list[str]:
+        """The command line. The overrides go in ``overrides_file`` (written by :meth:`write_overrides`), a
+        node-specific params file given last: rcl lets a node-specific section of a params file win over
+        ``-p``, so ``-p`` would lose against config/<node>.yaml."""
+        cmd = [str(executable(self.package, self.executable)), '--ros-args', '-r', f'__node:={self.name}']
+        for f in self.params_files:
+            cmd += ['--params-file', str(resolve(f))]
+        if overrides_file is not None:
+            cmd += ['--params-file', str(overrides_file)]
+        cmd += ['-p', f'use_sim_time:={"true" if use_sim_time else "false"}']
+        return cmd
+
+    def write_overrides(self, directory: str | Path) -> Path | None:
+        if not self.overrides:
+            return None
+        path = Path(directory) / f'{self.name}.overrides.yaml'
+        path.write_text(yaml.safe_dump({self.name: {'ros__parameters': dict(self.overrides)}}))
+        return path
+
+
+def publisher_count(topic: str, names: set[str]) -> int:
+    """How many of the nodes ``names`` publish ``topic``."""
+    return len(publishers(topic, names))
+
+
+def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dict[str, Any]] | None = None,
+          nodes: tuple[str, ...] = NODES, probe: str | None = 'probe') -> list[NodeSpec]:
+    """The standard graph with ``strategy`` on both wheels. N defaults to 1 for ``fast`` (the paper's
+    single-rate loop measures every period) and 3 otherwise; it is set on every node. ``overrides`` maps
+    a node name to extra -p values; ``nodes`` selects which of the five to start. The simulator waits
+    before t_0 for the other nodes and for the ``probe`` node (None: no probe)."""
+    N = N if N is not None else (1 if strategy == 'fast' else 3)
+    table = {name: NodeSpec(package, exe, name, params_files(name)) for name, package, exe, _ in NODE_TABLE}
+    for wheel in ('left', 'right'):
+        table[f'{wheel}_wheel_controller'].overrides['strategy'] = strategy
+    wait = [n for n in nodes if n != 'diff_drive_sim'] + ([probe] if probe else [])
+    if wait:
+        table['diff_drive_sim'].overrides['wait_for_nodes'] = wait
+    specs = []
+    for name in nodes:
+        spec = table[name]
+        spec.overrides = {'N': N, **spec.overrides, **(overrides or {}).get(name, {})}
+        specs.append(spec)
+    return specs

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
-from dr_ugv_control.names import PUBLISH_COUNTS, RUN_OUTCOME
+from dr_ugv_ros.interfaces import PUBLISH_COUNTS, RUN_OUTCOME
 
 from .bagio import Bag, RawMessages
 from .stamps import cdr_string, diagnostic_status, stamps_ns

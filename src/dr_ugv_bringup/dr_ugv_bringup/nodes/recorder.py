@@ -19,7 +19,7 @@ Run integrity (docs/architecture.md):
   the stamp of the newest period k such that it holds every message of every period up to k on all of
   them; a lockstep simulator waits for it (its ``recorder_window``), and a runner waits for it before it
   stops the other nodes.
-* ``expect_reports``: the nodes that report on /publish_counts (dr_ugv_control.nodes.common.PublishCounts)
+* ``expect_reports``: the nodes that report on /publish_counts (dr_ugv_ros.node.PublishCounts)
   when they stop. On SIGINT/SIGTERM the recorder keeps taking messages until every such node has reported
   (but the one a ``/run_outcome`` names as failed) and it holds as many messages of each topic as were
   published, at most ``close_timeout`` s; it stores the verdict in the custom data ``publish_check`` (``ok``
@@ -50,14 +50,10 @@ from dr_ugv_bringup.graph import PERIOD_TOPICS, PROGRESS, RUN_OUTCOME, recorded_
 from dr_ugv_bringup.rosio import bag_qos, message_class
 from dr_ugv_bringup.stamps import stamp_ns
 from dr_ugv_bringup.verify import count_mismatches, published_totals
-from dr_ugv_control.nodes.common import (
-    HELD_REPORTS,
-    PUBLISH_COUNTS,
-    REPORT_QOS,
-    LeanExecutor,
-    PeriodClock,
-    StopSignal,
-)
+from dr_ugv_ros.interfaces import HELD_REPORTS, PUBLISH_COUNTS
+from dr_ugv_ros.node import LeanExecutor, StopSignal
+from dr_ugv_ros.periods import PeriodClock
+from dr_ugv_ros.qos import LATEST_QOS
 
 RECORD_QOS = {durable: QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                                   durability=durability)
@@ -206,8 +202,8 @@ class Recorder(Node):
             raise RecorderError(f"parameter 'expect_reports': {PUBLISH_COUNTS} must be in 'topics'")
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(flush_period, self.bag.flush, clock=steady)
-        self.pub_progress = self.create_publisher(TimeReference, PROGRESS, REPORT_QOS)
-        self.pub_held = self.create_publisher(DiagnosticStatus, HELD_REPORTS, REPORT_QOS)
+        self.pub_progress = self.create_publisher(TimeReference, PROGRESS, LATEST_QOS)
+        self.pub_held = self.create_publisher(DiagnosticStatus, HELD_REPORTS, LATEST_QOS)
         self.held: set[str] = set()             # reporting nodes whose reported messages are all here
         self.published_k = -1
         if self.progress.next:

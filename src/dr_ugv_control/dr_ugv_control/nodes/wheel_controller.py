@@ -40,19 +40,11 @@ from sensor_msgs.msg import JointState, TimeReference
 
 from dr_ugv_control.controllers import Controllers, ControllersFileError, load_controllers
 from dr_ugv_control.strategies import STRATEGIES, make_strategy
-
-from .common import (
-    LOCKSTEP_QOS,
-    RELIABLE_QOS,
-    SENSOR_QOS,
-    ConfigError,
-    Counters,
-    InOrder,
-    Params,
-    PeriodClock,
-    follow_no_clock,
-    run_node,
-)
+from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.node import follow_no_clock, run_node
+from dr_ugv_ros.params import ConfigError, Params
+from dr_ugv_ros.periods import InOrder, PeriodClock
+from dr_ugv_ros.qos import STREAM_QOS
 
 __all__ = ['WheelControllerNode', 'main']
 
@@ -127,11 +119,11 @@ class WheelControllerNode(Node):
         self.counters = Counters(self, self.clock_, diag, [
             'periods', 'samples_used', 'samples_missing', 'incomplete', 'skipped', 'rejected_nonfinite',
             'rejected_out_of_order', 'rejected_off_grid', 'repeated', 'stale', 'stale_periods', 'restarts'])
-        self.pub_cmd = self.create_publisher(JointState, f'{wheel}/voltage_cmd', LOCKSTEP_QOS)
-        self.pub_state = self.create_publisher(JointState, f'{wheel}/controller_state', RELIABLE_QOS)
-        self.create_subscription(TimeReference, '/sensor/schedule', self.on_schedule, LOCKSTEP_QOS)
-        self.create_subscription(JointState, '/sensor/wheel_speeds', self.on_sample, SENSOR_QOS)
-        self.create_subscription(JointState, '/wheel_speed_ref', self.on_reference, LOCKSTEP_QOS)
+        self.pub_cmd = self.create_publisher(JointState, f'{wheel}/voltage_cmd', STREAM_QOS)
+        self.pub_state = self.create_publisher(JointState, f'{wheel}/controller_state', STREAM_QOS)
+        self.create_subscription(TimeReference, '/sensor/schedule', self.on_schedule, STREAM_QOS)
+        self.create_subscription(JointState, '/sensor/wheel_speeds', self.on_sample, STREAM_QOS)
+        self.create_subscription(JointState, '/wheel_speed_ref', self.on_reference, STREAM_QOS)
         self.get_logger().info(f'{strategy} controller for {self.joint}: T = {T} s, N = {N}')
 
     def _load(self, path: str, T: float, N: int) -> Controllers:

@@ -26,22 +26,15 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from dr_ugv_control.nodes.common import (
-    LATCHED_QOS,
-    LOCKSTEP_QOS,
-    RELIABLE_QOS,
-    SENSOR_QOS,
-    ConfigError,
-    Counters,
-    InOrder,
-    Params,
-    PeriodClock,
-    quaternion_to_yaw,
-    run_node,
-)
 from dr_ugv_control.share import resolve
 from dr_ugv_pursuit.path import PathFileError, load_path
 from dr_ugv_pursuit.pursuit import PurePursuit, PursuitParams
+from dr_ugv_ros.convert import quaternion_to_yaw
+from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.node import run_node
+from dr_ugv_ros.params import ConfigError, Params
+from dr_ugv_ros.periods import InOrder, PeriodClock
+from dr_ugv_ros.qos import LATEST_QOS, STREAM_QOS
 
 __all__ = ['PurePursuitNode', 'main']
 
@@ -94,10 +87,10 @@ class PurePursuitNode(Node):
         self.counters = Counters(self, self.clock_, diag, [
             'samples', 'rejected_nonfinite', 'rejected_out_of_order', 'rejected_off_grid', 'repeated',
             'stale'])
-        self.pub_ref = self.create_publisher(JointState, '/wheel_speed_ref', LOCKSTEP_QOS)
-        self.pub_carrot = self.create_publisher(PointStamped, '/pursuit/lookahead_point', RELIABLE_QOS)
-        self.pub_tracking = self.create_publisher(DiagnosticStatus, '/pursuit/tracking', RELIABLE_QOS)
-        pub_path = self.create_publisher(Path, '/path', LATCHED_QOS)
+        self.pub_ref = self.create_publisher(JointState, '/wheel_speed_ref', STREAM_QOS)
+        self.pub_carrot = self.create_publisher(PointStamped, '/pursuit/lookahead_point', STREAM_QOS)
+        self.pub_tracking = self.create_publisher(DiagnosticStatus, '/pursuit/tracking', STREAM_QOS)
+        pub_path = self.create_publisher(Path, '/path', LATEST_QOS)
         msg = Path()
         msg.header.frame_id = path.frame_id
         for x, y in path.points:
@@ -108,7 +101,7 @@ class PurePursuitNode(Node):
             msg.poses.append(pose)
         pub_path.publish(msg)
         self.frame_id = path.frame_id
-        self.create_subscription(PoseStamped, '/sensor/pose', self.on_pose, SENSOR_QOS)
+        self.create_subscription(PoseStamped, '/sensor/pose', self.on_pose, STREAM_QOS)
         self.get_logger().info(f'following {path_file} ({path.length:.2f} m) at {params.speed} m/s')
 
     def on_pose(self, msg: PoseStamped) -> None:

@@ -44,28 +44,18 @@ try:  # part of every ROS 2 install; missing from the pip wheels this workspace 
 except ImportError:  # pragma: no cover - depends on the installation
     TFMessage = None
 
-from dr_ugv_control.names import PROGRESS
-from dr_ugv_control.nodes.common import (
-    CLOCK_QOS,
-    DEPTH,
-    LOCKSTEP_QOS,
-    REPORT_QOS,
-    SENSOR_QOS,
-    TF_QOS,
-    Counters,
-    InOrder,
-    Params,
-    PeriodClock,
-    follow_no_clock,
-    run_node,
-)
+from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.interfaces import PROGRESS, WHEELS
+from dr_ugv_ros.node import follow_no_clock, run_node
+from dr_ugv_ros.params import Params
+from dr_ugv_ros.periods import InOrder, PeriodClock
+from dr_ugv_ros.qos import DEPTH, LATEST_QOS, STREAM_QOS
 from dr_ugv_sim.diff_drive import DiffDriveParams, DiffDriveSim, OutputDisturbance, held_command
 from dr_ugv_sim.kinematics import DiffDriveGeometry, Pose2D, yaw_to_quaternion
 from dr_ugv_sim.servo import BATTERY, DEAD_ZONE, GAIN, RESISTANCE, TAU, ServoParams
 
 __all__ = ['DiffDriveSimNode', 'main']
 
-WHEELS = ('left', 'right')
 SETTLE_POLLS = 10     # x 20 ms
 
 
@@ -140,20 +130,20 @@ class DiffDriveSimNode(Node):
         self.counters = Counters(self, self.clock_, diag, [
             'periods', 'rejected_nonfinite', 'rejected_out_of_order', 'rejected_off_grid', 'repeated',
             'stale_commands'])
-        self.pub_clock = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS) if self.lockstep else None
-        self.pub_enc = self.create_publisher(JointState, '/wheel_encoders', SENSOR_QOS)
-        self.pub_odom = self.create_publisher(Odometry, '/odom', SENSOR_QOS)
-        self.pub_tf = self.create_publisher(TFMessage, '/tf', TF_QOS) if TFMessage else None
+        self.pub_clock = self.create_publisher(ClockMsg, '/clock', STREAM_QOS) if self.lockstep else None
+        self.pub_enc = self.create_publisher(JointState, '/wheel_encoders', STREAM_QOS)
+        self.pub_odom = self.create_publisher(Odometry, '/odom', STREAM_QOS)
+        self.pub_tf = self.create_publisher(TFMessage, '/tf', STREAM_QOS) if TFMessage else None
         if TFMessage is None:
             self.get_logger().warn('tf2_msgs is not installed: no /tf (odom -> base_link is still on /odom)')
-        self.pub_joints = self.create_publisher(JointState, '/joint_states', SENSOR_QOS)
-        self.pub_currents = self.create_publisher(JointState, '/wheel_currents', SENSOR_QOS)
+        self.pub_joints = self.create_publisher(JointState, '/joint_states', STREAM_QOS)
+        self.pub_currents = self.create_publisher(JointState, '/wheel_currents', STREAM_QOS)
         for w in WHEELS:
             self.create_subscription(JointState, f'{w}/voltage_cmd', lambda m, w=w: self.on_command(w, m),
-                                     LOCKSTEP_QOS)
+                                     STREAM_QOS)
         self.recorded = -1          # the recorder holds every message of the periods up to this one
         if self.lockstep and self.window:
-            self.create_subscription(TimeReference, PROGRESS, self.on_progress, REPORT_QOS)
+            self.create_subscription(TimeReference, PROGRESS, self.on_progress, LATEST_QOS)
         self.started = False
         self.ready_polls = 0
         self.wall: list[float] = []

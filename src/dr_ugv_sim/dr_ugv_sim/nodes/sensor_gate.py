@@ -23,18 +23,12 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, TimeReference
 
-from dr_ugv_control.nodes.common import (
-    LOCKSTEP_QOS,
-    RELIABLE_QOS,
-    SENSOR_QOS,
-    Counters,
-    InOrder,
-    Params,
-    PeriodClock,
-    follow_no_clock,
-    run_node,
-)
 from dr_ugv_control.patterns import KINDS
+from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.node import follow_no_clock, run_node
+from dr_ugv_ros.params import Params
+from dr_ugv_ros.periods import InOrder, PeriodClock
+from dr_ugv_ros.qos import STREAM_QOS
 from dr_ugv_sim.gate import GateParams, SensorGate
 
 __all__ = ['SensorGateNode', 'main']
@@ -75,13 +69,13 @@ class SensorGateNode(Node):
         self.latest: dict[int, int] = {}     # per input buffer: the latest period received
         self.counters = Counters(self, self.clock_, diag, [
             'periods', 'incomplete', 'rejected_off_grid', 'rejected_out_of_order', 'repeated'])
-        self.pub_pose = self.create_publisher(PoseStamped, '/sensor/pose', SENSOR_QOS)
-        self.pub_speeds = self.create_publisher(JointState, '/sensor/wheel_speeds', SENSOR_QOS)
-        self.pub_schedule = self.create_publisher(TimeReference, '/sensor/schedule', LOCKSTEP_QOS)
-        self.pub_energy = self.create_publisher(DiagnosticStatus, '/sensor/energy', RELIABLE_QOS)
-        self.create_subscription(Odometry, '/odom', lambda m: self.on_input(m, self.odom), SENSOR_QOS)
+        self.pub_pose = self.create_publisher(PoseStamped, '/sensor/pose', STREAM_QOS)
+        self.pub_speeds = self.create_publisher(JointState, '/sensor/wheel_speeds', STREAM_QOS)
+        self.pub_schedule = self.create_publisher(TimeReference, '/sensor/schedule', STREAM_QOS)
+        self.pub_energy = self.create_publisher(DiagnosticStatus, '/sensor/energy', STREAM_QOS)
+        self.create_subscription(Odometry, '/odom', lambda m: self.on_input(m, self.odom), STREAM_QOS)
         self.create_subscription(JointState, '/wheel_encoders', lambda m: self.on_input(m, self.enc),
-                                 SENSOR_QOS)
+                                 STREAM_QOS)
         self.get_logger().info(f'gate: T = {T} s, N = {self.params.N}, pattern {self.params.kind}')
 
     def on_input(self, msg, buffer: dict) -> None:

@@ -14,7 +14,7 @@ from dr_ugv_control.loops import loop_parts, periodic_loop
 from dr_ugv_control.paper import reproduce
 from dr_ugv_control.synthesis import design
 
-LOOPS = Path(__file__).resolve().parents[1] / 'src' / 'dr_ugv_control' / 'loops'
+LOOPS = Path(__file__).resolve().parents[2] / 'src' / 'dr_ugv_control' / 'loops'
 
 
 def _rho(name, strategy, plant='real'):

@@ -7,12 +7,12 @@ import pytest
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 
-from dr_ugv_bringup.graph import Graph, Probe, stack
-from dr_ugv_bringup.stack import DEFAULT_PATH
-from dr_ugv_control.nodes.common import PeriodClock
+from dr_ugv_bringup.graph import Graph, Probe
+from dr_ugv_bringup.stack import DEFAULT_PATH, stack
 from dr_ugv_control.share import resolve
 from dr_ugv_pursuit.path import load_path
 from dr_ugv_pursuit.pursuit import PurePursuit
+from dr_ugv_ros.periods import PeriodClock
 
 T = 0.1
 CLOCK = PeriodClock(T)

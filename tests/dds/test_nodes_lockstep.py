@@ -10,7 +10,10 @@ import time
 
 import pytest
 
-from dr_ugv_bringup.graph import Graph, Probe, fresh_domain_id, stack, topic_types
+from dr_ugv_bringup.graph import Graph, Probe, fresh_domain_id, topic_types
+from dr_ugv_bringup.stack import stack
+from dr_ugv_ros.interfaces import BY_NAME, publishers
+from dr_ugv_ros.qos import PROFILES
 
 K = 150
 PER_PERIOD = ['/odom', '/joint_states', '/wheel_currents', '/wheel_encoders', '/sensor/schedule',
@@ -45,6 +48,9 @@ def run() -> dict[str, list[str]]:
         cpus = {name: os.sched_getaffinity(proc.pid) for name, (proc, _) in graph.procs.items()}
         probe.wait_periods(PER_PERIOD, K, 60, graph)
         clock_readers = {i.node_name for i in probe.node.get_subscriptions_info_by_topic('/clock')}
+        offers = {t: {(i.node_name, i.topic_type, i.qos_profile.reliability, i.qos_profile.durability)
+                      for i in probe.node.get_publishers_info_by_topic(t)} for t in topic_types()}
+        graph_topics = {name for name, _ in probe.node.get_topic_names_and_types()}
         wait_until_quiet(probe, topics)   # the last period's messages come on several topics, in any order
         for topic in PER_PERIOD:
             periods = sorted(probe.by_period(topic))          # raises on a period published twice
@@ -66,6 +72,13 @@ def run() -> dict[str, list[str]]:
             assert cpus[a] != cpus[b], (a, b, cpus)
     # the simulator is the clock, the gate and the controllers read none: only the planner follows /clock
     assert clock_readers == {'pure_pursuit'}
+    # every node publishes what the interface table says, with the type and QoS it says, and nothing else
+    nodes = set(cpus)
+    assert graph_topics - set(BY_NAME) <= {'/parameter_events', '/rosout'}
+    for t, offered in offers.items():
+        qos = PROFILES[BY_NAME[t].qos]
+        assert offered == {(n, BY_NAME[t].type, qos.reliability, qos.durability)
+                           for n in publishers(t, nodes)}, t
     return out
 
 

@@ -113,7 +113,7 @@ CHILD = textwrap.dedent('''
 
 def test_salvage_after_sigkill(tmp_path: Path) -> None:
     bag = tmp_path / 'killed'
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(Path(__file__).parent),
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(Path(__file__).parents[1]),   # runbags
                                                         os.environ.get('PYTHONPATH', '')]))
     proc = subprocess.Popen([sys.executable, '-c', CHILD, str(bag)], stdout=subprocess.PIPE, text=True,
                             env=env)

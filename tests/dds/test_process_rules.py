@@ -9,12 +9,13 @@ import sys
 import textwrap
 import time
 
-from dr_ugv_bringup.graph import ABORT_WAIT_S, Graph, NodeSpec
+from dr_ugv_bringup.graph import ABORT_WAIT_S, Graph
+from dr_ugv_bringup.stack import NodeSpec
 
 NODE = textwrap.dedent('''
     import ctypes, os, signal, sys, time
     from rclpy.node import Node
-    from dr_ugv_control.nodes.common import run_node
+    from dr_ugv_ros.node import run_node
 
     class Node_(Node):
         def __init__(self):

@@ -8,7 +8,7 @@ from pathlib import Path
 from dr_ugv_bringup.graph import die_with_parent, domain_id
 from dr_ugv_control import share
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / 'ros2_ws' / 'install'      # this workspace's colcon install
 
 

@@ -5,9 +5,12 @@ import sys
 import xml.etree.ElementTree as ET
 
 import pytest
-from rosproc import ROOT
 
-PACKAGES = ('dr_ugv_control', 'dr_ugv_sim', 'dr_ugv_pursuit', 'dr_ugv_bringup')
+from dr_ugv_ros.interfaces import TOPICS
+
+from conftest import ROOT
+
+PACKAGES = tuple(sorted(p.parent.name for p in (ROOT / 'src').glob('*/package.xml')))
 # rosdep keys of the Python libraries: Debian's where it has one, rosdep's -pip keys where it has none.
 PYTHON_KEYS = {'yaml': 'python3-yaml', 'numpy': 'python3-numpy', 'scipy': 'python3-scipy',
                'matplotlib': 'python3-matplotlib', 'lz4': 'python3-lz4', 'zstandard': 'python3-zstandard',
@@ -33,8 +36,12 @@ def declared(package: str) -> set[str]:
     return {e.text for e in root if e.tag in ('depend', 'exec_depend')}
 
 
+# The bring-up loads the message classes of the interface table by name (graph.topic_types).
+LOADED = {'dr_ugv_bringup': {t.type.split('/')[0] for t in TOPICS}}
+
+
 @pytest.mark.parametrize('package', PACKAGES)
 def test_package_xml_declares_exactly_what_the_code_imports(package):
-    needed = {PYTHON_KEYS.get(m, m) for m in imported(package)}
+    needed = {PYTHON_KEYS.get(m, m) for m in imported(package)} | LOADED.get(package, set())
     assert needed - declared(package) == set(), 'imported but not declared'
     assert declared(package) - needed == set(), 'declared but not imported'

@@ -12,10 +12,10 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Header
 
-from dr_ugv_bringup.graph import Graph, NodeSpec, Probe, domain_id, stack
-from dr_ugv_bringup.stack import CONFIG
-from dr_ugv_control.nodes.common import PeriodClock
+from dr_ugv_bringup.graph import Graph, Probe, domain_id
+from dr_ugv_bringup.stack import CONFIG, NodeSpec, stack
 from dr_ugv_control.patterns import MeasurementPattern
+from dr_ugv_ros.periods import PeriodClock
 
 T = 0.1
 CLOCK = PeriodClock(T)

@@ -8,7 +8,7 @@ import yaml
 from dr_ugv_bringup.offline import run_offline
 from dr_ugv_bringup.scenario import ScenarioError, grid, load_scenario, parse_scenario
 
-SCENARIO = Path(__file__).resolve().parents[1] / 'src' / 'dr_ugv_bringup' / 'scenarios' / 'h_path.yaml'
+SCENARIO = Path(__file__).resolve().parents[2] / 'src' / 'dr_ugv_bringup' / 'scenarios' / 'h_path.yaml'
 
 
 @pytest.fixture(scope='module')

@@ -14,7 +14,7 @@ from dr_ugv_control.simulate import simulate
 
 from conftest import UGV
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 UGV_FILE = ROOT / 'src' / 'dr_ugv_control' / 'loops' / 'ugv.yaml'
 
 

@@ -7,11 +7,10 @@ it where `ros2 launch dr_ugv_bringup h_path.launch.py` looks for it.
 import ast
 import re
 
-from rosproc import ROOT
-
-from dr_ugv_bringup.graph import stack
-from dr_ugv_bringup.stack import NODE_TABLE, NODES
+from dr_ugv_bringup.stack import NODE_TABLE, NODES, stack
 from dr_ugv_control.share import resolve, share
+
+from conftest import ROOT
 
 LAUNCH = ROOT / 'src' / 'dr_ugv_bringup' / 'launch' / 'h_path.launch.py'
 

@@ -9,7 +9,7 @@ import pytest
 
 from dr_ugv_pursuit.path import PathFileError, Polyline, h_path, load_path, path_from_dict
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 L_SHAPE = Polyline([(0.0, 0.0), (3.0, 0.0), (3.0, 4.0)])  # a 3-4 right angle, length 7
 
 

@@ -1,0 +1,1 @@
+"""The ROS 2 layer every dr-ugv node shares (the interface table, QoS, parameters, executor)."""

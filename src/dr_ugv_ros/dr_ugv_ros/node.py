@@ -1,0 +1,291 @@
+"""Running a node: the lean executor, stop signals, publish counts at the stop, the teardown watchdog.
+
+:func:`run_node` is every node's ``main``: init, build, spin until SIGINT/SIGTERM, report what was
+published, tear down. The executor and the wait sets use rclpy's C layer (``rclpy.impl``) directly: rclpy's
+own executor rebuilds its wait set and wraps each callback in a task on every wake-up, a cost paid on every
+hop of every lockstep period.
+"""
+from __future__ import annotations
+
+import faulthandler
+import gc
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable
+from contextlib import contextmanager
+
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.exceptions import InvalidHandle
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+
+from .interfaces import HELD_REPORTS, PUBLISH_COUNTS
+from .params import ConfigError
+from .qos import qos_of
+
+__all__ = ['LeanExecutor', 'PublishCounts', 'StopSignal', 'follow_no_clock', 'run_node', 'REPORT_WAIT_S',
+           'TEARDOWN_S']
+
+TEARDOWN_S = 5.0
+# At most this long (s) for the recorder to confirm it holds what a stopping node published.
+REPORT_WAIT_S = 5.0
+
+
+def follow_no_clock(node: Node, why: str) -> None:
+    """For a node that never reads its clock: set ``use_sim_time`` false, so that it does not follow /clock.
+
+    With use_sim_time, rclpy subscribes the node to /clock and wakes it every period to move a clock
+    nothing reads: in lockstep, a callback per period per node in the middle of the critical path.
+    """
+    if node.get_parameter('use_sim_time').value:
+        node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+        node.get_logger().info(f'use_sim_time set to false: {why}')
+
+
+class LeanExecutor:
+    """A single-threaded executor for one node with a fraction of rclpy's per-callback overhead.
+
+    rclpy's SingleThreadedExecutor rebuilds its wait set and wraps every callback in a Task on each
+    wake-up; in lockstep that cost is paid on every hop of every period (docs/performance.md).
+    This one reuses the wait set, drains every ready subscription and calls the callbacks directly.
+    It serves subscriptions, timers, guard conditions and services (the parameter services, so
+    ``ros2 param`` works); waitables (QoS event handlers: incompatible-QoS warnings) are not served.
+    Callbacks run in arrival order per topic, which is all the nodes rely on (they buffer by stamp).
+    With a :class:`StopSignal`, a signal ends the spin between callbacks, never inside one.
+    """
+
+    WAKE_NS = 200_000_000   # re-check the context at least this often
+    REFRESH = 100           # wake-ups between re-reads of the node's entity lists
+
+    def __init__(self, node: Node, stop: StopSignal | None = None):
+        self.node = node
+        self.context = node.context
+        self.stop = stop
+
+    def spin(self, until: Callable[[], bool] | None = None) -> None:
+        """Run until a stop is requested, ``until()`` is true (checked at every wake-up) or the context is
+        shut down: then ExternalShutdownException."""
+        node, ctx, stop = self.node, self.context, self.stop
+        wait_set, shape, age = None, None, self.REFRESH
+        try:
+            while ctx.ok() and not (stop and stop.requested) and not (until and until()):
+                if age >= self.REFRESH:   # the entity lists, re-read now and then (nodes make them at start)
+                    age = 0
+                    subs = list(node.subscriptions)
+                    timers = [t for t in node.timers if not t.is_canceled()]
+                    guards = list(node.guards)
+                    services = list(node.services)
+                age += 1
+                if timers and any(t.is_canceled() for t in timers):
+                    timers = [t for t in timers if not t.is_canceled()]
+                if shape != (len(subs), len(guards), len(timers), len(services)):
+                    shape = (len(subs), len(guards), len(timers), len(services))
+                    wait_set = _rclpy.WaitSet(len(subs), len(guards), len(timers), 0, len(services), 0,
+                                              ctx.handle)
+                wait_set.clear_entities()
+                for sub in subs:
+                    wait_set.add_subscription(sub.handle)
+                for guard in guards:
+                    wait_set.add_guard_condition(guard.handle)
+                for tmr in timers:
+                    wait_set.add_timer(tmr.handle)
+                for srv in services:
+                    wait_set.add_service(srv.handle)
+                wait_set.wait(self.WAKE_NS)
+                if not ctx.ok() or (stop and stop.requested):
+                    break
+                ready = wait_set.get_ready_entities('timer')
+                for tmr in timers:
+                    if tmr.handle.pointer in ready and tmr.handle.is_timer_ready():
+                        tmr.handle.call_timer()
+                        tmr.callback()
+                ready = wait_set.get_ready_entities('subscription')
+                for sub in subs:
+                    if sub.handle.pointer in ready:
+                        while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                            sub.callback(taken[0])
+                ready = wait_set.get_ready_entities('guard_condition')
+                for guard in node.guards:
+                    if guard.handle.pointer in ready and guard.callback:
+                        guard.callback()
+                ready = wait_set.get_ready_entities('service')
+                for srv in services:
+                    if srv.handle.pointer in ready:
+                        request, header = srv.handle.service_take_request(srv.srv_type.Request)
+                        if header is not None:
+                            srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+        except (_rclpy.RCLError, RuntimeError, InvalidHandle):
+            if ctx.ok():   # not a shutdown race (SIGINT while taking a message): a real error
+                raise
+        raise ExternalShutdownException()
+
+
+class PublishCounts:
+    """How many messages each publisher of a node published, reported on :data:`PUBLISH_COUNTS` when the node
+    stops, so that a recorder can prove it holds every message (docs/architecture.md, run integrity).
+
+    Publishers made inside :meth:`counting` (the node's construction: a latched message may go out there)
+    have their ``publish`` counted, but /parameter_events. The report is a DiagnosticArray stamped with the
+    newest stamp the node published, one status named after the node with a value per topic;
+    :meth:`report` then waits (bounded) until the recorder confirms it holds them all, so that nothing is
+    lost with the node's writers. (DDS acknowledgements cannot say it: a lockstep graph's writers do not
+    wait for positive ACKs, but the one of /publish_counts.)
+    """
+
+    def __init__(self):
+        self.counts: dict[str, int] = {}
+        self.last_ns = 0
+        self.node: Node | None = None
+        self._pub = None
+
+    @contextmanager
+    def counting(self):
+        """Count the publications of every publisher made in this block (by any node of the process)."""
+        make = Node.create_publisher
+
+        def create_publisher(node, *args, **kwargs):
+            pub = make(node, *args, **kwargs)
+            if pub.topic_name != '/parameter_events':
+                self._count(pub)
+            return pub
+        Node.create_publisher = create_publisher
+        try:
+            yield self
+        finally:
+            Node.create_publisher = make
+
+    def attach(self, node: Node) -> None:
+        """The node that reports (its name, its publisher of the report)."""
+        self.node = node
+        self._pub = node.create_publisher(DiagnosticArray, PUBLISH_COUNTS, qos_of(PUBLISH_COUNTS))
+
+    def _count(self, pub) -> None:
+        topic, publish = pub.topic_name, pub.publish
+        self.counts.setdefault(topic, 0)
+
+        def counted(msg) -> None:
+            publish(msg)
+            self.counts[topic] += 1
+            header = getattr(msg, 'header', None)
+            stamp = header.stamp if header is not None else getattr(msg, 'clock', None)
+            if stamp is not None:
+                self.last_ns = max(self.last_ns, stamp.sec * 1_000_000_000 + stamp.nanosec)
+        pub.publish = counted
+
+    def message(self) -> DiagnosticArray:
+        values = [KeyValue(key=t, value=str(n)) for t, n in sorted(self.counts.items())]
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.node.get_fully_qualified_name(),
+                                  hardware_id='dr_ugv', message='messages published per topic', values=values)
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = Time(sec=self.last_ns // 1_000_000_000, nanosec=self.last_ns % 1_000_000_000)
+        return msg
+
+    def report(self, timeout: float) -> bool:
+        """Publish the counts, then wait at most ``timeout`` s: where a recorder records the graph (it
+        publishes :data:`HELD_REPORTS`), until it says it holds every message the counts name; else until
+        the counts are acknowledged by their readers. False (and a warning) if not."""
+        from rclpy.duration import Duration
+        self._pub.publish(self.message())
+        name = self.node.get_fully_qualified_name()
+        if not self.node.count_publishers(HELD_REPORTS):
+            return self._pub.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9)))
+        held: set[str] = set()
+        sub = self.node.create_subscription(DiagnosticStatus, HELD_REPORTS, lambda m: held.update(
+            v.key for v in m.values), qos_of(HELD_REPORTS))
+        wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.node.context.handle)
+        deadline = time.monotonic() + timeout
+        while name not in held and time.monotonic() < deadline:
+            wait_set.clear_entities()
+            wait_set.add_subscription(sub.handle)
+            wait_set.wait(int(min(0.1, max(0.0, deadline - time.monotonic())) * 1e9))
+            while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                sub.callback(taken[0])
+        if name not in held:
+            self.node.get_logger().warn(f'the recorder did not confirm within {timeout} s that it holds '
+                                        'every message this node published')
+        return name in held
+
+
+class StopSignal:
+    """SIGINT and SIGTERM as a stop request that the executor serves between callbacks.
+
+    rclpy's own handlers shut the context down from another thread at once, possibly while a callback is
+    halfway through a period's messages (the simulator's odometry out, its /clock not) or inside a DDS
+    call. Here the Python handler (run in the main thread, between bytecodes) only sets a flag; the
+    callbacks of the executor's current wake-up complete, the spin ends there (or at the next wake-up,
+    within ``LeanExecutor.WAKE_NS``), and the node is torn down in order.
+    """
+
+    def __init__(self):
+        self.requested = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._request)
+
+    def _request(self, *_) -> None:
+        self.requested = True
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """init, build the node, spin until SIGINT/SIGTERM, clean up; the exit code for ``sys.exit``.
+
+    A :class:`ConfigError` at start-up is logged as one FATAL line naming the parameter (exit code 2).
+    SIGINT and SIGTERM are a :class:`StopSignal`: the spin ends between callbacks, a clean exit (code 0),
+    after the node's :class:`PublishCounts` are reported (and, with a recorder, confirmed held).
+    """
+    faulthandler.enable()    # a crash in the DDS layer leaves a Python stack on stderr
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopSignal()
+    node = None
+    counts = PublishCounts()
+    try:
+        with counts.counting():
+            node = factory()
+        counts.attach(node)
+        # Move everything made at start-up (numpy, scipy, python-control, the node) out of the collector's
+        # generations: a full collection would otherwise scan it, a pause of tens of ms in a lockstep hop.
+        gc.collect()
+        gc.freeze()
+        LeanExecutor(node, stop).spin()
+    except ConfigError as err:
+        rclpy.logging.get_logger(err.node).fatal(str(err))
+        return 2
+    except ExternalShutdownException:
+        pass
+    finally:
+        if counts.node is not None and node.context.ok():
+            counts.report(REPORT_WAIT_S)
+        watchdog = _teardown_watchdog()
+        if node is not None:
+            closing = getattr(node, 'on_shutdown', None)
+            if closing:
+                closing()
+            node.destroy_node()
+        rclpy.try_shutdown()
+        watchdog.cancel()
+        faulthandler.cancel_dump_traceback_later()
+    return 0
+
+
+def _teardown_watchdog() -> threading.Timer:
+    """The node's work is over; if the DDS teardown (rcl_node_fini) hangs, as it rarely does when every
+    node of a graph stops at once, print the stacks and end the process after ``TEARDOWN_S`` (exit code 0:
+    nothing is lost). A hung call that holds the GIL keeps that timer thread from running: then
+    faulthandler's own C thread prints the stacks and ends the process with exit code 1 after twice that."""
+    def expire() -> None:
+        sys.stderr.write(f'WARN: DDS teardown did not finish in {TEARDOWN_S} s; exiting. Stacks:\n')
+        faulthandler.dump_traceback(all_threads=True)
+        sys.stderr.flush()
+        os._exit(0)
+    faulthandler.dump_traceback_later(2 * TEARDOWN_S, exit=True)
+    timer = threading.Timer(TEARDOWN_S, expire)
+    timer.daemon = True
+    timer.start()
+    return timer

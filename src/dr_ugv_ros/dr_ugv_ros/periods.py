@@ -1,0 +1,61 @@
+"""The fast grid t_k = k T and in-order, exactly-once acceptance of stamped inputs."""
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+from builtin_interfaces.msg import Time
+
+__all__ = ['STAMP_TOLERANCE_NS', 'PeriodClock', 'InOrder']
+
+# A stamp counts as period k when it is within this of k T (ns); stamps made by PeriodClock are exact.
+STAMP_TOLERANCE_NS = 1000
+
+
+class PeriodClock:
+    """The fast grid t_k = k T: period index <-> builtin_interfaces/Time, exactly, in integer ns."""
+
+    def __init__(self, period: float):
+        self.period = float(period)
+        self.period_ns = round(self.period * 1e9)
+        if self.period_ns <= 0:
+            raise ValueError(f'period must be >= 1 ns, got {period!r}')
+
+    def stamp(self, k: int) -> Time:
+        """t_k as a message stamp."""
+        ns = k * self.period_ns
+        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+    def index(self, stamp: Time) -> int | None:
+        """The period k of a stamp, or None when the stamp is off the grid (more than 1 us from k T)."""
+        return self.index_ns(stamp.sec * 1_000_000_000 + stamp.nanosec)
+
+    def index_ns(self, ns: int) -> int | None:
+        """:meth:`index` of a time in integer ns."""
+        k = (ns + self.period_ns // 2) // self.period_ns
+        return k if abs(ns - k * self.period_ns) <= STAMP_TOLERANCE_NS else None
+
+    def floor_index(self, ns: int) -> int:
+        """The last period k with k T <= ns (for a clock reading in ns)."""
+        return ns // self.period_ns
+
+    def seconds(self, k: int) -> float:
+        return k * self.period_ns * 1e-9
+
+
+class InOrder:
+    """Exactly-once, in-order acceptance of stamped inputs (docs/architecture.md).
+
+    ``check(k)``: 'new' for a period not yet processed (after ``done`` = last processed period), 'old'
+    for one before it (rejected, out of order), 'repeat' for the last processed period itself or one
+    already buffered (ignored).
+    """
+
+    def __init__(self):
+        self.done: int | None = None
+
+    def check(self, k: int, buffered: Iterable[int] = ()) -> str:
+        if self.done is not None and k < self.done:
+            return 'old'
+        if (self.done is not None and k == self.done) or k in buffered:
+            return 'repeat'
+        return 'new'
