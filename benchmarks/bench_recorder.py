@@ -21,7 +21,7 @@ import textwrap
 import time
 from pathlib import Path
 
-from dr_ugv_bringup.bagio import open_bag
+from dr_ugv_bringup.bag import open_bag
 from dr_ugv_bringup.graph import recorded_topics
 from dr_ugv_bringup.runner import run_scenario
 from dr_ugv_bringup.scenario import load_scenario

@@ -18,7 +18,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from dr_ugv_bringup.bagio import open_bag, read_raw
+from dr_ugv_bringup.bag import open_bag, read_raw
 from dr_ugv_bringup.runner import RECORDER_WINDOW, RunError, run_scenario
 from dr_ugv_bringup.scenario import load_scenario
 from dr_ugv_bringup.stack import DEFAULT_SCENARIO

@@ -8,7 +8,7 @@ import time
 import pytest
 from rosproc import ROOT, ros_env, start
 
-from dr_ugv_bringup.bagio import open_bag
+from dr_ugv_bringup.bag import open_bag
 from dr_ugv_bringup.graph import recorded_topics
 from dr_ugv_bringup.stack import NODE_TABLE
 from dr_ugv_pursuit.path import load_path

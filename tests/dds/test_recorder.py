@@ -10,7 +10,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from rosproc import ros_env, start
 
-from dr_ugv_bringup.bagio import salvage
+from dr_ugv_bringup.bag import salvage
 
 TOPICS = ['/chatter:std_msgs/msg/String', '/js:sensor_msgs/msg/JointState', '/quiet:std_msgs/msg/String']
 

@@ -7,7 +7,7 @@ import numpy as np
 from rosproc import ROOT, ros_env, start
 from runbags import TOPICS, write_run
 
-from dr_ugv_bringup.bagio import open_bag, read_raw
+from dr_ugv_bringup.bag import open_bag, read_raw
 
 DR_UGV = ROOT / '.venv' / 'bin' / 'dr-ugv'
 

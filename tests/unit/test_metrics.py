@@ -11,7 +11,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 from runbags import TS, joint_state, odometry, status, write_run
 
-from dr_ugv_bringup.bagio import BagWriter, MissingTopicError, open_bag, read_raw
+from dr_ugv_bringup.bag import BagWriter, MissingTopicError, open_bag, read_raw
 from dr_ugv_bringup.bagplots import plot_runs
 from dr_ugv_bringup.metrics import (
     analyze,

@@ -75,7 +75,7 @@ def _report(args) -> int:
 
 
 def _replay(args) -> int:
-    from .bagio import BagError
+    from .bag import BagError
     from .player import replay
     try:
         result = replay(args.bag, args.rate, args.topics, args.wait)
@@ -94,7 +94,7 @@ def _replay(args) -> int:
 def _salvage(args) -> int:
     import numpy as np
 
-    from .bagio import BagError, salvage
+    from .bag import BagError, salvage
     from .verify import period_ranges
     try:
         result = salvage(args.bag, args.out)

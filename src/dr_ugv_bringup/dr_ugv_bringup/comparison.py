@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
-from .bagio import BagError, open_bag, read_raw
+from .bag import BagError, open_bag, read_raw
 from .stamps import stamps_ns
 from .verify import PUBLISH_COUNTS, RUN_OUTCOME
 

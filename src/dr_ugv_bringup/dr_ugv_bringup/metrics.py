@@ -67,7 +67,7 @@ import numpy as np
 
 from dr_ugv_ros.interfaces import BY_NAME, WHEELS
 
-from .bagio import (
+from .bag import (
     Bag,
     BagError,
     CorruptBagError,
@@ -414,7 +414,7 @@ def _float(text: object) -> float:
 
 def analyze(path: str | os.PathLike[str], allow_incomplete: bool = False) -> Run:
     """Analyse one bag, verified first (dr_ugv_bringup.verify); raises a
-    :class:`~dr_ugv_bringup.bagio.BagError` subclass (one-line message), an :class:`IncompleteBagError`
+    :class:`~dr_ugv_bringup.bag.BagError` subclass (one-line message), an :class:`IncompleteBagError`
     for a bag that is not complete unless ``allow_incomplete`` (the report then lists its defects)."""
     bag = open_bag(path)
     missing = [t for t in REQUIRED if t not in bag.topics]

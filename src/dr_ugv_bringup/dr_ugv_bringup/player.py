@@ -17,7 +17,7 @@ import rclpy
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from .bagio import MissingTopicError, open_bag, read_raw
+from .bag import MissingTopicError, open_bag, read_raw
 from .rosio import message_class, ros_qos
 
 __all__ = ['ReplayResult', 'replay']

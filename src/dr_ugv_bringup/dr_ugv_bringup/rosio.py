@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosReliability
 
-from .bagio import qos_profile
+from .bag import qos_profile
 
 __all__ = ['message_class', 'bag_qos', 'ros_qos']
 

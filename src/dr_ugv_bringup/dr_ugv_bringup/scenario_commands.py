@@ -61,7 +61,7 @@ def _overridden(args):
 
 
 def _guard(verb: str, fn) -> int:
-    from .bagio import BagError
+    from .bag import BagError
     from .runner import RunError
     from .scenario import ScenarioError
     try:
@@ -125,7 +125,7 @@ def _replay(args) -> int:
 
     from dr_ugv_control.share import resolve
 
-    from .bagio import BagError, open_bag
+    from .bag import BagError, open_bag
     from .comparison import compare_bags, last_clock
     from .runner import run_scenario
     from .scenario import parse_scenario

@@ -115,7 +115,7 @@ def stamp_ns(msgtype: str, data: bytes | memoryview) -> int | None:
 
 
 def stamps_ns(buf: np.ndarray, starts: np.ndarray, lengths: np.ndarray, msgtype: str) -> np.ndarray:
-    """The stamps (int64 ns; -1 where there is none) of many messages in one buffer (bagio.RawMessages)."""
+    """The stamps (int64 ns; -1 where there is none) of many messages in one buffer (bag.RawMessages)."""
     n = len(starts)
     if has_leading_stamp(msgtype):
         out = np.full(n, -1, np.int64)

@@ -14,7 +14,7 @@ is complete when:
 * metadata.yaml counts what the file holds.
 
 The MCAP checks (chunk CRCs, chunk headers against the summary's chunk index, message indexes) are made
-by bagio while reading: damage there is a CorruptBagError. No ROS import.
+by the bag reader while reading: damage there is a CorruptBagError. No ROS import.
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from dr_ugv_ros.interfaces import PUBLISH_COUNTS, RUN_OUTCOME
 
-from .bagio import Bag, RawMessages
+from .bag import Bag, RawMessages
 from .stamps import cdr_string, diagnostic_status, stamps_ns
 
 __all__ = ['Verdict', 'verify', 'needed_topics', 'PUBLISH_COUNTS', 'RUN_OUTCOME', 'period_ranges',
@@ -67,7 +67,7 @@ def period_ranges(ks: np.ndarray, most: int = 3) -> str:
 
 
 def verify(bag: Bag, raw: Mapping[str, RawMessages]) -> Verdict:
-    """Check a bag (``raw``: at least the :func:`needed_topics`, as bagio.read_raw gives them)."""
+    """Check a bag (``raw``: at least the :func:`needed_topics`, as bag.read_raw gives them)."""
     defects: list[str] = []
     stamps = {t: stamps_ns(r.buf, r.starts, r.lengths, bag.topics[t].msgtype) for t, r in raw.items()}
     counts = {t: len(r) for t, r in raw.items()}

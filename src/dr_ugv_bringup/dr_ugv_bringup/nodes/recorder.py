@@ -45,7 +45,7 @@ from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import TimeReference
 
-from dr_ugv_bringup.bagio import BagWriter
+from dr_ugv_bringup.bag import BagWriter
 from dr_ugv_bringup.graph import PERIOD_TOPICS, PROGRESS, RUN_OUTCOME, recorded_topics
 from dr_ugv_bringup.rosio import bag_qos, message_class
 from dr_ugv_bringup.stamps import stamp_ns
