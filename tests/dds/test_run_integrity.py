@@ -13,10 +13,10 @@ import pytest
 from rosproc import small_h
 
 from dr_ugv_bringup import runner
+from dr_ugv_bringup.analysis import analyze
 from dr_ugv_bringup.bag import IncompleteBagError, NotABagError, salvage
 from dr_ugv_bringup.comparison import compare_bags
 from dr_ugv_bringup.graph import NODES
-from dr_ugv_bringup.metrics import analyze
 from dr_ugv_bringup.runner import RunError, run_scenario
 
 

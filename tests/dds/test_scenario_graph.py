@@ -8,10 +8,10 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from rosproc import small_h as make_small_h
 
+from dr_ugv_bringup.analysis import analyze
 from dr_ugv_bringup.bag import open_bag
 from dr_ugv_bringup.cli import main
 from dr_ugv_bringup.comparison import compare_bags
-from dr_ugv_bringup.metrics import analyze
 from dr_ugv_bringup.offline import run_offline
 from dr_ugv_bringup.runner import RunError, run_scenario
 

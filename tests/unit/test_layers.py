@@ -11,7 +11,7 @@ from conftest import ROOT
 
 CORE_PACKAGES = ('dr_ugv_control', 'dr_ugv_sim', 'dr_ugv_pursuit')
 # The bring-up's modules that work on files and arrays only (the rest run or talk to node processes).
-BRINGUP_CORE = ('bag', 'stamps', 'verify', 'metrics', 'comparison', 'bagplots', 'scenario', 'offline',
+BRINGUP_CORE = ('bag', 'stamps', 'verify', 'analysis', 'analysis.plots', 'comparison', 'scenario', 'offline',
                 'stack')
 NODES = ('dr_ugv_control.nodes.wheel_controller', 'dr_ugv_sim.nodes.diff_drive_sim',
          'dr_ugv_sim.nodes.sensor_gate', 'dr_ugv_pursuit.nodes.planner', 'dr_ugv_bringup.nodes.recorder')
@@ -35,7 +35,7 @@ def core_modules() -> list[str]:
 
 def test_the_cores_import_no_ros():
     modules = core_modules()
-    assert 'dr_ugv_control.synthesis' in modules and 'dr_ugv_bringup.metrics' in modules
+    assert 'dr_ugv_control.synthesis' in modules and 'dr_ugv_bringup.analysis' in modules
     assert {'rclpy', 'rosidl_runtime_py', 'rpyutils'} & loaded_after_import(modules) == set()
 
 

@@ -12,9 +12,9 @@ from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 from runbags import write_run
 
+from dr_ugv_bringup.analysis import analyze
 from dr_ugv_bringup.bag import CorruptBagError, IncompleteBagError, open_bag, read_raw, salvage
 from dr_ugv_bringup.cli import main
-from dr_ugv_bringup.metrics import analyze
 from dr_ugv_bringup.verify import needed_topics, period_ranges, verify
 
 PATH = np.array([[0.0, 0.0], [10.0, 0.0]])

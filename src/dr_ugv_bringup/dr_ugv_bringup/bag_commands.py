@@ -54,7 +54,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
 
 
 def _report(args) -> int:
-    from .metrics import analyze_bags, format_table, report_json, write_csv
+    from .analysis import analyze_bags, format_table, report_json, write_csv
     runs, errors = analyze_bags(args.bags, args.allow_incomplete)
     for err in errors:
         print(f'dr-ugv bag report: {err}', file=sys.stderr)
@@ -68,7 +68,7 @@ def _report(args) -> int:
         if args.csv:
             write_csv(reports, args.csv, baseline)
         if args.plot:
-            from .bagplots import plot_runs
+            from .analysis.plots import plot_runs
             for path in plot_runs(runs, args.plot):
                 print(f'wrote {path}', file=sys.stderr)
     return 1 if errors else 0

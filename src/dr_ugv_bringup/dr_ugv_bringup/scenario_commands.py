@@ -105,7 +105,7 @@ def _compare(args) -> int:
 
 
 def _report(bags: list[Path], out: Path | None) -> int:
-    from .metrics import analyze_bags, format_summary, format_table, report_json, write_csv
+    from .analysis import analyze_bags, format_summary, format_table, report_json, write_csv
     runs, errors = analyze_bags(bags)
     for err in errors:
         print(f'dr-ugv scenario: {err}', file=sys.stderr)
@@ -115,7 +115,7 @@ def _report(bags: list[Path], out: Path | None) -> int:
         (out / 'report.txt').write_text(format_table(reports, 0) + '\n')
         (out / 'report.json').write_text(json.dumps(report_json(reports, 0), indent=1))
         write_csv(reports, out / 'report.csv', 0)
-        from .bagplots import plot_runs
+        from .analysis.plots import plot_runs
         plot_runs(runs, out / 'plots')
         print(f'wrote {out}/: report.txt (every figure), report.json, report.csv, plots/', file=sys.stderr)
     return 1 if errors else 0

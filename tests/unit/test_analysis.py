@@ -1,4 +1,4 @@
-"""metrics: fast CDR decoding vs rosbags, a hand-made run with a known answer, figures from raw messages."""
+"""analysis: fast CDR decoding vs rosbags, a hand-made run with a known answer, figures from raw messages."""
 from __future__ import annotations
 
 import csv
@@ -11,9 +11,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 from runbags import TS, joint_state, odometry, status, write_run
 
-from dr_ugv_bringup.bag import BagWriter, MissingTopicError, open_bag, read_raw
-from dr_ugv_bringup.bagplots import plot_runs
-from dr_ugv_bringup.metrics import (
+from dr_ugv_bringup.analysis import (
     analyze,
     analyze_bags,
     compare,
@@ -23,6 +21,8 @@ from dr_ugv_bringup.metrics import (
     report_json,
     write_csv,
 )
+from dr_ugv_bringup.analysis.plots import plot_runs
+from dr_ugv_bringup.bag import BagWriter, MissingTopicError, open_bag, read_raw
 
 L_PATH = np.array([[0.0, 0.0], [8.0, 0.0], [8.0, 8.0]])
 

@@ -16,7 +16,7 @@ import numpy as np
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .metrics import Run  # noqa: E402
+from .run import Run  # noqa: E402
 
 __all__ = ['plot_trajectories', 'plot_wheel_speeds', 'plot_energy', 'plot_runs']
 
