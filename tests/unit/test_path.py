@@ -151,25 +151,26 @@ def test_load_points_file(tmp_path):
     assert np.allclose(path.points, [(0, 0), (1, 0), (1, 2.5)]) and path.length == pytest.approx(3.5)
 
 
-@pytest.mark.parametrize('data, match', [
-    ([1, 2], 'expected a mapping'),
-    ({'pionts': [[0, 0], [1, 0]]}, "unknown key 'pionts'"),
-    ({'points': [[0, 0], [1, 0]], 'h_path': {}}, 'exactly one'),
-    ({'frame_id': 'odom'}, 'exactly one'),
-    ({'frame_id': 3, 'points': [[0, 0], [1, 0]]}, "'frame_id'"),
-    ({'points': [[0, 0]]}, "key 'points'"),
-    ({'points': [[0, 0], [1, 0, 2]]}, r"key 'points\[1\]'"),
-    ({'points': [[0, 0], [1, '2']]}, r"key 'points\[1\]'"),
-    ({'points': [[0, 0], [0, 0]]}, r"key 'points\[1\]': repeats"),
-    ({'h_path': {'width': -1}}, "key 'h_path.width'"),
-    ({'h_path': {'height': 'tall'}}, "key 'h_path.height'"),
-    ({'h_path': {'widht': 1}}, "unknown key 'h_path.widht'"),
-    ({'h_path': {'origin': [0]}}, "key 'h_path.origin'"),
-    ({'h_path': 1.0}, "key 'h_path'"),
+@pytest.mark.parametrize('data, key, message', [
+    ([1, 2], '', 'expected a mapping'),
+    ({'pionts': [[0, 0], [1, 0]]}, 'pionts', 'unknown key'),
+    ({'points': [[0, 0], [1, 0]], 'h_path': {}}, '', 'exactly one'),
+    ({'frame_id': 'odom'}, '', 'exactly one'),
+    ({'frame_id': 3, 'points': [[0, 0], [1, 0]]}, 'frame_id', 'non-empty string'),
+    ({'points': [[0, 0]]}, 'points', 'at least 2'),
+    ({'points': [[0, 0], [1, 0, 2]]}, 'points[1]', 'expected [x, y]'),
+    ({'points': [[0, 0], [1, '2']]}, 'points[1]', 'finite number'),
+    ({'points': [[0, 0], [0, 0]]}, 'points[1]', 'repeats'),
+    ({'h_path': {'width': -1}}, 'h_path.width', '> 0 m'),
+    ({'h_path': {'height': 'tall'}}, 'h_path.height', 'finite number'),
+    ({'h_path': {'widht': 1}}, 'h_path.widht', 'unknown key'),
+    ({'h_path': {'origin': [0]}}, 'h_path.origin', 'expected [x0, y0]'),
+    ({'h_path': 1.0}, 'h_path', 'expected a mapping'),
 ])
-def test_path_from_dict_errors_name_the_source_and_key(data, match):
-    with pytest.raises(PathFileError, match=match) as err:
+def test_path_from_dict_errors_name_the_source_and_key(data, key, message):
+    with pytest.raises(PathFileError) as err:
         path_from_dict(data, 'file.yaml')
+    assert (err.value.source, err.value.key) == ('file.yaml', key) and message in err.value.message
     assert str(err.value).startswith('file.yaml: ') and '\n' not in str(err.value)
 
 

@@ -39,24 +39,36 @@ def test_compare_grid_is_cases_times_strategies_times_n(data):
     assert (run.strategy, run.N, run.disturbance.amplitude) == ('mbdr', 1, 2.0)
 
 
-@pytest.mark.parametrize('changes, key', [
-    ({'strategy': 'pid'}, 'strategy: must be one of'),
-    ({'N': 0}, 'loop: N: must be an integer >= 1'),
-    ({'T': -1}, 'loop: T: the fast period must be > 0'),
-    ({'duration_limit': 0}, 'duration_limit: must be a number of seconds > 0'),
-    ({'path': 'nowhere.yaml'}, 'path: '),
-    ({'servo': {'left': {'gain': -1}}}, 'servo.left: '),
-    ({'servo': {'left': {'gian': 1}}}, 'servo.left.gian: unknown key'),
-    ({'sensor': {'kind': 'sometimes'}}, 'sensor: '),
-    ({'pursuit': {'speed': 5.0}}, 'pursuit: '),
-    ({'model': {'num': [1, 2], 'den': [1, 1]}}, 'loop: model: must be strictly proper'),
-    ({'disturbance': {'amplitude': 1, 'acts_on': 'wheels'}}, 'disturbance: disturbance acts_on must be'),
-    ({'colour': 'red'}, 'colour: unknown key'),
+@pytest.mark.parametrize('changes, key, message', [
+    ({'strategy': 'pid'}, 'strategy', 'must be one of'),
+    ({'N': 0}, 'N', 'must be an integer >= 1'),
+    ({'T': -1}, 'T', 'the fast period must be > 0'),
+    ({'duration_limit': 0}, 'duration_limit', 'must be a number of seconds > 0'),
+    ({'path': 'nowhere.yaml'}, 'path', 'cannot read'),
+    ({'servo': {'left': {'gain': -1}}}, 'servo.left', 'gain must be'),
+    ({'servo': {'left': {'gian': 1}}}, 'servo.left.gian', 'unknown key'),
+    ({'sensor': {'kind': 'sometimes'}}, 'sensor', ''),
+    ({'pursuit': {'speed': 5.0}}, 'pursuit', ''),
+    ({'model': {'num': [1, 2], 'den': [1, 1]}}, 'model', 'must be strictly proper'),
+    ({'controller': {'kind': 'pid', 'Kp': 'six', 'Ti': 1}}, 'controller.Kp', ''),
+    ({'disturbance': {'amplitude': 1, 'acts_on': 'wheels'}}, 'disturbance', 'disturbance acts_on must be'),
+    ({'colour': 'red'}, 'colour', 'unknown key'),
 ])
-def test_bad_scenarios_are_refused_naming_the_key(data, changes, key):
-    with pytest.raises(ScenarioError, match=key) as info:
+def test_bad_scenarios_are_refused_naming_the_key(data, changes, key, message):
+    with pytest.raises(ScenarioError) as info:
         parse(data, **changes)
-    assert '\n' not in str(info.value) and str(info.value).startswith('h.yaml: ')
+    err = info.value
+    assert (err.source, err.key) == ('h.yaml', key) and message in err.message
+    assert str(err) == f'h.yaml: {key}: {err.message}' and '\n' not in str(err)
+
+
+def test_a_bad_compare_list_is_blamed_on_the_list_not_on_a_case(data):
+    with pytest.raises(ScenarioError) as info:
+        grid(parse(data, compare={'strategies': ['mbdr'], 'N': [0], 'cases': {'a': {}}}))
+    assert info.value.key == 'compare.N'
+    with pytest.raises(ScenarioError) as info:
+        grid(parse(data, compare={'strategies': ['mbdr'], 'N': [3], 'cases': {'a': {'T': -1}}}))
+    assert info.value.key == 'compare.cases.a.T'
 
 
 def test_offline_run_reaches_the_goal_and_n3_costs_a_third_of_the_sensor_samples(data):

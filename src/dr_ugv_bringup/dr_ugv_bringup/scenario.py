@@ -18,6 +18,7 @@ from typing import Any
 
 import yaml
 
+from dr_ugv_control.errors import InputError
 from dr_ugv_control.loopfile import LoopFileError, LoopSpec, parse_loop
 from dr_ugv_control.share import resolve
 from dr_ugv_control.strategies import STRATEGIES
@@ -36,8 +37,8 @@ KEYS = {'name', 'T', 'N', 'strategy', 'path', 'duration_limit', 'seed', 'robot',
         'model', 'controller', 'mbdr', 'disturbance', 'sensor', 'pursuit', 'compare'}
 
 
-class ScenarioError(ValueError):
-    """A scenario that cannot be run; the message is one line naming the key."""
+class ScenarioError(InputError):
+    """A scenario that cannot be run: its source, the key, the message."""
 
 
 @dataclass(frozen=True)
@@ -80,23 +81,23 @@ def load_scenario(name: str | Path) -> Scenario:
     try:
         path = resolve(name, Path.cwd())
     except ValueError as exc:
-        raise ScenarioError(f'{name}: {exc}') from None
+        raise ScenarioError(name, '', str(exc)) from None
     try:
         data = yaml.safe_load(path.read_text())
     except OSError as exc:
-        raise ScenarioError(f'{path}: cannot read scenario: {exc.strerror or exc}') from None
+        raise ScenarioError(path, '', f'cannot read scenario: {exc.strerror or exc}') from None
     except yaml.YAMLError:
-        raise ScenarioError(f'{path}: not valid YAML') from None
+        raise ScenarioError(path, '', 'not valid YAML') from None
     return parse_scenario(data, str(path), base=path.parent)
 
 
 def parse_scenario(data: Any, source: str = '<scenario>', base: Path = Path('.')) -> Scenario:
     """Validate a scenario mapping; relative paths are resolved against ``base``."""
     def fail(key: str, msg: str) -> ScenarioError:
-        return ScenarioError(f'{source}: {key}: {msg}')
+        return ScenarioError(source, key, msg)
 
     if not isinstance(data, dict):
-        raise ScenarioError(f'{source}: the scenario must be a mapping of keys')
+        raise ScenarioError(source, '', 'the scenario must be a mapping of keys')
     data = copy.deepcopy(data)
     unknown = sorted(set(map(str, data)) - KEYS)
     if unknown:
@@ -148,22 +149,25 @@ def grid(scenario: Scenario) -> list[tuple[str, Scenario]]:
     if spec is None:
         return [(run_name(scenario, scenario.name), scenario)]
     if not isinstance(spec, dict) or set(spec) - {'strategies', 'N', 'cases'}:
-        raise ScenarioError(f'{scenario.source}: compare: a mapping of strategies, N and cases')
+        raise ScenarioError(scenario.source, 'compare', 'a mapping of strategies, N and cases')
     strategies = spec.get('strategies', [scenario.strategy])
     Ns = spec.get('N', [scenario.N])
     cases = spec.get('cases', {scenario.name: {}})
     if not isinstance(cases, dict) or not all(isinstance(c, dict) for c in cases.values()):
-        raise ScenarioError(f'{scenario.source}: compare.cases: a mapping of case name to overrides')
+        raise ScenarioError(scenario.source, 'compare.cases', 'a mapping of case name to overrides')
     bad = next((c for c in cases if not _plain_name(c)), None)
     if bad is not None:
-        raise ScenarioError(f'{scenario.source}: compare.cases: {bad!r} is not a plain name ({PLAIN_NAME}: '
+        raise ScenarioError(scenario.source, 'compare.cases', f'{bad!r} is not a plain name ({PLAIN_NAME}: '
                             'it names a bag folder)')
     runs = []
     for (case, overrides), strategy, N in itertools.product(cases.items(), strategies, Ns):
         try:
             run = scenario.with_overrides(**overrides, strategy=strategy, N=N)
         except ScenarioError as exc:
-            raise ScenarioError(f'compare.cases.{case}: {exc}') from None
+            # a bad strategy or N came from the compare lists; any other key from the case's overrides
+            key = {'strategy': 'compare.strategies', 'N': 'compare.N'}.get(exc.key,
+                                                                          f'compare.cases.{case}.{exc.key}')
+            raise ScenarioError(scenario.source, key, exc.message) from None
         runs.append((run_name(run, case), run))
     return runs
 
@@ -210,5 +214,6 @@ def _loop(data: dict, servo: ServoParams, fail) -> LoopSpec:
         spec = parse_loop(loop, 'loop')
         design(spec)
     except (LoopFileError, SynthesisError) as exc:
-        raise fail('loop', str(exc).removeprefix('loop: ')) from None
+        # the loop's keys are the scenario's (T, N, model, controller, mbdr), but its plant: the servo
+        raise fail('servo' if exc.key.startswith('plant') else exc.key, exc.message) from None
     return spec

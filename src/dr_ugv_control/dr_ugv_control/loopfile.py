@@ -24,6 +24,8 @@ import control as ct
 import numpy as np
 import yaml
 
+from .errors import InputError
+
 __all__ = ['LoopFileError', 'PID', 'LoopSpec', 'load_loop', 'parse_loop', 'parse_tf']
 
 MBDR_VARIANTS = ('model-matching', 'ripple-free')
@@ -31,8 +33,8 @@ RESAMPLE_METHODS = ('log', 'hold')
 TOP_KEYS = {'T', 'N', 'plant', 'model', 'controller', 'mbdr'}
 
 
-class LoopFileError(ValueError):
-    """A loop file that cannot be used; the message is one line naming the key."""
+class LoopFileError(InputError):
+    """A loop file that cannot be used: its source, the key, the message."""
 
 
 @dataclass(frozen=True)
@@ -64,23 +66,23 @@ def load_loop(path: str | Path) -> LoopSpec:
     try:
         text = path.read_text()
     except OSError as exc:
-        raise LoopFileError(f'{path}: cannot read loop file: {exc.strerror or exc}') from None
+        raise LoopFileError(path, '', f'cannot read loop file: {exc.strerror or exc}') from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f' (line {mark.line + 1})' if mark else ''
-        raise LoopFileError(f'{path}: not valid YAML{where}') from None
+        raise LoopFileError(path, '', f'not valid YAML{where}') from None
     return parse_loop(data, str(path))
 
 
 def parse_loop(data: Any, source: str = '<loop>') -> LoopSpec:
     """Validate a loop description already parsed from YAML."""
     def fail(key: str, msg: str) -> LoopFileError:
-        return LoopFileError(f'{source}: {key}: {msg}')
+        return LoopFileError(source, key, msg)
 
     if not isinstance(data, dict):
-        raise LoopFileError(f'{source}: the loop file must be a mapping of keys')
+        raise LoopFileError(source, '', 'the loop file must be a mapping of keys')
     unknown = sorted(set(map(str, data)) - TOP_KEYS)
     if unknown:
         raise fail(unknown[0], f'unknown key (expected {", ".join(sorted(TOP_KEYS))})')

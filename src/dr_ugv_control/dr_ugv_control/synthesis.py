@@ -22,6 +22,7 @@ from scipy import linalg
 
 from .blocks import DiscreteTF
 from .controllers import Controllers
+from .errors import InputError
 from .loopfile import PID, LoopSpec
 
 __all__ = ['SynthesisError', 'Design', 'design', 'resample_zoh', 'pid_continuous', 'pid_discrete', 'zoh',
@@ -31,7 +32,7 @@ __all__ = ['SynthesisError', 'Design', 'design', 'resample_zoh', 'pid_continuous
 CANCEL_TOL = 1e-7
 
 
-class SynthesisError(ValueError):
+class SynthesisError(InputError):
     """The requested design does not exist or would be internally unstable."""
 
 
@@ -109,7 +110,10 @@ def design(spec: LoopSpec) -> Design:
         MT, MNT = zoh(M, T), zoh(M, N * T)
     else:
         MT = _closed_loop(GR, model_T)
-        MNT = resample_zoh(MT, N, spec.mbdr_resample)
+        try:
+            MNT = resample_zoh(MT, N, spec.mbdr_resample)
+        except SynthesisError as err:
+            raise err.moved(spec.source) from None
     num, den = _coeffs(MNT)
     G1 = _simplify(ct.tf(den, np.polysub(den, num), N * T))
     if spec.mbdr_variant == 'model-matching':
@@ -118,9 +122,10 @@ def design(spec: LoopSpec) -> Design:
         G2 = _closed_loop(GR, model_T, through_plant=False)
     unstable = [p for p in G2.poles() if abs(p) >= 1 - 1e-12]
     if unstable:
-        raise SynthesisError(f'{spec.source}: G2 ({spec.mbdr_variant}) has poles outside the open unit '
-                             f'disc ({", ".join(f"{p:.4g}" for p in unstable)}): the MBDR loop would be '
-                             'internally unstable; use mbdr.variant: ripple-free')
+        poles = ', '.join(f'{p:.4g}' for p in unstable)
+        raise SynthesisError(spec.source, 'mbdr.variant', f'G2 ({spec.mbdr_variant}) has poles outside the open '
+                             f'unit disc ({poles}): the MBDR loop would be internally unstable; use '
+                             'mbdr.variant: ripple-free')
     return Design(T, N, GR, G1, G2, model_T, plant_T, MT, MNT, spec.mbdr_variant)
 
 
@@ -147,8 +152,8 @@ def resample_zoh(sys_T: ct.LTI, N: int, method: str = 'log') -> ct.StateSpace:
     if method == 'log':
         bad = [p for p in np.linalg.eigvals(A) if abs(p.imag) < 1e-12 and p.real <= 0]
         if bad:
-            raise SynthesisError(f'no continuous equivalent under ZOH: a pole at z = {bad[0].real:.4g} '
-                                 'has no real matrix logarithm; use mbdr.resample: hold')
+            raise SynthesisError('', 'mbdr.resample', f'no continuous equivalent under ZOH: a pole at z = '
+                                 f'{bad[0].real:.4g} has no real matrix logarithm; use mbdr.resample: hold')
         log_phi = linalg.logm(phi)
         phi_N = linalg.expm(np.real(log_phi) * N)
     elif method == 'hold':

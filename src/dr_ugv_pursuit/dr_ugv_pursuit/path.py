@@ -14,6 +14,8 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike
 
+from dr_ugv_control.errors import InputError
+
 __all__ = ['PathFileError', 'Polyline', 'Projection', 'h_path', 'load_path', 'path_from_dict']
 
 # Two candidate points closer than this (m) to the minimum distance count as a tie; the smaller
@@ -172,13 +174,13 @@ def h_path(width: float = 1.0, height: float = 1.0, origin: tuple[float, float] 
     return Polyline(np.array(pts, dtype=float) + (x0, y0), frame_id)
 
 
-class PathFileError(ValueError):
-    """A path file or mapping that cannot be read; the message names the source and the key."""
+class PathFileError(InputError):
+    """A path file or mapping that cannot be read: its source, the key, the message."""
 
 
 def _number(value: object, key: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise PathFileError(f'key {key!r}: expected a finite number, got {value!r}')
+        raise PathFileError('', key, f'expected a finite number, got {value!r}')
     return float(value)
 
 
@@ -192,53 +194,54 @@ def path_from_dict(data: object, source: str = '<dict>') -> Polyline:
     """
     try:
         if not isinstance(data, Mapping):
-            raise PathFileError(f'expected a mapping with key points or h_path, got {type(data).__name__}')
+            raise PathFileError('', '', 'expected a mapping with key points or h_path, got '
+                                f'{type(data).__name__}')
         unknown = sorted(set(data) - {'frame_id', 'points', 'h_path'})
         if unknown:
-            raise PathFileError(f'unknown key {unknown[0]!r} (allowed: frame_id, points, h_path)')
+            raise PathFileError('', str(unknown[0]), 'unknown key (allowed: frame_id, points, h_path)')
         frame_id = data.get('frame_id', 'odom')
         if not isinstance(frame_id, str) or not frame_id:
-            raise PathFileError(f"key 'frame_id': expected a non-empty string, got {frame_id!r}")
+            raise PathFileError('', 'frame_id', f'expected a non-empty string, got {frame_id!r}')
         if ('points' in data) == ('h_path' in data):
-            raise PathFileError("exactly one of the keys 'points' and 'h_path' is required")
+            raise PathFileError('', '', "exactly one of the keys 'points' and 'h_path' is required")
         if 'points' in data:
             return Polyline(_points(data['points']), frame_id)
         return _h_path_from_dict(data['h_path'], frame_id)
     except PathFileError as err:
-        raise PathFileError(f'{source}: {err}') from None
+        raise err.moved(source) from None
 
 
 def _points(raw: object) -> np.ndarray:
     if not isinstance(raw, list) or len(raw) < 2:
-        raise PathFileError(f"key 'points': expected a list of at least 2 [x, y] pairs, got {raw!r}")
+        raise PathFileError('', 'points', f'expected a list of at least 2 [x, y] pairs, got {raw!r}')
     pts = []
     for i, pair in enumerate(raw):
         if not isinstance(pair, list) or len(pair) != 2:
-            raise PathFileError(f"key 'points[{i}]': expected [x, y], got {pair!r}")
+            raise PathFileError('', f'points[{i}]', f'expected [x, y], got {pair!r}')
         pts.append([_number(v, f'points[{i}]') for v in pair])
     pts = np.array(pts)
     lengths = np.hypot(*np.diff(pts, axis=0).T)
     if np.any(lengths == 0.0):
         i = int(np.argmin(lengths))
-        raise PathFileError(f"key 'points[{i + 1}]': repeats the previous point (zero-length segment)")
+        raise PathFileError('', f'points[{i + 1}]', 'repeats the previous point (zero-length segment)')
     return pts
 
 
 def _h_path_from_dict(raw: object, frame_id: str) -> Polyline:
     if not isinstance(raw, Mapping):
-        raise PathFileError(f"key 'h_path': expected a mapping of width, height, origin, got {raw!r}")
+        raise PathFileError('', 'h_path', f'expected a mapping of width, height, origin, got {raw!r}')
     unknown = sorted(set(raw) - {'width', 'height', 'origin'})
     if unknown:
-        raise PathFileError(f"unknown key 'h_path.{unknown[0]}' (allowed: width, height, origin)")
+        raise PathFileError('', f'h_path.{unknown[0]}', 'unknown key (allowed: width, height, origin)')
     sizes = {}
     for key in ('width', 'height'):
         if key in raw:
             sizes[key] = _number(raw[key], f'h_path.{key}')
             if sizes[key] <= 0:
-                raise PathFileError(f"key 'h_path.{key}': must be > 0 m, got {raw[key]!r}")
+                raise PathFileError('', f'h_path.{key}', f'must be > 0 m, got {raw[key]!r}')
     origin = raw.get('origin', [0.0, 0.0])
     if not isinstance(origin, list) or len(origin) != 2:
-        raise PathFileError(f"key 'h_path.origin': expected [x0, y0], got {origin!r}")
+        raise PathFileError('', 'h_path.origin', f'expected [x0, y0], got {origin!r}')
     x0, y0 = (_number(v, 'h_path.origin') for v in origin)
     return h_path(origin=(x0, y0), frame_id=frame_id, **sizes)
 
@@ -249,9 +252,9 @@ def load_path(file: str | Path) -> Polyline:
     try:
         data = yaml.safe_load(file.read_text())
     except OSError as err:
-        raise PathFileError(f'{file}: cannot read: {err.strerror}') from None
+        raise PathFileError(file, '', f'cannot read: {err.strerror}') from None
     except yaml.YAMLError as err:
         mark = getattr(err, 'problem_mark', None)
         where = f' (line {mark.line + 1})' if mark is not None else ''
-        raise PathFileError(f'{file}: not valid YAML{where}') from None
+        raise PathFileError(file, '', f'not valid YAML{where}') from None
     return path_from_dict(data, str(file))

@@ -52,12 +52,10 @@ __all__ = ['WheelControllerNode', 'main']
 _KEY_TO_PARAM = {'T': 'period', 'N': 'N', 'controller': 'pid'}
 
 
-def _loop_error(node_name: str, err: ValueError) -> ConfigError:
-    # err: '<source>: <key>: <message>' -> name the ROS parameter
-    _, key, message = (str(err).split(': ', 2) + ['', ''])[:3]
+def _parameter(key: str) -> str:
+    """The parameter that carries loop-file key ``key`` (``controller.Kp`` -> ``pid.Kp``)."""
     head, _, tail = key.partition('.')
-    param = _KEY_TO_PARAM.get(head, head) + ('.' + tail if tail else '')
-    return ConfigError(node_name, f"parameter '{param}': {message}")
+    return _KEY_TO_PARAM.get(head, head) + ('.' + tail if tail else '')
 
 
 class WheelControllerNode(Node):
@@ -144,11 +142,8 @@ class WheelControllerNode(Node):
         from dr_ugv_control.synthesis import SynthesisError, design
         try:
             des = design(parse_loop(loop, 'parameters'))
-        except LoopFileError as err:
-            raise _loop_error(self.get_name(), err) from None
-        except SynthesisError as err:
-            raise ConfigError(self.get_name(), f"parameters 'model.*', 'pid.*', 'mbdr.variant': "
-                                               f"{str(err).split(': ', 1)[-1]}") from None
+        except (LoopFileError, SynthesisError) as err:
+            raise ConfigError(self.get_name(), f"parameter '{_parameter(err.key)}': {err.message}") from None
         unstable = [z for z in des.MT.poles() if abs(z) >= 1.0]
         if unstable:
             raise ConfigError(self.get_name(), "parameters 'pid.*', 'model.*': unstable design: the closed "
