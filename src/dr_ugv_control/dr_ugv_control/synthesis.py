@@ -123,9 +123,9 @@ def design(spec: LoopSpec) -> Design:
     unstable = [p for p in G2.poles() if abs(p) >= 1 - 1e-12]
     if unstable:
         poles = ', '.join(f'{p:.4g}' for p in unstable)
-        raise SynthesisError(spec.source, 'mbdr.variant', f'G2 ({spec.mbdr_variant}) has poles outside the open '
-                             f'unit disc ({poles}): the MBDR loop would be internally unstable; use '
-                             'mbdr.variant: ripple-free')
+        raise SynthesisError(spec.source, 'mbdr.variant', f'G2 ({spec.mbdr_variant}) has poles outside '
+                             f'the open unit disc ({poles}): the MBDR loop would be internally unstable; '
+                             'use mbdr.variant: ripple-free')
     return Design(T, N, GR, G1, G2, model_T, plant_T, MT, MNT, spec.mbdr_variant)
 
 
