@@ -7,7 +7,6 @@
     model: {num: [0.1276], den: [0.1235, 1.0]}   # the paper's mismatch: {num: [0.2], den: [0.2, 1.0]}
     pid: {Kp: 6.0, Ti: 0.12, Td: 0.0}
     mbdr: {variant: model-matching, resample: log}
-    max_sample_age: 1.0       # s; an older newest sample stops the loop (0 V)
 left_wheel_controller:
   ros__parameters:
     wheel: left

@@ -1,8 +1,9 @@
 """A scenario run without ROS: the same core objects as the node graph, in the lockstep order.
 
 Per fast period k: the simulator's state at t_k; the gate decides on sample k; on a sample the
-planner runs pure pursuit and the references change (they are held otherwise); each wheel
-strategy computes u(k) from its reference and the gated wheel speed (``None`` between samples);
+planner runs pure pursuit and the references change (they are held otherwise); each wheel loop
+(its strategy under the node's stale-sample rule) computes u(k) from its reference and the gated wheel
+speed (``None`` between samples);
 the simulator holds u(k) over [t_k, t_k+1). This is what the ROS graph computes period by period,
 so it is the reference the lockstep tests compare the nodes with.
 """
@@ -13,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dr_ugv_control.strategies import make_strategy
+from dr_ugv_control.supervisor import LoopSupervisor
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.pursuit import PurePursuit
 from dr_ugv_ros.interfaces import WHEELS
@@ -51,20 +53,23 @@ def run_offline(scenario: Scenario) -> OfflineRun:
                                        initial_pose=scenario.initial_pose, disturbance=scenario.disturbance))
     gate = SensorGate(scenario.sensor)
     planner = PurePursuit(scenario.path, scenario.pursuit)
-    wheels = [make_strategy(scenario.strategy, design(scenario.loops[w]).controllers) for w in WHEELS]
+    # each wheel's loop as its node runs it: the strategy under the stale-sample rule
+    wheels = [LoopSupervisor(make_strategy(scenario.strategy, design(scenario.loops[w]).controllers),
+                             scenario.N, scenario.T) for w in WHEELS]
     K = int(round(scenario.duration_limit / scenario.T))
     rows: list[tuple] = []
     refs = (0.0, 0.0)
     goal = False
     state = sim.state()
-    for _ in range(K):
+    for k in range(K):
         measured = (state.left.measured_speed, state.right.measured_speed)
         pose = (state.pose.x, state.pose.y, state.pose.yaw)
         sampled = gate.offer(state.t, pose + measured).passed
         if sampled:
             cmd = planner.update(*pose)
             refs, goal = (cmd.wheel_left, cmd.wheel_right), cmd.goal_reached
-        u = tuple(s.update(r, m if sampled else None) for s, r, m in zip(wheels, refs, measured, strict=True))
+        u = tuple(loop.step(k, r, m if sampled else None, sampled)
+                  for loop, r, m in zip(wheels, refs, measured, strict=True))
         nxt = sim.step(*u)
         rows.append((state.t, *pose, state.left.speed, state.right.speed, *measured, *refs, *u,
                      nxt.left.current, nxt.right.current, nxt.left.voltage, nxt.right.voltage, sampled))

@@ -1,11 +1,9 @@
-"""The fast grid t_k = k T and in-order, exactly-once acceptance of stamped inputs."""
+"""The fast grid t_k = k T: period index <-> message stamp, exactly, in integer nanoseconds."""
 from __future__ import annotations
-
-from collections.abc import Iterable
 
 from builtin_interfaces.msg import Time
 
-__all__ = ['STAMP_TOLERANCE_NS', 'PeriodClock', 'InOrder']
+__all__ = ['STAMP_TOLERANCE_NS', 'PeriodClock']
 
 # A stamp counts as period k when it is within this of k T (ns); stamps made by PeriodClock are exact.
 STAMP_TOLERANCE_NS = 1000
@@ -40,22 +38,3 @@ class PeriodClock:
 
     def seconds(self, k: int) -> float:
         return k * self.period_ns * 1e-9
-
-
-class InOrder:
-    """Exactly-once, in-order acceptance of stamped inputs (docs/architecture.md).
-
-    ``check(k)``: 'new' for a period not yet processed (after ``done`` = last processed period), 'old'
-    for one before it (rejected, out of order), 'repeat' for the last processed period itself or one
-    already buffered (ignored).
-    """
-
-    def __init__(self):
-        self.done: int | None = None
-
-    def check(self, k: int, buffered: Iterable[int] = ()) -> str:
-        if self.done is not None and k < self.done:
-            return 'old'
-        if (self.done is not None and k == self.done) or k in buffered:
-            return 'repeat'
-        return 'new'

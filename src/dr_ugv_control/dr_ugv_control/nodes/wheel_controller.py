@@ -9,26 +9,24 @@ Inputs, all stamped t_k = k T and buffered by k (docs/architecture.md, lockstep 
   the planner on every position sample, i.e. on the same periods; held in between.
 
 Period k is computed exactly once, in order, when its schedule is there and, for a ``sample`` period,
-the sample and the reference stamped t_k too. If a missing input's topic has already delivered a later
-period (each topic arrives in order, so the message was lost: real time only), period k is computed with
-what it has (a missing sample is a lost sample, a missing reference is held), counted ``incomplete``.
-The strategy's ``update(r, y_or_None)`` computes u(k); the node only translates messages.
+the sample and the reference stamped t_k too (dr_ugv_ros.inputs.PeriodInputs). A period whose missing
+input was lost (real time only) is computed with what it has (a missing sample is a lost sample, a missing
+reference is held), counted ``incomplete``. The core's LoopSupervisor runs the strategy; the node only
+translates messages.
 
 Outputs: ``<wheel>/voltage_cmd`` (effort = u(k), V) and ``<wheel>/controller_state`` (name[i] = signal,
 position[i] = value: r, y (NaN when no sample), u, running (1/0) and the strategy's own signals, e.g.
 y_model for IC, v (slow controller output) for MBDR), both stamped t_k.
 
 Safe behaviour: a NaN/inf sample or reference is rejected and counted, the sample is treated as lost and
-the reference held. When the newest valid sample is older than ``max_sample_age`` the loop stops: u = 0 V
-and the strategy is reset; it restarts on the first slow-grid period (k mod N = 0) with a fresh sample,
-which is also how it starts, so that the MBDR slow grid of the strategy is the gate's k mod N = 0.
-The sample age is counted in stamps; the node reads no clock, so it sets its ``use_sim_time`` false (it
-would only wake it on every /clock).
+the reference held. When the newest valid sample is older than ``max_sample_age`` the loop stops (0 V)
+and restarts on the next slow-grid period with a fresh sample (dr_ugv_control.supervisor, also run by the
+offline run). The sample age is counted in stamps; the node reads no clock, so it sets its
+``use_sim_time`` false (it would only wake it on every /clock).
 
 The loop: either a controllers file (``controllers_file``, written by ``dr-ugv design --controllers-out``
 or by the scenario runner: the discrete controllers as coefficients, run on numpy alone), or the plant,
-model and PID parameters, from which the node synthesises them with python-control at start-up (which
-costs about a second more).
+model and PID parameters, from which the node synthesises them with python-control at start-up.
 """
 from __future__ import annotations
 
@@ -40,10 +38,12 @@ from sensor_msgs.msg import JointState, TimeReference
 
 from dr_ugv_control.controllers import Controllers, ControllersFileError, load_controllers
 from dr_ugv_control.strategies import STRATEGIES, make_strategy
+from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, LoopSupervisor
 from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.node import follow_no_clock, run_node
 from dr_ugv_ros.params import ConfigError, Params
-from dr_ugv_ros.periods import InOrder, PeriodClock
+from dr_ugv_ros.periods import PeriodClock
 from dr_ugv_ros.qos import STREAM_QOS
 
 __all__ = ['WheelControllerNode', 'main']
@@ -91,32 +91,26 @@ class WheelControllerNode(Node):
         }
         controllers_file = p.string('controllers_file', '', 'discrete controllers (dr-ugv design '
                                     '--controllers-out); empty: synthesised from plant, model, pid, mbdr')
-        self.max_age = p.double('max_sample_age', 1.0, 'newest valid sample older than this (s) stops the '
-                                                      'loop: u = 0 V (0 disables)', 0.0, 3600.0)
+        self.max_age = p.double('max_sample_age', MAX_SAMPLE_AGE, 'newest valid sample older than this (s) '
+                                'stops the loop: u = 0 V (0 disables)', 0.0, 3600.0)
         diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps '
                                                    '(0: never)', 0.0, 3600.0)
         if controllers_file:
             self.controllers = self._load(controllers_file, T, N)
         else:
             self.controllers = self._synthesise(loop)
-        self.strategy = make_strategy(strategy, self.controllers)
+        self.loop = LoopSupervisor(make_strategy(strategy, self.controllers), N, T, self.max_age)
         probe = make_strategy(strategy, self.controllers)
         probe.update(0.0, 0.0)
         self.signal_names = ['r', 'y', 'u', 'running', *probe.signals]
-        self.N = N
         self.clock_ = PeriodClock(T)
-        self.order = InOrder()
-        self.schedule: dict[int, bool] = {}
-        self.samples: dict[int, float | None] = {}
-        self.refs: dict[int, float | None] = {}
-        self.latest: dict[str, int] = {}      # per input topic: the latest period received
         self.r = 0.0
-        self.last_sample: int | None = None
-        self.start: int | None = None
-        self.running = False
         self.counters = Counters(self, self.clock_, diag, [
             'periods', 'samples_used', 'samples_missing', 'incomplete', 'skipped', 'rejected_nonfinite',
             'rejected_out_of_order', 'rejected_off_grid', 'repeated', 'stale', 'stale_periods', 'restarts'])
+        # the schedule starts the sequence of periods (a reference may come before it)
+        self.inputs = PeriodInputs(('schedule', 'sample', 'ref'), leads=('schedule',),
+                                   count=self.counters.inc)
         self.pub_cmd = self.create_publisher(JointState, f'{wheel}/voltage_cmd', STREAM_QOS)
         self.pub_state = self.create_publisher(JointState, f'{wheel}/controller_state', STREAM_QOS)
         self.create_subscription(TimeReference, '/sensor/schedule', self.on_schedule, STREAM_QOS)
@@ -151,20 +145,6 @@ class WheelControllerNode(Node):
         return des.controllers
 
     # -- inputs ------------------------------------------------------------------------------------
-    def _period(self, stamp, buffer) -> int | None:
-        k = self.clock_.index(stamp)
-        if k is None:
-            self.counters.inc('rejected_off_grid')
-            return None
-        verdict = self.order.check(k, buffer)
-        if verdict == 'old':
-            self.counters.inc('rejected_out_of_order')
-            return None
-        if verdict == 'repeat':
-            self.counters.inc('repeated')
-            return None
-        return k
-
     def _value(self, msg: JointState, field: str) -> float | None:
         """The joint's value in ``field``, or None (counted) when missing or not finite."""
         try:
@@ -177,103 +157,52 @@ class WheelControllerNode(Node):
         return value
 
     def on_schedule(self, msg: TimeReference) -> None:
-        k = self._period(msg.header.stamp, self.schedule)
-        if k is not None:
-            self.schedule[k] = msg.source == 'sample'
-            self._arrived('schedule', k)
+        self._offer('schedule', msg, msg.source == 'sample')
 
     def on_sample(self, msg: JointState) -> None:
-        k = self._period(msg.header.stamp, self.samples)
-        if k is not None:
-            self.samples[k] = self._value(msg, 'velocity')
-            self._arrived('sample', k)
+        self._offer('sample', msg, self._value(msg, 'velocity'))
 
     def on_reference(self, msg: JointState) -> None:
-        k = self._period(msg.header.stamp, self.refs)
-        if k is not None:
-            self.refs[k] = self._value(msg, 'velocity')
-            self._arrived('ref', k)
+        self._offer('ref', msg, self._value(msg, 'velocity'))
+
+    def _offer(self, topic: str, msg, value) -> None:
+        if self.inputs.offer(topic, self.clock_.index(msg.header.stamp), value) == 'new':
+            while (period := self.inputs.take(_needs)) is not None:
+                self.compute(*period)
 
     # -- periods -----------------------------------------------------------------------------------
-    def _arrived(self, topic: str, k: int) -> None:
-        self.latest[topic] = max(k, self.latest.get(topic, k))
-        self.advance()
-
-    def _state(self, k: int) -> str:
-        """'ready', 'wait', or 'lost': a missing input's topic already delivered a later period (each
-        topic arrives in order, so that message was lost; real time only)."""
-        passed = lambda topic: self.latest.get(topic, -1) > k  # noqa: E731
-        if k not in self.schedule:
-            return 'lost' if passed('schedule') else 'wait'
-        if not self.schedule[k]:
-            return 'ready'
-        missing = [t for t, buf in (('sample', self.samples), ('ref', self.refs)) if k not in buf]
-        if not missing:
-            return 'ready'
-        return 'lost' if all(passed(t) for t in missing) else 'wait'
-
-    def advance(self) -> None:
-        """Compute every period that is complete, or whose missing inputs were lost."""
-        while self.schedule or self.latest:
-            if self.order.done is None:
-                if not self.schedule:
-                    return
-                k = min(self.schedule)
-            else:
-                k = self.order.done + 1
-            state = self._state(k)
-            if state == 'wait':
-                return
-            if state == 'lost':
-                self.counters.inc('incomplete' if k in self.schedule else 'skipped')
-            self.compute(k)
-
-    def compute(self, k: int) -> None:
-        sampled = self.schedule.pop(k, False)
-        y = self.samples.get(k) if sampled else None
-        r = self.refs.get(k)
-        self.samples = {j: v for j, v in self.samples.items() if j > k}
-        self.refs = {j: v for j, v in self.refs.items() if j > k}
-        if r is not None:
-            self.r = r
-        self.order.done = k
-        if self.start is None:
-            self.start = k
-        if y is not None:
-            self.last_sample = k
-        elif sampled:
-            self.counters.inc('samples_missing')
-        age_ref = self.last_sample if self.last_sample is not None else self.start
-        stale = self.max_age > 0 and self.clock_.seconds(k - age_ref) > self.max_age
-        if self.running and stale:
-            self.running = False
-            self.counters.inc('stale')
-            self.get_logger().warn(f'newest sample is {self.clock_.seconds(k - age_ref):.3g} s old at '
+    def compute(self, k: int, have: dict, complete: bool) -> None:
+        """Period k from its inputs; one that was lost (real time only) is computed with what it has: a
+        missing sample is a lost sample, a missing reference is held."""
+        if not complete:
+            self.counters.inc('incomplete' if 'schedule' in have else 'skipped')
+        sampled = have.get('schedule', False)
+        y = have.get('sample') if sampled else None
+        if have.get('ref') is not None:
+            self.r = have['ref']
+        loop = self.loop
+        u = loop.step(k, self.r, y, sampled)
+        if loop.stopped_age is not None:
+            self.get_logger().warn(f'newest sample is {loop.stopped_age:.3g} s old at '
                                    f't = {self.clock_.seconds(k):.3f} s: loop stopped, 0 V')
-        if not self.running and not stale and k % self.N == 0:
-            if self.counters.values['periods']:
-                self.counters.inc('restarts')
-            self.strategy.reset()
-            self.running = True
-        if self.running:
-            u = self.strategy.update(self.r, y)
-            signals = self.strategy.signals
-            self.counters.inc('samples_used', y is not None)
-        else:
-            u, signals = 0.0, {}
-            self.counters.inc('stale_periods', stale)
-        self.counters.inc('periods')
         stamp = self.clock_.stamp(k)
         cmd = JointState(name=[self.joint], effort=[u])
         cmd.header.stamp = stamp
         self.pub_cmd.publish(cmd)
-        values = {'r': self.r, 'y': math.nan if y is None else y, 'u': u, 'running': float(self.running)}
-        values.update(signals)
+        values = {'r': self.r, 'y': math.nan if y is None else y, 'u': u, 'running': float(loop.running)}
+        values.update(loop.signals)
         state = JointState(name=self.signal_names,
                            position=[float(values.get(n, math.nan)) for n in self.signal_names])
         state.header.stamp = stamp
         self.pub_state.publish(state)
-        self.counters.tick(k)
+        self.counters.tick(k, lambda: loop.counts)
+
+
+def _needs(k: int, have: dict) -> tuple[str, ...]:
+    """A period needs its schedule; a ``sample`` period also the sample and the reference."""
+    if 'schedule' not in have:
+        return ('schedule',)
+    return ('sample', 'ref') if have['schedule'] else ()
 
 
 def main(args: list[str] | None = None) -> int:

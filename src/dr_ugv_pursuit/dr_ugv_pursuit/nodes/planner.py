@@ -31,9 +31,10 @@ from dr_ugv_pursuit.path import PathFileError, load_path
 from dr_ugv_pursuit.pursuit import PurePursuit, PursuitParams
 from dr_ugv_ros.convert import quaternion_to_yaw
 from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.node import run_node
 from dr_ugv_ros.params import ConfigError, Params
-from dr_ugv_ros.periods import InOrder, PeriodClock
+from dr_ugv_ros.periods import PeriodClock
 from dr_ugv_ros.qos import LATEST_QOS, STREAM_QOS
 
 __all__ = ['PurePursuitNode', 'main']
@@ -82,11 +83,11 @@ class PurePursuitNode(Node):
             raise ConfigError(self.get_name(), f"parameter 'path_file': {err}") from None
         self.pursuit = PurePursuit(path, params)
         self.clock_ = PeriodClock(T)
-        self.order = InOrder()
         self.held = [0.0, 0.0]
         self.counters = Counters(self, self.clock_, diag, [
             'samples', 'rejected_nonfinite', 'rejected_out_of_order', 'rejected_off_grid', 'repeated',
             'stale'])
+        self.inputs = PeriodInputs(('pose',), count=self.counters.inc)
         self.pub_ref = self.create_publisher(JointState, '/wheel_speed_ref', STREAM_QOS)
         self.pub_carrot = self.create_publisher(PointStamped, '/pursuit/lookahead_point', STREAM_QOS)
         self.pub_tracking = self.create_publisher(DiagnosticStatus, '/pursuit/tracking', STREAM_QOS)
@@ -105,15 +106,9 @@ class PurePursuitNode(Node):
         self.get_logger().info(f'following {path_file} ({path.length:.2f} m) at {params.speed} m/s')
 
     def on_pose(self, msg: PoseStamped) -> None:
-        k = self.clock_.index(msg.header.stamp)
-        if k is None:
-            self.counters.inc('rejected_off_grid')
+        if self.inputs.offer('pose', self.clock_.index(msg.header.stamp), msg) != 'new':
             return
-        verdict = self.order.check(k)
-        if verdict != 'new':
-            self.counters.inc('rejected_out_of_order' if verdict == 'old' else 'repeated')
-            return
-        self.order.done = k
+        k, _, _ = self.inputs.take()
         self.counters.inc('samples')
         q, pos = msg.pose.orientation, msg.pose.position
         values = (pos.x, pos.y, q.x, q.y, q.z, q.w)

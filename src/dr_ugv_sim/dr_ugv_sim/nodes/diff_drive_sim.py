@@ -45,10 +45,11 @@ except ImportError:  # pragma: no cover - depends on the installation
     TFMessage = None
 
 from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.interfaces import PROGRESS, WHEELS
 from dr_ugv_ros.node import follow_no_clock, run_node
 from dr_ugv_ros.params import Params
-from dr_ugv_ros.periods import InOrder, PeriodClock
+from dr_ugv_ros.periods import PeriodClock
 from dr_ugv_ros.qos import DEPTH, LATEST_QOS, STREAM_QOS
 from dr_ugv_sim.diff_drive import DiffDriveParams, DiffDriveSim, OutputDisturbance, held_command
 from dr_ugv_sim.kinematics import DiffDriveGeometry, Pose2D, yaw_to_quaternion
@@ -124,12 +125,12 @@ class DiffDriveSimNode(Node):
         self.clock_ = PeriodClock(T)
         self.k0 = 0                        # absolute period index of the simulator's k = 0
         self.K = round(self.duration / T) if self.duration > 0 else None
-        self.cmds: dict[str, dict[int, float]] = {w: {} for w in WHEELS}
         self.latest: dict[str, tuple[float, int | None]] = {w: (0.0, None) for w in WHEELS}
-        self.order = {w: InOrder() for w in WHEELS}
         self.counters = Counters(self, self.clock_, diag, [
             'periods', 'rejected_nonfinite', 'rejected_out_of_order', 'rejected_off_grid', 'repeated',
             'stale_commands'])
+        # the commands of each wheel, by period: in lockstep from period k0 on (see on_timer for real time)
+        self.cmds = {w: PeriodInputs(('u',), start=self.k0, count=self.counters.inc) for w in WHEELS}
         self.pub_clock = self.create_publisher(ClockMsg, '/clock', STREAM_QOS) if self.lockstep else None
         self.pub_enc = self.create_publisher(JointState, '/wheel_encoders', STREAM_QOS)
         self.pub_odom = self.create_publisher(Odometry, '/odom', STREAM_QOS)
@@ -167,23 +168,16 @@ class DiffDriveSimNode(Node):
             self.publish_state()
 
     def on_command(self, wheel: str, msg: JointState) -> None:
+        given = float(msg.effort[0]) if msg.effort else math.nan
+        u = given if math.isfinite(given) else 0.0      # a NaN/inf command applies 0 V
         k = self.clock_.index(msg.header.stamp)
-        if k is None:
-            self.counters.inc('rejected_off_grid')
+        if self.cmds[wheel].offer('u', k, u) != 'new':
             return
-        verdict = self.order[wheel].check(k, self.cmds[wheel])
-        if verdict != 'new':
-            self.counters.inc('rejected_out_of_order' if verdict == 'old' else 'repeated')
-            return
-        u = float(msg.effort[0]) if msg.effort else math.nan
-        if not math.isfinite(u):
-            self.counters.inc('rejected_nonfinite')
-            u = 0.0
+        self.counters.inc('rejected_nonfinite', not math.isfinite(given))
         if self.lockstep:
-            self.cmds[wheel][k] = u
             self.try_step()
-        else:
-            self.order[wheel].done = k
+        else:   # the newest command is held (ZOH) until the timer steps
+            self.cmds[wheel].take_latest()
             self.latest[wheel] = (u, k)
 
     def on_progress(self, msg: TimeReference) -> None:
@@ -195,13 +189,11 @@ class DiffDriveSimNode(Node):
     def try_step(self) -> None:
         while self.started and self._running():
             k = self.k0 + self.sim.k
-            if not all(k in self.cmds[w] for w in WHEELS):
+            if not all(k in self.cmds[w].buffers['u'] for w in WHEELS):
                 return
             if self.window and self.lockstep and self.recorded < k + 1 - self.window:
                 return      # the recorder is a window behind: it is waited for, never outrun
-            u = [self.cmds[w].pop(k) for w in WHEELS]
-            for w in WHEELS:
-                self.order[w].done = k
+            u = [self.cmds[w].take()[1]['u'] for w in WHEELS]
             self.sim.step(*u)
             self.publish_state()
 

@@ -25,9 +25,10 @@ from sensor_msgs.msg import JointState, TimeReference
 
 from dr_ugv_control.patterns import KINDS
 from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.node import follow_no_clock, run_node
 from dr_ugv_ros.params import Params
-from dr_ugv_ros.periods import InOrder, PeriodClock
+from dr_ugv_ros.periods import PeriodClock
 from dr_ugv_ros.qos import STREAM_QOS
 from dr_ugv_sim.gate import GateParams, SensorGate
 
@@ -63,45 +64,27 @@ class SensorGateNode(Node):
                         0.0, 3600.0)
         self.gate = SensorGate(self.params)
         self.clock_ = PeriodClock(T)
-        self.order = InOrder()
-        self.odom: dict[int, Odometry] = {}
-        self.enc: dict[int, JointState] = {}
-        self.latest: dict[int, int] = {}     # per input buffer: the latest period received
         self.counters = Counters(self, self.clock_, diag, [
             'periods', 'incomplete', 'rejected_off_grid', 'rejected_out_of_order', 'repeated'])
+        self.inputs = PeriodInputs(('odom', 'enc'), count=self.counters.inc)
         self.pub_pose = self.create_publisher(PoseStamped, '/sensor/pose', STREAM_QOS)
         self.pub_speeds = self.create_publisher(JointState, '/sensor/wheel_speeds', STREAM_QOS)
         self.pub_schedule = self.create_publisher(TimeReference, '/sensor/schedule', STREAM_QOS)
         self.pub_energy = self.create_publisher(DiagnosticStatus, '/sensor/energy', STREAM_QOS)
-        self.create_subscription(Odometry, '/odom', lambda m: self.on_input(m, self.odom), STREAM_QOS)
-        self.create_subscription(JointState, '/wheel_encoders', lambda m: self.on_input(m, self.enc),
-                                 STREAM_QOS)
+        self.create_subscription(Odometry, '/odom', lambda m: self.on_input('odom', m), STREAM_QOS)
+        self.create_subscription(JointState, '/wheel_encoders', lambda m: self.on_input('enc', m), STREAM_QOS)
         self.get_logger().info(f'gate: T = {T} s, N = {self.params.N}, pattern {self.params.kind}')
 
-    def on_input(self, msg, buffer: dict) -> None:
-        k = self.clock_.index(msg.header.stamp)
-        if k is None:
-            self.counters.inc('rejected_off_grid')
+    def on_input(self, topic: str, msg) -> None:
+        if self.inputs.offer(topic, self.clock_.index(msg.header.stamp), msg) != 'new':
             return
-        verdict = self.order.check(k, buffer)
-        if verdict != 'new':
-            self.counters.inc('rejected_out_of_order' if verdict == 'old' else 'repeated')
-            return
-        buffer[k] = msg
-        latest = self.latest
-        latest[id(buffer)] = max(k, latest.get(id(buffer), k))
-        while self.odom or self.enc:
-            k = min([*self.odom, *self.enc]) if self.order.done is None else self.order.done + 1
-            if k in self.odom and k in self.enc:
-                self.period(k, self.odom.pop(k), self.enc.pop(k))
-            elif all(k in b or latest.get(id(b), -1) > k for b in (self.odom, self.enc)):
-                # each topic is in order: one that already delivered a later period lost this one
+        while (period := self.inputs.take()) is not None:
+            k, have, complete = period
+            if complete:
+                self.period(k, have['odom'], have['enc'])
+            else:   # one input was lost (real time only): the period has no sample
                 self.counters.inc('incomplete')
-                self.odom.pop(k, None)
-                self.enc.pop(k, None)
                 self.period(k, None, None)
-            else:
-                return
 
     def _speeds(self, enc: JointState) -> list[float]:
         try:
@@ -110,7 +93,6 @@ class SensorGateNode(Node):
             return [float('nan')] * len(self.joints)
 
     def period(self, k: int, odom: Odometry | None, enc: JointState | None) -> None:
-        self.order.done = k
         stamp = self.clock_.stamp(k)
         passed = False
         if odom is not None:
