@@ -53,13 +53,12 @@ def run(strategy: str, duration: float) -> dict:
     with Probe(topics, announce=False) as probe, graph:
         graph.start(probe)
         probe.wait_for(lambda: len(probe.messages['/left/voltage_cmd']) > 0, 60, graph, 'the first period')
-        cpu0 = {name: cpu_seconds(proc.pid) for name, (proc, _) in graph.procs.items()}
+        cpu0 = {name: cpu_seconds(graph.pid(name)) for name in graph.names}
         wall0 = time.perf_counter()
         probe.wait_for(lambda: len(probe.messages['/right/voltage_cmd']) >= K and
                        len(probe.messages['/left/voltage_cmd']) >= K, duration * 2 + 60, graph, 'the run')
         wall = time.perf_counter() - wall0
-        cpu = {name: (cpu_seconds(proc.pid) - cpu0[name]) / wall * 100
-               for name, (proc, _) in graph.procs.items()}
+        cpu = {name: (cpu_seconds(graph.pid(name)) - cpu0[name]) / wall * 100 for name in graph.names}
         results = graph.stop()
         with probe.lock:
             rec = {t: {clock.index(m.header.stamp): ns for ns, m in probe.messages[t]} for t in topics}

@@ -44,8 +44,8 @@ def run() -> dict[str, list[str]]:
     with Probe(topics, domain=domain, announce=False) as probe, \
             Graph(stack('mbdr', overrides=overrides), domain=domain) as graph:
         graph.start(probe)
-        scheduling = {name: os.sched_getscheduler(proc.pid) for name, (proc, _) in graph.procs.items()}
-        cpus = {name: os.sched_getaffinity(proc.pid) for name, (proc, _) in graph.procs.items()}
+        scheduling = {name: os.sched_getscheduler(graph.pid(name)) for name in graph.names}
+        cpus = {name: os.sched_getaffinity(graph.pid(name)) for name in graph.names}
         probe.wait_periods(PER_PERIOD, K, 60, graph)
         clock_readers = {i.node_name for i in probe.node.get_subscriptions_info_by_topic('/clock')}
         offers = {t: {(i.node_name, i.topic_type, i.qos_profile.reliability, i.qos_profile.durability)

@@ -114,7 +114,7 @@ def test_stale_commands_give_zero_volts_in_real_time():
             'diff_drive_sim': {'lockstep': False, 'command_timeout': 0.3}}), use_sim_time=False) as graph:
         graph.start(probe)
         # paced by the wall clock: the default policy (SCHED_BATCH is for lockstep graphs only)
-        assert os.sched_getscheduler(graph.procs['diff_drive_sim'][0].pid) == os.SCHED_OTHER
+        assert os.sched_getscheduler(graph.pid('diff_drive_sim')) == os.SCHED_OTHER
         probe.wait_for(lambda: len(probe.get('/joint_states')) > 5, 30, graph, 'real-time states')
         k_cmd = CLOCK.index(probe.get('/joint_states')[-1].header.stamp)
         for w in ('left', 'right'):

@@ -192,14 +192,23 @@ class Graph:
             want = {topic: publisher_count(topic, names) for topic in probe.subscriptions}
             deadline = time.monotonic() + timeout
             while not probe.matched(want):
-                self._check_alive()
+                self.check_alive()
                 if time.monotonic() > deadline:
                     raise TimeoutError(f'probe subscriptions not matched: {probe.unmatched(want)}')
                 time.sleep(0.02)
             probe.announce()
         return self
 
-    def _check_alive(self) -> None:
+    @property
+    def names(self) -> list[str]:
+        """The node processes started, in start order."""
+        return list(self.procs)
+
+    def pid(self, name: str) -> int:
+        return self.procs[name][0].pid
+
+    def check_alive(self) -> None:
+        """RuntimeError (with the tail of its stderr) when a node process has exited."""
         for name, (proc, _) in self.procs.items():
             if proc.poll() is not None:
                 raise RuntimeError(f'{name} exited with {proc.returncode}: {self.stderr(name)[-2000:]}')
@@ -356,7 +365,7 @@ class Probe:
         deadline = time.monotonic() + timeout
         while not predicate():
             if graph is not None:
-                graph._check_alive()
+                graph.check_alive()
             if time.monotonic() > deadline:
                 raise TimeoutError(f'timed out after {timeout} s waiting for {what}')
             time.sleep(0.02)

@@ -265,7 +265,7 @@ def _ordered_stop(graph: Graph, probe: Probe, outcome: Outcome, period: float) -
     pub = probe.publisher(RUN_OUTCOME)
     pub.publish(outcome.message(period))
     pub.wait_for_all_acked(Duration(seconds=5))
-    graph.interrupt([n for n in graph.procs if n not in ('diff_drive_sim', 'recorder')])
+    graph.interrupt([n for n in graph.names if n not in ('diff_drive_sim', 'recorder')])
     graph.interrupt(['recorder'], timeout=CLOSE_TIMEOUT + 10)
     return outcome
 

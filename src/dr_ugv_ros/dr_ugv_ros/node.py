@@ -233,12 +233,15 @@ class StopSignal:
         self.requested = True
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+def run_node(factory: Callable[[], Node], args: list[str] | None = None, report_counts: bool = True) -> int:
     """init, build the node, spin until SIGINT/SIGTERM, clean up; the exit code for ``sys.exit``.
 
     A :class:`ConfigError` at start-up is logged as one FATAL line naming the parameter (exit code 2).
-    SIGINT and SIGTERM are a :class:`StopSignal`: the spin ends between callbacks, a clean exit (code 0),
-    after the node's :class:`PublishCounts` are reported (and, with a recorder, confirmed held).
+    SIGINT and SIGTERM are a :class:`StopSignal`: the spin ends between callbacks, a clean exit (code 0).
+    Then, in order: a node with ``until_drained()`` keeps spinning until the predicate it returns is true
+    (the recorder takes what is still coming); the node's :class:`PublishCounts` are reported (and, with a
+    recorder, confirmed held) unless ``report_counts`` is false; its ``on_shutdown()`` runs; it is torn
+    down under the teardown watchdog.
     """
     faulthandler.enable()    # a crash in the DDS layer leaves a Python stack on stderr
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
@@ -260,18 +263,30 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     except ExternalShutdownException:
         pass
     finally:
-        if counts.node is not None and node.context.ok():
-            counts.report(REPORT_WAIT_S)
+        if node is not None:
+            _finish(node, counts if report_counts else None)
         watchdog = _teardown_watchdog()
         if node is not None:
-            closing = getattr(node, 'on_shutdown', None)
-            if closing:
-                closing()
             node.destroy_node()
         rclpy.try_shutdown()
         watchdog.cancel()
         faulthandler.cancel_dump_traceback_later()
     return 0
+
+
+def _finish(node: Node, counts: PublishCounts | None) -> None:
+    """What a node does between its stop and its teardown (see :func:`run_node`)."""
+    drained = getattr(node, 'until_drained', None)
+    if drained is not None and node.context.ok():
+        try:
+            LeanExecutor(node).spin(drained())
+        except ExternalShutdownException:
+            pass
+    if counts is not None and counts.node is not None and node.context.ok():
+        counts.report(REPORT_WAIT_S)
+    closing = getattr(node, 'on_shutdown', None)
+    if closing:
+        closing()
 
 
 def _teardown_watchdog() -> threading.Timer:

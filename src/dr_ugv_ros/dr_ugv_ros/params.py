@@ -14,11 +14,12 @@ __all__ = ['ConfigError', 'Params']
 
 
 class ConfigError(Exception):
-    """A parameter that stops the node at start-up; the message names the parameter."""
+    """A parameter that stops the node at start-up: the node, the parameter (when one is to blame) and the
+    message, which names it."""
 
-    def __init__(self, node: str, message: str):
+    def __init__(self, node: str, message: str, parameter: str = ''):
         super().__init__(message)
-        self.node = node
+        self.node, self.parameter = node, parameter
 
 
 class Params:
@@ -33,7 +34,7 @@ class Params:
         self.node = node
 
     def error(self, name: str, message: str) -> ConfigError:
-        return ConfigError(self.node.get_name(), f"parameter '{name}': {message}")
+        return ConfigError(self.node.get_name(), f"parameter '{name}': {message}", name)
 
     def _declare(self, name: str, default, descriptor: ParameterDescriptor, kind: str):
         descriptor.name = name

@@ -36,13 +36,10 @@ import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import TimeReference
 
 from dr_ugv_bringup.bag import BagWriter
@@ -51,7 +48,8 @@ from dr_ugv_bringup.rosio import bag_qos, message_class
 from dr_ugv_bringup.stamps import stamp_ns
 from dr_ugv_bringup.verify import count_mismatches, published_totals
 from dr_ugv_ros.interfaces import HELD_REPORTS, PUBLISH_COUNTS
-from dr_ugv_ros.node import LeanExecutor, StopSignal
+from dr_ugv_ros.node import run_node
+from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock
 from dr_ugv_ros.qos import LATEST_QOS
 
@@ -64,24 +62,18 @@ DRAIN_QUIET = 0.3
 PROGRESS_POLL = 0.05    # s (steady): a progress that advanced by less than progress_every goes out then
 
 
-class RecorderError(ValueError):
-    """A parameter the recorder cannot use."""
-
-
 def parse_topics(entries: list[str]) -> dict[str, str]:
-    """``['/odom:nav_msgs/msg/Odometry', ...]`` -> {topic: type}, checking that each type imports."""
+    """``['/odom:nav_msgs/msg/Odometry', ...]`` -> {topic: type}, checking that each type imports; a
+    ValueError says what is wrong."""
     topics = {}
     for entry in entries:
         name, _, msgtype = entry.partition(':')
         if not name.startswith('/') or msgtype.count('/') != 2:
-            raise RecorderError(f"parameter 'topics': expected '/name:pkg/msg/Type', got {entry!r}")
-        try:
-            message_class(msgtype)
-        except ValueError as exc:
-            raise RecorderError(f"parameter 'topics': {exc}") from None
+            raise ValueError(f"expected '/name:pkg/msg/Type', got {entry!r}")
+        message_class(msgtype)
         topics[name] = msgtype
     if not topics:
-        raise RecorderError("parameter 'topics': no topic to record")
+        raise ValueError('no topic to record')
     return topics
 
 
@@ -90,8 +82,7 @@ def parse_expected(entries: list[str], topics: dict[str, str]) -> dict[str, int]
     for entry in entries:
         name, sep, count = entry.partition('=')
         if not sep or name not in topics or not count.isdigit():
-            raise RecorderError(f"parameter 'expect_publishers': expected 'topic=count' with a recorded "
-                                f'topic, got {entry!r}')
+            raise ValueError(f"expected 'topic=count' with a recorded topic, got {entry!r}")
         expected[name] = int(count)
     return expected
 
@@ -101,7 +92,7 @@ def parse_custom_data(entries: list[str]) -> dict[str, str]:
     for entry in entries:
         key, sep, value = entry.partition('=')
         if not sep or not key:
-            raise RecorderError(f"parameter 'custom_data': expected 'key=value', got {entry!r}")
+            raise ValueError(f"expected 'key=value', got {entry!r}")
         data[key] = value
     return data
 
@@ -140,56 +131,60 @@ class Recorder(Node):
     def __init__(self):
         super().__init__('recorder')
 
-        def param(name, default, description):
-            return self.declare_parameter(name, default, ParameterDescriptor(
-                description=description, read_only=True)).value
-        output = param('output', '', 'bag folder to create (must not exist; default bags/dr_ugv_<time>)')
-        topic_entries = param('topics', [''], "topics to record, as '/name:pkg/msg/Type' (default: the "
-                              "dr-ugv stack's, with its period_topics)")
-        durable = param('durable_topics', [''], 'topics whose publishers offer transient local durability')
-        custom = param('custom_data', [''], "'key=value' entries stored in the bag's custom data")
-        expect = param('expect_publishers', [''], "'topic=count': publishers each subscription must match "
-                       'before ready_node appears')
-        self.ready_node = param('ready_node', '', 'node name to create once the expected publishers are '
-                                'matched (empty: none)')
-        flush_period = param('flush_period', 1.0, 'wall-clock period (s) at which the chunk in progress '
-                             'reaches the file')
-        self.log_time = param('log_time', 'receive', "a message's log time: 'receive' (the recorder's clock) "
-                              "or 'stamp' (its own stamp: lockstep runs)")
-        period = param('period', 0.1, 'fast period T, s (the grid of period_topics)')
-        period_topics = param('period_topics', [''], 'topics with one message per period')
-        first = param('first_period', -1, 'the first period of period_topics (-1: each topic\'s first)')
-        self.progress_every = param('progress_every', 10, '/recorder/progress at least every this many '
-                                    'periods (and within 50 ms of wall time)')
-        self.expect_reports = [e for e in param('expect_reports', [''], 'nodes that report their publish '
-                                                'counts on /publish_counts when they stop') if e]
-        self.close_timeout = param('close_timeout', 10.0, 'at a stop, wait at most this long (s, wall) for '
-                                   'the expected reports and their messages')
+        p = Params(self)
+        output = p.string('output', '', 'bag folder to create (must not exist; default bags/dr_ugv_<time>)')
+        topic_entries = p.strings('topics', "topics to record, as '/name:pkg/msg/Type' (default: the dr-ugv "
+                                  "stack's, with its period_topics)")
+        durable = p.strings('durable_topics', 'topics whose publishers offer transient local durability')
+        custom = p.strings('custom_data', "'key=value' entries stored in the bag's custom data")
+        expect = p.strings('expect_publishers', "'topic=count': publishers each subscription must match "
+                           'before ready_node appears')
+        self.ready_node = p.string('ready_node', '', 'node name to create once the expected publishers are '
+                                   'matched (empty: none)')
+        flush_period = p.double('flush_period', 1.0, 'wall-clock period (s) at which the chunk in progress '
+                                'reaches the file', 0.0, 3600.0, low_open=True)
+        self.log_time = p.string('log_time', 'receive', "a message's log time: the recorder's clock, or its "
+                                 'own stamp (lockstep runs)', ('receive', 'stamp'))
+        period = p.double('period', 0.1, 'fast period T, s (the grid of period_topics)', 0.0, 10.0,
+                          low_open=True)
+        period_topics = p.strings('period_topics', 'topics with one message per period')
+        first = p.integer('first_period', -1, "the first period of period_topics (-1: each topic's first)",
+                          -1, 2**31 - 1)
+        self.progress_every = p.integer('progress_every', 10, '/recorder/progress at least every this many '
+                                        'periods (and within 50 ms of wall time)', 1, 1_000_000)
+        self.expect_reports = p.strings('expect_reports', 'nodes that report their publish counts on '
+                                        '/publish_counts when they stop')
+        self.close_timeout = p.double('close_timeout', 10.0, 'at a stop, wait at most this long (s, wall) '
+                                      'for the expected reports and their messages', 0.0, 3600.0)
         if not output:       # as `ros2 bag record`: a new folder named for the time, here under bags/
             output = time.strftime('bags/dr_ugv_%Y_%m_%d-%H_%M_%S')
-        if not [e for e in topic_entries if e]:     # the stack's topics, one message per period on most
+        if not topic_entries:     # the stack's topics, one message per period on most
             topic_entries, durable = recorded_topics()
             period_topics = [t for t in PERIOD_TOPICS if t in {e.split(':')[0] for e in topic_entries}]
-        if not flush_period > 0:
-            raise RecorderError(f"parameter 'flush_period': must be > 0 s, got {flush_period}")
-        if self.log_time not in ('receive', 'stamp'):
-            raise RecorderError(f"parameter 'log_time': 'receive' or 'stamp', got {self.log_time!r}")
-        if not self.close_timeout >= 0 or not self.progress_every >= 1:
-            raise RecorderError("parameter 'close_timeout' must be >= 0 s and 'progress_every' >= 1")
-        self.topics = parse_topics([e for e in topic_entries if e])
-        unknown = sorted((set(durable) | set(period_topics)) - set(self.topics) - {''})
-        if unknown:
-            raise RecorderError(f"parameter 'durable_topics' or 'period_topics': {unknown[0]} is not in "
-                                "'topics'")
         try:
-            self.grid = PeriodClock(period)
+            self.topics = parse_topics(topic_entries)
         except ValueError as exc:
-            raise RecorderError(f"parameter 'period': {exc}") from None
+            raise p.error('topics', str(exc)) from None
+        unknown = sorted((set(durable) | set(period_topics)) - set(self.topics))
+        if unknown:
+            raise p.error('durable_topics' if unknown[0] in durable else 'period_topics',
+                          f"{unknown[0]} is not in 'topics'")
         try:
-            self.bag = BagWriter(output, custom_data=parse_custom_data([e for e in custom if e]))
+            self.expected = parse_expected(expect, self.topics)
+        except ValueError as exc:
+            raise p.error('expect_publishers', str(exc)) from None
+        if PUBLISH_COUNTS not in self.topics and self.expect_reports:
+            raise p.error('expect_reports', f"{PUBLISH_COUNTS} must be in 'topics'")
+        self.grid = PeriodClock(period)
+        try:
+            custom_data = parse_custom_data(custom)
+        except ValueError as exc:
+            raise p.error('custom_data', str(exc)) from None
+        try:
+            self.bag = BagWriter(output, custom_data=custom_data)
         except (OSError, ValueError) as exc:
-            raise RecorderError(f"parameter 'output': {exc}") from None
-        self.progress = PeriodProgress([t for t in period_topics if t], first if first >= 0 else None)
+            raise p.error('output', str(exc)) from None
+        self.progress = PeriodProgress(period_topics, first if first >= 0 else None)
         self.latest_ns = 0                       # newest stamp seen: the log time of a stamp-less message
         self.reports: dict[str, dict[str, int]] = {}    # node -> topic -> messages it published
         self.failed_node = ''                    # named by a /run_outcome 'aborted'
@@ -198,8 +193,6 @@ class Recorder(Node):
         self._subs = [self.create_subscription(message_class(t), name, self._callback(name, t),
                                                RECORD_QOS[name in durable], raw=True)
                       for name, t in self.topics.items()]
-        if PUBLISH_COUNTS not in self.topics and self.expect_reports:
-            raise RecorderError(f"parameter 'expect_reports': {PUBLISH_COUNTS} must be in 'topics'")
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(flush_period, self.bag.flush, clock=steady)
         self.pub_progress = self.create_publisher(TimeReference, PROGRESS, LATEST_QOS)
@@ -208,7 +201,6 @@ class Recorder(Node):
         self.published_k = -1
         if self.progress.next:
             self.create_timer(PROGRESS_POLL, self._publish_progress, clock=steady)
-        self.expected = parse_expected([e for e in expect if e], self.topics)
         self.marker = None
         self._polls = 0
         if self.ready_node:
@@ -310,7 +302,13 @@ class Recorder(Node):
             return now - self.last_arrival > DRAIN_QUIET
         return not self.missing_reports(but_failed=True) and not self.mismatches()
 
-    def close(self) -> None:
+    def until_drained(self):
+        """At a stop (run_node): the predicate that ends the drain, within close_timeout from now."""
+        deadline = time.monotonic() + self.close_timeout
+        self.last_arrival = time.monotonic()
+        return lambda: self.drained(deadline)
+
+    def on_shutdown(self) -> None:
         for name in self.topics.keys() - self.declared:
             self._declare(name)
         self._publish_progress()
@@ -326,31 +324,9 @@ class Recorder(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    # Our own signal handling: rclpy's would shut the context down before the readers are drained.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = StopSignal()
-    try:
-        node = Recorder()
-    except RecorderError as exc:
-        print(f'recorder: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    try:
-        try:
-            LeanExecutor(node, stop).spin()
-        except ExternalShutdownException:
-            pass
-        deadline = time.monotonic() + node.close_timeout
-        node.last_arrival = time.monotonic()
-        try:
-            LeanExecutor(node).spin(lambda: node.drained(deadline))
-        except ExternalShutdownException:
-            pass
-    finally:
-        node.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # The recorder reports no publish counts of its own: what it publishes (progress, held reports) is not
+    # recorded, and it would wait for its own confirmation.
+    return run_node(Recorder, args, report_counts=False)
 
 
 if __name__ == '__main__':

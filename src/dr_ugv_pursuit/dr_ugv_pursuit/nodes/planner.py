@@ -108,7 +108,7 @@ class PurePursuitNode(Node):
     def on_pose(self, msg: PoseStamped) -> None:
         if self.inputs.offer('pose', self.clock_.index(msg.header.stamp), msg) != 'new':
             return
-        k, _, _ = self.inputs.take()
+        k, _ = self.inputs.take_latest()      # a pose comes on sample periods only: each is taken as it comes
         self.counters.inc('samples')
         q, pos = msg.pose.orientation, msg.pose.position
         values = (pos.x, pos.y, q.x, q.y, q.z, q.w)
