@@ -240,8 +240,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, report_
     SIGINT and SIGTERM are a :class:`StopSignal`: the spin ends between callbacks, a clean exit (code 0).
     Then, in order: a node with ``until_drained()`` keeps spinning until the predicate it returns is true
     (the recorder takes what is still coming); the node's :class:`PublishCounts` are reported (and, with a
-    recorder, confirmed held) unless ``report_counts`` is false; its ``on_shutdown()`` runs; it is torn
-    down under the teardown watchdog.
+    recorder, confirmed held) unless ``report_counts`` is false; then, under the teardown watchdog, its
+    ``on_shutdown()`` runs and it is torn down.
     """
     faulthandler.enable()    # a crash in the DDS layer leaves a Python stack on stderr
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
@@ -267,6 +267,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, report_
             _finish(node, counts if report_counts else None)
         watchdog = _teardown_watchdog()
         if node is not None:
+            closing = getattr(node, 'on_shutdown', None)
+            if closing:
+                closing()
             node.destroy_node()
         rclpy.try_shutdown()
         watchdog.cancel()
@@ -275,7 +278,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, report_
 
 
 def _finish(node: Node, counts: PublishCounts | None) -> None:
-    """What a node does between its stop and its teardown (see :func:`run_node`)."""
+    """What a node does between its stop and its teardown: drain, report (see :func:`run_node`)."""
     drained = getattr(node, 'until_drained', None)
     if drained is not None and node.context.ok():
         try:
@@ -284,9 +287,6 @@ def _finish(node: Node, counts: PublishCounts | None) -> None:
             pass
     if counts is not None and counts.node is not None and node.context.ok():
         counts.report(REPORT_WAIT_S)
-    closing = getattr(node, 'on_shutdown', None)
-    if closing:
-        closing()
 
 
 def _teardown_watchdog() -> threading.Timer:
