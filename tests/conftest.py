@@ -1,5 +1,6 @@
 """Shared fixtures: the paper's loops as loop-file dictionaries; the ``dds`` marker on every test under
 tests/dds/, each with a DDS domain of its own. No rclpy here: ``pytest -m "not dds"`` never imports it."""
+import math
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +35,7 @@ def ugv():
 @pytest.fixture
 def ex1():
     return {'T': 0.1, 'N': 3, 'plant': EX1_MODEL,
-            'controller': {'kind': 'pid', 'Kp': 8, 'Ti': 3.2, 'Td': 0.2}}
+            'controller': {'kind': 'pid', 'Kp': 8, 'Ti': 3.2, 'Td': 0.2, 'Nd': math.inf}}
 
 
 @pytest.fixture

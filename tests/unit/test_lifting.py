@@ -187,10 +187,11 @@ def test_lifted_output_equals_simulator(which, N, strategy):
     np.testing.assert_allclose(y / scale, sim.y / scale, atol=1e-9)
 
 
-def test_ugv_lifted_output_equals_simulator():
+@pytest.mark.parametrize('Td', [0.0, 0.05])      # the paper's PI, and a PID with its derivative filter
+def test_ugv_lifted_output_equals_simulator(Td):
     spec = parse_loop({'T': 0.1, 'N': 3, 'plant': {'num': [0.1276], 'den': [0.1235, 1]},
                        'model': {'num': [0.2], 'den': [0.2, 1]},
-                       'controller': {'kind': 'pid', 'Kp': 6, 'Ti': 0.12, 'Td': 0}})
+                       'controller': {'kind': 'pid', 'Kp': 6, 'Ti': 0.12, 'Td': Td}})
     des = design(spec)
     rng = np.random.default_rng(5)
     r, d = rng.normal(size=90), rng.normal(size=90)

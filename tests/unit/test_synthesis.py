@@ -1,9 +1,11 @@
+import math
+
 import control as ct
 import numpy as np
 import pytest
 
 from dr_ugv_control.loopfile import parse_loop
-from dr_ugv_control.synthesis import SynthesisError, design, resample_zoh, zoh
+from dr_ugv_control.synthesis import SynthesisError, design, pid_discrete, resample_zoh, zoh
 
 from conftest import EX1_MODEL, EX2_MODEL, UGV
 
@@ -75,8 +77,46 @@ def test_example2_discrete_design(ex2):
     assert d.G1.dt == 4
 
 
-def test_model_matching_g2_with_a_non_minimum_phase_model_is_refused():
+def test_model_matching_g2_with_a_non_minimum_phase_model_is_refused_for_mbdr_only():
     spec = parse_loop({'T': 0.1, 'N': 2, 'plant': {'num': [-1, 1], 'den': [1, 3, 2]},
                        'controller': {'kind': 'pid', 'Kp': 0.5, 'Ti': 2.0}})
-    with pytest.raises(SynthesisError, match='ripple-free'):
-        design(spec)
+    d = design(spec)
+    with pytest.raises(SynthesisError, match='ripple-free') as err:
+        d.require('mbdr')
+    assert err.value.key == 'mbdr.variant' and d.G2 is None and d.controllers.G2 is None
+    assert d.require('fast') is d and d.require('ic') is d      # the loops that do not use G2 are designed
+
+
+def test_filtered_pid_is_forward_euler_integral_plus_backward_difference_filtered_derivative():
+    # independent reference: each term discretised by python-control, then summed
+    Kp, Ti, Td, Nd, T = 6.0, 0.12, 0.05, 10.0, 0.1
+    s = ct.tf('s')
+    ref = (Kp + ct.sample_system(Kp / (Ti * s), T, method='euler')
+           + ct.sample_system(Kp * Td * s / (Td / Nd * s + 1), T, method='backward_diff'))
+    np.testing.assert_allclose(evaluate(pid_discrete(Kp, Ti, Td, T, Nd), Z), evaluate(ref, Z), rtol=1e-12)
+    # without the filter it is the paper's [49]
+    q = [Kp * (1 + Td / T), -Kp * (1 + 2 * Td / T - T / Ti), Kp * Td / T]
+    np.testing.assert_allclose(evaluate(pid_discrete(Kp, Ti, Td, T), Z),
+                               evaluate(ct.tf(q, [1, -1, 0], T), Z), rtol=1e-12)
+
+
+def test_a_pid_with_derivative_gives_a_proper_mbdr_pair_for_the_ugv():
+    spec = parse_loop({'T': 0.1, 'N': 3, 'plant': {'num': [0.1276], 'den': [0.1235, 1]},
+                       'controller': {'kind': 'pid', 'Kp': 6, 'Ti': 0.12, 'Td': 0.05}})
+    d = design(spec).require('mbdr')
+    for tf in (d.GR, d.G1, d.G2, d.MT):
+        assert len(np.trim_zeros(tf.num[0][0], 'f')) <= len(tf.den[0][0])
+    # M is the continuous loop with the filtered PID, sampled
+    s = ct.tf('s')
+    C = 6 * (1 + 1 / (0.12 * s) + 0.05 * s / (0.005 * s + 1))
+    M = ct.feedback(C * 0.1276 / (0.1235 * s + 1), 1)
+    np.testing.assert_allclose(evaluate(d.MT, Z), evaluate(ct.sample_system(M, 0.1, 'zoh'), Z), rtol=1e-7)
+
+
+def test_the_ideal_derivative_on_a_first_order_model_refuses_mbdr_and_names_the_filter():
+    spec = parse_loop({'T': 0.1, 'N': 3, 'plant': {'num': [0.1276], 'den': [0.1235, 1]},
+                       'controller': {'kind': 'pid', 'Kp': 6, 'Ti': 0.12, 'Td': 0.05, 'Nd': math.inf}})
+    d = design(spec)
+    with pytest.raises(SynthesisError, match='improper') as err:
+        d.require('mbdr')
+    assert err.value.key == 'controller.Nd' and d.require('fast') is d

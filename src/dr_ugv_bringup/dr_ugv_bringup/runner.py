@@ -103,6 +103,7 @@ def scenario_overrides(scn: Scenario, duration: float | None = None,
             'plant.num': _coeffs(loop.plant.num), 'plant.den': _coeffs(loop.plant.den),
             'model.num': _coeffs(loop.model.num), 'model.den': _coeffs(loop.model.den),
             'pid.Kp': loop.controller.Kp, 'pid.Ti': loop.controller.Ti, 'pid.Td': loop.controller.Td,
+            'pid.Nd': loop.controller.Nd,
             'mbdr.variant': loop.mbdr_variant, 'mbdr.resample': loop.mbdr_resample}
     return out
 

@@ -212,7 +212,7 @@ def _loop(data: dict, servo: ServoParams, fail) -> LoopSpec:
             'controller': data['controller'], 'mbdr': data.get('mbdr', {})}
     try:
         spec = parse_loop(loop, 'loop')
-        design(spec)
+        design(spec).require(data['strategy'])
     except (LoopFileError, SynthesisError) as exc:
         # the loop's keys are the scenario's (T, N, model, controller, mbdr), but its plant: the servo
         raise fail('servo' if exc.key.startswith('plant') else exc.key, exc.message) from None

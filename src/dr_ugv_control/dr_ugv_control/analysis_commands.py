@@ -78,7 +78,7 @@ def _analyze(args) -> int:
     from .loopfile import load_loop
     from .loops import loop_parts, periodic_loop
     from .synthesis import design
-    d = design(load_loop(args.loop))
+    d = design(load_loop(args.loop)).require(args.strategy)
     omega = args.omega if args.omega is not None else np.logspace(-3, 0, 200) * math.pi / d.T
     _check_nyquist(omega, d.T)
     parts = loop_parts(d, 'real')
@@ -116,6 +116,11 @@ def _qft(args) -> int:
     _check_nyquist(omega, d.T)
     spec = Spec(args.mu, args.delta_w0)
     strategies = tuple(dict.fromkeys(args.strategy or ANALYSIS_STRATEGIES))
+    if args.strategy:
+        for s in strategies:
+            d.require(s)
+    else:   # all by default: the MBDR loop only where it exists
+        strategies = tuple(s for s in strategies if s != 'mbdr' or d.mbdr_problem is None)
     res = {s: analyze_strategy(d, s, spec, omega) for s in strategies}
     scans = {s: gain_scan(d, s, spec, omega, gains) for s in strategies}
     mg = margins_from_mu(args.mu)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 
 from .names import STRATEGIES
 
@@ -62,13 +63,17 @@ def _design(args) -> int:
         except OSError as err:
             raise SystemExit(f'dr-ugv design: --controllers-out {args.controllers_out}: cannot write: '
                              f'{err.strerror}') from None
+    tfs = {'GR': c.GR, 'G1': c.G1, 'G2': c.G2}
     if args.json:
-        print(json.dumps({'GR': c.GR.as_dict(), 'G1': c.G1.as_dict(), 'G2': c.G2.as_dict()}))
+        print(json.dumps({k: tf.as_dict() if tf is not None else None for k, tf in tfs.items()}))
     else:
-        for name, tf in (('G_R^T', c.GR), ('G1^NT', c.G1), ('G2^T', c.G2)):
-            j = tf.as_dict()
-            print(f'{name} (dt = {j["dt"]:g} s): num {np.round(j["num"], 6).tolist()} '
-                  f'den {np.round(j["den"], 6).tolist()}')
+        for name, tf in zip(('G_R^T', 'G1^NT', 'G2^T'), tfs.values(), strict=True):
+            if tf is not None:
+                j = tf.as_dict()
+                print(f'{name} (dt = {j["dt"]:g} s): num {np.round(j["num"], 6).tolist()} '
+                      f'den {np.round(j["den"], 6).tolist()}')
+    if d.mbdr_problem is not None:     # the fast and IC loops are still designed
+        print(f'dr-ugv design: no MBDR pair: {d.mbdr_problem}', file=sys.stderr)
     return 0
 
 

@@ -28,25 +28,29 @@ class ControllersFileError(ValueError):
 
 @dataclass(frozen=True)
 class Controllers:
-    """G_R^T, G_m^T (IC model), G1^{NT} and G2^T of one loop at the fast period T (s) and ratio N."""
+    """G_R^T, G_m^T (IC model), G1^{NT} and G2^T of one loop at the fast period T (s) and ratio N; G1 and
+    G2 are None when the MBDR pair of the design cannot be used (synthesis.Design.mbdr_problem)."""
 
     T: float
     N: int
     variant: str
     GR: DiscreteTF
     model_T: DiscreteTF
-    G1: DiscreteTF
-    G2: DiscreteTF
+    G1: DiscreteTF | None
+    G2: DiscreteTF | None
 
     def __post_init__(self):
         for key in _TFS:
             want = self.T * (self.N if key == 'G1' else 1)
-            if not math.isclose(getattr(self, key).dt, want, rel_tol=1e-12):
-                raise ValueError(f'{key}: period {getattr(self, key).dt} s, expected {want} s')
+            tf = getattr(self, key)
+            if tf is not None and not math.isclose(tf.dt, want, rel_tol=1e-12):
+                raise ValueError(f'{key}: period {tf.dt} s, expected {want} s')
 
     def as_dict(self) -> dict[str, Any]:
+        def coefficients(tf: DiscreteTF | None) -> dict | None:
+            return None if tf is None else {'num': list(tf.num), 'den': list(tf.den)}
         return {'T': self.T, 'N': self.N, 'variant': self.variant,
-                **{key: {k: v for k, v in getattr(self, key).as_dict().items() if k != 'dt'} for key in _TFS}}
+                **{key: coefficients(getattr(self, key)) for key in _TFS}}
 
 
 def save_controllers(controllers: Controllers, path: str | Path) -> None:
@@ -76,6 +80,9 @@ def load_controllers(path: str | Path) -> Controllers:
     tfs = {}
     for key in _TFS:
         spec = data[key]
+        if spec is None and key in ('G1', 'G2'):
+            tfs[key] = None
+            continue
         try:
             tfs[key] = DiscreteTF(tuple(spec['num']), tuple(spec['den']), T * (N if key == 'G1' else 1))
         except (TypeError, KeyError, ValueError) as err:

@@ -18,13 +18,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import control as ct
 import numpy as np
 import yaml
 
 from .errors import InputError
+
+if TYPE_CHECKING:
+    import control as ct
 
 __all__ = ['LoopFileError', 'PID', 'LoopSpec', 'load_loop', 'parse_loop', 'parse_tf']
 
@@ -37,13 +39,20 @@ class LoopFileError(InputError):
     """A loop file that cannot be used: its source, the key, the message."""
 
 
+# The derivative filter's default: the derivative term acts through 1/(1 + s Td/Nd), gain limited to Nd.
+DEFAULT_ND = 10.0
+
+
 @dataclass(frozen=True)
 class PID:
-    """Serial PID u = Kp [e + Td de/dt + (1/Ti) ∫ e dt]; Ti = inf: no integral action."""
+    """PID u = Kp [e + (1/Ti) ∫ e dt + Td s/(1 + s Td/Nd) e]: Ti = inf, no integral action; the derivative
+    through a first-order filter of time constant Td/Nd (Nd = inf: the ideal derivative of the paper's
+    Example 1, which only a plant of relative degree 2 or more keeps proper)."""
 
     Kp: float
     Ti: float = math.inf
     Td: float = 0.0
+    Nd: float = DEFAULT_ND
 
 
 @dataclass(frozen=True)
@@ -132,6 +141,7 @@ def parse_tf(spec: Any, key: str, T: float, fail, strictly_proper: bool = False)
             raise fail(f'{key}.dt', f'a discrete transfer function must run at the fast period T = {T}, '
                                     f'got {dt}')
         dt = T
+    import control as ct  # here: the module's defaults and errors load without python-control's second
     return ct.tf(num, den, dt)
 
 
@@ -139,9 +149,9 @@ def _controller(spec: Any, T: float, fail) -> PID | ct.TransferFunction:
     if not isinstance(spec, dict):
         raise fail('controller', 'must be a mapping: {kind: pid, Kp, Ti, Td} or {num, den, dt}')
     if spec.get('kind') == 'pid':
-        extra = sorted(set(map(str, spec)) - {'kind', 'Kp', 'Ti', 'Td'})
+        extra = sorted(set(map(str, spec)) - {'kind', 'Kp', 'Ti', 'Td', 'Nd'})
         if extra:
-            raise fail(f'controller.{extra[0]}', 'unknown key (expected kind, Kp, Ti, Td)')
+            raise fail(f'controller.{extra[0]}', 'unknown key (expected kind, Kp, Ti, Td, Nd)')
         if 'Kp' not in spec:
             raise fail('controller.Kp', 'missing')
         Kp = _number(spec['Kp'], 'controller.Kp', fail)
@@ -151,7 +161,10 @@ def _controller(spec: Any, T: float, fail) -> PID | ct.TransferFunction:
             raise fail('controller.Ti', f'must be > 0 s (.inf for no integral action), got {Ti}')
         if Td < 0:
             raise fail('controller.Td', f'must be >= 0 s, got {Td}')
-        return PID(Kp, Ti, Td)
+        Nd = _number(spec.get('Nd', DEFAULT_ND), 'controller.Nd', fail, allow_inf=True)
+        if not Nd > 0:
+            raise fail('controller.Nd', f'must be > 0 (the derivative filter; .inf: none), got {Nd}')
+        return PID(Kp, Ti, Td, Nd)
     if 'kind' in spec:
         raise fail('controller.kind', f'unknown controller kind {spec["kind"]!r} (expected pid)')
     if 'dt' not in spec:

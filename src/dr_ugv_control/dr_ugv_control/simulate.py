@@ -52,7 +52,7 @@ def simulate(loop: LoopSpec | Design, strategy: str, K: int, r: np.ndarray | flo
     """
     if K < 1:
         raise ValueError(f'K must be >= 1, got {K}')
-    des = loop if isinstance(loop, Design) else design(loop)
+    des = (loop if isinstance(loop, Design) else design(loop)).require(strategy)
     r = np.broadcast_to(np.asarray(r, dtype=float), (K,))
     d = np.broadcast_to(np.asarray(d, dtype=float), (K,))
     pattern = pattern or default_pattern(strategy, des.N)

@@ -156,5 +156,7 @@ def make_strategy(name: str, controllers: Controllers) -> Strategy:
     if name in ('ic', 'ic-realign'):
         return Inferential(c.GR, c.model_T, realign=name == 'ic-realign')
     if name == 'mbdr':
+        if c.G1 is None or c.G2 is None:
+            raise ValueError('these controllers have no usable MBDR pair (see the design\'s mbdr_problem)')
         return MBDR(c.G1, c.G2, c.N)
     raise ValueError(f'unknown strategy {name!r} (expected one of {", ".join(STRATEGIES)})')

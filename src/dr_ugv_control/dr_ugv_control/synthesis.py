@@ -23,7 +23,7 @@ from scipy import linalg
 from .blocks import DiscreteTF
 from .controllers import Controllers
 from .errors import InputError
-from .loopfile import PID, LoopSpec
+from .loopfile import DEFAULT_ND, PID, LoopSpec
 
 __all__ = ['SynthesisError', 'Design', 'design', 'resample_zoh', 'pid_continuous', 'pid_discrete', 'zoh',
            'as_tf', 'discrete_tf']
@@ -40,25 +40,35 @@ class SynthesisError(InputError):
 class Design:
     """Everything a strategy or an analysis needs about one loop, as python-control TFs.
 
-    GR, G2, model_T, plant_T, MT at period T; G1 and MNT at N*T.
+    GR, G2, model_T, plant_T, MT at period T; G1 and MNT at N*T. ``mbdr_problem``: why the MBDR pair
+    cannot be used (G1, G2 and MNT are then None where they do not exist); the fast and IC loops do not
+    need it, so only :meth:`require` of ``mbdr`` refuses it.
     """
 
     T: float
     N: int
     GR: ct.TransferFunction
-    G1: ct.TransferFunction
-    G2: ct.TransferFunction
+    G1: ct.TransferFunction | None
+    G2: ct.TransferFunction | None
     model_T: ct.TransferFunction
     plant_T: ct.TransferFunction
     MT: ct.TransferFunction
-    MNT: ct.TransferFunction
+    MNT: ct.TransferFunction | None
     variant: str
+    mbdr_problem: SynthesisError | None = None
+
+    def require(self, strategy: str) -> Design:
+        """This design, or the SynthesisError that keeps ``strategy`` from running on it."""
+        if strategy == 'mbdr' and self.mbdr_problem is not None:
+            raise self.mbdr_problem
+        return self
 
     @property
     def controllers(self) -> Controllers:
-        """The discrete controllers a strategy runs, as plain coefficients."""
+        """The discrete controllers a strategy runs, as plain coefficients (no MBDR pair when unusable)."""
+        usable = self.mbdr_problem is None
         return Controllers(self.T, self.N, self.variant, discrete_tf(self.GR), discrete_tf(self.model_T),
-                           discrete_tf(self.G1), discrete_tf(self.G2))
+                           discrete_tf(self.G1) if usable else None, discrete_tf(self.G2) if usable else None)
 
 
 def as_tf(sys: ct.LTI) -> ct.TransferFunction:
@@ -84,18 +94,25 @@ def zoh(sys: ct.LTI, period: float) -> ct.TransferFunction:
     return as_tf(ct.sample_system(ct.ss(sys), period, method='zoh'))
 
 
-def pid_discrete(Kp: float, Ti: float, Td: float, T: float) -> ct.TransferFunction:
-    """The paper's discrete PID [49]: (q0 + q1 z^-1 + q2 z^-2) / (1 - z^-1) at period T.
+def pid_discrete(Kp: float, Ti: float, Td: float, T: float, Nd: float = math.inf) -> ct.TransferFunction:
+    """The discrete PID of [49] at period T: the integral by forward differences, the derivative by
+    backward differences, through its filter Td/Nd:
 
-    q0 = Kp(1 + Td/T), q1 = -Kp(1 + 2 Td/T - T/Ti), q2 = Kp Td/T. With Kp = 6, Ti = 0.12,
-    Td = 0, T = 0.1 it gives eq. 13, (6z - 1)/(z - 1). ``Ti = inf`` removes the integral action.
+        G_R(z) = Kp [1 + (T/Ti) z^-1/(1 - z^-1) + Td/(T + Tf) (1 - z^-1)/(1 - b z^-1)],
+        Tf = Td/Nd, b = Tf/(T + Tf).
+
+    Without the filter (Nd = inf) it is the paper's (q0 + q1 z^-1 + q2 z^-2)/(1 - z^-1), q0 = Kp(1 + Td/T),
+    q1 = -Kp(1 + 2 Td/T - T/Ti), q2 = Kp Td/T; with Kp = 6, Ti = 0.12, Td = 0, T = 0.1 it gives eq. 13,
+    (6z - 1)/(z - 1). ``Ti = inf`` removes the integral action.
     """
-    q0 = Kp * (1 + Td / T)
-    q1 = -Kp * (1 + 2 * Td / T - T / Ti)
-    q2 = Kp * Td / T
     if Td == 0:
-        return ct.tf([q0, q1], [1, -1], T)
-    return ct.tf([q0, q1, q2], [1, -1, 0], T)
+        return ct.tf([Kp, -Kp * (1 - T / Ti)], [1, -1], T)
+    Tf = Td / Nd
+    b, c = Tf / (T + Tf), Td / (T + Tf)
+    # over (z - 1)(z - b): P (z - 1)(z - b) + I (T/Ti)(z - b) + D c (z - 1)^2, all times Kp
+    num = Kp * np.polyadd(np.polyadd(np.polymul([1, -1], [1, -b]), np.polymul([T / Ti], [1, -b])),
+                          c * np.polymul([1, -1], [1, -1]))
+    return ct.tf(num, np.polymul([1, -1], [1, -b]), T)
 
 
 def design(spec: LoopSpec) -> Design:
@@ -104,36 +121,54 @@ def design(spec: LoopSpec) -> Design:
     model_T = _at_period(spec.model, T)
     plant_T = _at_period(spec.plant, T)
     pid = spec.controller if isinstance(spec.controller, PID) else None
-    GR = pid_discrete(pid.Kp, pid.Ti, pid.Td, T) if pid else as_tf(spec.controller)
-    if pid and ct.isctime(spec.model, strict=True):
-        M = _closed_loop(pid_continuous(pid), spec.model)
-        MT, MNT = zoh(M, T), zoh(M, N * T)
-    else:
-        MT = _closed_loop(GR, model_T)
-        try:
+    GR = pid_discrete(pid.Kp, pid.Ti, pid.Td, T, pid.Nd) if pid else as_tf(spec.controller)
+    try:
+        if pid and ct.isctime(spec.model, strict=True):
+            M = _closed_loop(pid_continuous(pid), spec.model)
+            MT, MNT = zoh(M, T), zoh(M, N * T)
+        else:
+            MT = _closed_loop(GR, model_T)
             MNT = resample_zoh(MT, N, spec.mbdr_resample)
-        except SynthesisError as err:
-            raise err.moved(spec.source) from None
+    except SynthesisError as err:
+        return Design(T, N, GR, None, None, model_T, plant_T, _closed_loop(GR, model_T), None,
+                      spec.mbdr_variant, err.moved(spec.source))
     num, den = _coeffs(MNT)
     G1 = _simplify(ct.tf(den, np.polysub(den, num), N * T))
     if spec.mbdr_variant == 'model-matching':
         G2 = _simplify(MT / model_T)
     else:
         G2 = _closed_loop(GR, model_T, through_plant=False)
+    problem = _mbdr_problem(G2, spec)
+    return Design(T, N, GR, None if problem else G1, None if problem else G2, model_T, plant_T, MT,
+                  MNT, spec.mbdr_variant, problem)
+
+
+def _mbdr_problem(G2: ct.TransferFunction, spec: LoopSpec) -> SynthesisError | None:
+    """Why G2 cannot run: not proper (an ideal derivative on a plant of relative degree 1), or poles on or
+    outside the unit circle (the MBDR loop would be internally unstable)."""
+    num, den = _coeffs(G2)
+    if len(np.trim_zeros(num, 'f')) > len(den):
+        return SynthesisError(spec.source, 'controller.Nd', f'G2 ({spec.mbdr_variant}) is improper: the '
+                              'ideal derivative (Nd: .inf) on a model of relative degree 1; give the PID a '
+                              f'derivative filter (controller.Nd, e.g. {DEFAULT_ND:g})')
     unstable = [p for p in G2.poles() if abs(p) >= 1 - 1e-12]
     if unstable:
         poles = ', '.join(f'{p:.4g}' for p in unstable)
-        raise SynthesisError(spec.source, 'mbdr.variant', f'G2 ({spec.mbdr_variant}) has poles outside '
-                             f'the open unit disc ({poles}): the MBDR loop would be internally unstable; '
-                             'use mbdr.variant: ripple-free')
-    return Design(T, N, GR, G1, G2, model_T, plant_T, MT, MNT, spec.mbdr_variant)
+        return SynthesisError(spec.source, 'mbdr.variant', f'G2 ({spec.mbdr_variant}) has poles outside the '
+                              f'open unit disc ({poles}): the MBDR loop would be internally unstable; use '
+                              'mbdr.variant: ripple-free')
+    return None
 
 
 def pid_continuous(pid: PID) -> ct.TransferFunction:
-    """G_R(s) = Kp (1 + 1/(Ti s) + Td s) with the ideal derivative (improper when Td > 0)."""
-    if math.isinf(pid.Ti):
-        return ct.tf([pid.Kp * pid.Td, pid.Kp], [1]) if pid.Td else ct.tf([pid.Kp], [1])
-    return ct.tf([pid.Kp * pid.Td * pid.Ti, pid.Kp * pid.Ti, pid.Kp], [pid.Ti, 0])
+    """G_R(s) = Kp (1 + 1/(Ti s) + Td s/(1 + s Tf)), Tf = Td/Nd (improper for Td > 0 and Nd = inf)."""
+    Kp, Ti, Td = pid.Kp, pid.Ti, pid.Td
+    Tf = Td / pid.Nd
+    if math.isinf(Ti):
+        num, den = ([Kp * (Tf + Td), Kp], [Tf, 1]) if Td else ([Kp], [1])
+    else:
+        num, den = [Kp * Ti * (Tf + Td), Kp * (Ti + Tf), Kp], [Ti * Tf, Ti, 0]
+    return ct.tf(np.trim_zeros(num, 'f'), np.trim_zeros(den, 'f'))
 
 
 def resample_zoh(sys_T: ct.LTI, N: int, method: str = 'log') -> ct.StateSpace:

@@ -3,5 +3,5 @@
 T: 0.1
 N: 3
 plant: {num: [1.5], den: [1, 2, 0.75]}
-controller: {kind: pid, Kp: 8, Ti: 3.2, Td: 0.2}
+controller: {kind: pid, Kp: 8, Ti: 3.2, Td: 0.2, Nd: .inf}   # the ideal derivative of [49]
 mbdr: {variant: model-matching}

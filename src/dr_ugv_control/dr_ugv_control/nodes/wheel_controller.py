@@ -37,6 +37,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState, TimeReference
 
 from dr_ugv_control.controllers import Controllers, ControllersFileError, load_controllers
+from dr_ugv_control.loopfile import DEFAULT_ND, LoopFileError
 from dr_ugv_control.strategies import STRATEGIES, make_strategy
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, LoopSupervisor
 from dr_ugv_ros.diagnostics import Counters
@@ -84,7 +85,10 @@ class WheelControllerNode(Node):
                            'Kp': p.double('pid.Kp', 6.0, 'PI gain Kp, V per rad/s (eq. 13)'),
                            'Ti': p.double('pid.Ti', 0.12, 'integral time Ti, s (.inf: none)', 0.0, math.inf,
                                           low_open=True, finite=False),
-                           'Td': p.double('pid.Td', 0.0, 'derivative time Td, s', 0.0, 100.0)},
+                           'Td': p.double('pid.Td', 0.0, 'derivative time Td, s', 0.0, 100.0),
+                           'Nd': p.double('pid.Nd', DEFAULT_ND, 'derivative filter: the derivative acts '
+                                          'through 1/(1 + s Td/Nd) (.inf: none)', 0.0, math.inf,
+                                          low_open=True, finite=False)},
             'mbdr': {'variant': p.string('mbdr.variant', 'model-matching', 'MBDR G2 design',
                                          ('model-matching', 'ripple-free')),
                      'resample': p.string('mbdr.resample', 'log', 'M^NT from M^T', ('log', 'hold'))},
@@ -98,8 +102,11 @@ class WheelControllerNode(Node):
         if controllers_file:
             self.controllers = self._load(controllers_file, T, N)
         else:
-            self.controllers = self._synthesise(loop)
-        self.loop = LoopSupervisor(make_strategy(strategy, self.controllers), N, T, self.max_age)
+            self.controllers = self._synthesise(loop, strategy)
+        try:
+            self.loop = LoopSupervisor(make_strategy(strategy, self.controllers), N, T, self.max_age)
+        except ValueError as err:      # a controllers file without an MBDR pair, for mbdr
+            raise p.error('controllers_file', str(err)) from None
         probe = make_strategy(strategy, self.controllers)
         probe.update(0.0, 0.0)
         self.signal_names = ['r', 'y', 'u', 'running', *probe.signals]
@@ -129,13 +136,13 @@ class WheelControllerNode(Node):
                                                    f"{path} is designed for {given}")
         return controllers
 
-    def _synthesise(self, loop: dict) -> Controllers:
+    def _synthesise(self, loop: dict, strategy: str) -> Controllers:
         # Imported here: python-control costs about a second of start-up, which a node given its
         # controllers file does not pay.
-        from dr_ugv_control.loopfile import LoopFileError, parse_loop
+        from dr_ugv_control.loopfile import parse_loop
         from dr_ugv_control.synthesis import SynthesisError, design
         try:
-            des = design(parse_loop(loop, 'parameters'))
+            des = design(parse_loop(loop, 'parameters')).require(strategy)
         except (LoopFileError, SynthesisError) as err:
             raise ConfigError(self.get_name(), f"parameter '{_parameter(err.key)}': {err.message}") from None
         unstable = [z for z in des.MT.poles() if abs(z) >= 1.0]
