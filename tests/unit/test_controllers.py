@@ -57,8 +57,8 @@ def test_a_bad_controllers_file_is_one_error_naming_the_key(tmp_path, text, mess
 
 
 def test_a_missing_or_binary_file_says_it_cannot_be_read(tmp_path):
-    with pytest.raises(ControllersFileError, match='cannot read: No such file'):
+    with pytest.raises(ControllersFileError, match='cannot read controllers file: No such file'):
         load_controllers(tmp_path / 'none.yaml')
     (tmp_path / 'b.yaml').write_bytes(b'\xff\xfe\x00')
-    with pytest.raises(ControllersFileError, match='cannot read'):
+    with pytest.raises(ControllersFileError, match='not UTF-8 text'):
         load_controllers(tmp_path / 'b.yaml')

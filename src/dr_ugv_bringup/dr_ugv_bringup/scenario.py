@@ -23,6 +23,7 @@ from dr_ugv_control.loopfile import LoopFileError, LoopSpec, parse_loop
 from dr_ugv_control.share import resolve
 from dr_ugv_control.strategies import STRATEGIES
 from dr_ugv_control.synthesis import SynthesisError, design
+from dr_ugv_control.yamlio import read_file
 from dr_ugv_pursuit.path import PathFileError, Polyline, load_path
 from dr_ugv_pursuit.pursuit import PursuitParams
 from dr_ugv_ros.interfaces import WHEELS
@@ -82,13 +83,7 @@ def load_scenario(name: str | Path) -> Scenario:
         path = resolve(name, Path.cwd())
     except ValueError as exc:
         raise ScenarioError(name, '', str(exc)) from None
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ScenarioError(path, '', f'cannot read scenario: {exc.strerror or exc}') from None
-    except yaml.YAMLError:
-        raise ScenarioError(path, '', 'not valid YAML') from None
-    return parse_scenario(data, str(path), base=path.parent)
+    return parse_scenario(read_file(path, ScenarioError, 'scenario'), str(path), base=path.parent)
 
 
 def parse_scenario(data: Any, source: str = '<scenario>', base: Path = Path('.')) -> Scenario:

@@ -15,6 +15,8 @@ from typing import Any
 import yaml
 
 from .blocks import DiscreteTF
+from .errors import InputError
+from .yamlio import read_file
 
 __all__ = ['Controllers', 'ControllersFileError', 'load_controllers', 'save_controllers']
 
@@ -22,7 +24,7 @@ _TFS = ('GR', 'model_T', 'G1', 'G2')
 _VARIANTS = ('model-matching', 'ripple-free')
 
 
-class ControllersFileError(ValueError):
+class ControllersFileError(InputError):
     """A controllers file that cannot be read, or is not what :func:`save_controllers` writes."""
 
 
@@ -60,23 +62,20 @@ def save_controllers(controllers: Controllers, path: str | Path) -> None:
 
 def load_controllers(path: str | Path) -> Controllers:
     """Read a controllers file; every error is a :class:`ControllersFileError` naming the file and key."""
-    try:
-        data = yaml.safe_load(Path(path).read_text(encoding='utf-8'))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
-        raise ControllersFileError(f'{path}: cannot read: {getattr(err, "strerror", None) or err}') from None
+    data = read_file(path, ControllersFileError, 'controllers file')
     if not isinstance(data, dict):
-        raise ControllersFileError(f'{path}: not a controllers file (a mapping with T, N, variant, '
+        raise ControllersFileError(path, '', f'not a controllers file (a mapping with T, N, variant, '
                                    f'{", ".join(_TFS)})')
     missing = [k for k in ('T', 'N', 'variant', *_TFS) if k not in data]
     if missing:
-        raise ControllersFileError(f'{path}: {missing[0]}: missing')
+        raise ControllersFileError(path, missing[0], 'missing')
     T, N, variant = data['T'], data['N'], data['variant']
     if isinstance(T, bool) or not isinstance(T, (int, float)) or not (math.isfinite(T) and T > 0):
-        raise ControllersFileError(f'{path}: T: a period > 0 s, got {T!r}')
+        raise ControllersFileError(path, 'T', f'a period > 0 s, got {T!r}')
     if isinstance(N, bool) or not isinstance(N, int) or N < 1:
-        raise ControllersFileError(f'{path}: N: an integer >= 1, got {N!r}')
+        raise ControllersFileError(path, 'N', f'an integer >= 1, got {N!r}')
     if variant not in _VARIANTS:
-        raise ControllersFileError(f'{path}: variant: one of {", ".join(_VARIANTS)}, got {variant!r}')
+        raise ControllersFileError(path, 'variant', f'one of {", ".join(_VARIANTS)}, got {variant!r}')
     tfs = {}
     for key in _TFS:
         spec = data[key]
@@ -86,5 +85,5 @@ def load_controllers(path: str | Path) -> Controllers:
         try:
             tfs[key] = DiscreteTF(tuple(spec['num']), tuple(spec['den']), T * (N if key == 'G1' else 1))
         except (TypeError, KeyError, ValueError) as err:
-            raise ControllersFileError(f'{path}: {key}: num and den, lists of numbers ({err})') from None
+            raise ControllersFileError(path, key, f'num and den, lists of numbers ({err})') from None
     return Controllers(float(T), N, variant, **tfs)

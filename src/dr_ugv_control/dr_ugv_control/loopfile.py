@@ -21,9 +21,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import yaml
 
 from .errors import InputError
+from .yamlio import read_file
 
 if TYPE_CHECKING:
     import control as ct
@@ -71,18 +71,7 @@ class LoopSpec:
 
 def load_loop(path: str | Path) -> LoopSpec:
     """Read and validate a loop file."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise LoopFileError(path, '', f'cannot read loop file: {exc.strerror or exc}') from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f' (line {mark.line + 1})' if mark else ''
-        raise LoopFileError(path, '', f'not valid YAML{where}') from None
-    return parse_loop(data, str(path))
+    return parse_loop(read_file(path, LoopFileError, 'loop file'), str(path))
 
 
 def parse_loop(data: Any, source: str = '<loop>') -> LoopSpec:

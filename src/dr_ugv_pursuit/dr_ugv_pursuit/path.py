@@ -11,10 +11,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 from numpy.typing import ArrayLike
 
 from dr_ugv_control.errors import InputError
+from dr_ugv_control.yamlio import read_file
 
 __all__ = ['PathFileError', 'Polyline', 'Projection', 'h_path', 'load_path', 'path_from_dict']
 
@@ -248,13 +248,4 @@ def _h_path_from_dict(raw: object, frame_id: str) -> Polyline:
 
 def load_path(file: str | Path) -> Polyline:
     """Read a path file (YAML, safe loader; see ``path_from_dict`` for the two forms)."""
-    file = Path(file)
-    try:
-        data = yaml.safe_load(file.read_text())
-    except OSError as err:
-        raise PathFileError(file, '', f'cannot read: {err.strerror}') from None
-    except yaml.YAMLError as err:
-        mark = getattr(err, 'problem_mark', None)
-        where = f' (line {mark.line + 1})' if mark is not None else ''
-        raise PathFileError(file, '', f'not valid YAML{where}') from None
-    return path_from_dict(data, str(file))
+    return path_from_dict(read_file(file, PathFileError, 'path file'), str(file))
