@@ -38,8 +38,12 @@ def test_design_writes_the_controllers_file_a_node_runs(capsys, tmp_path):
     from dr_ugv_control.synthesis import design
     assert main(['design', str(UGV_FILE), '--controllers-out', str(tmp_path / 'c.yaml')]) == 0
     assert load_controllers(tmp_path / 'c.yaml') == design(load_loop(UGV_FILE)).controllers
-    with pytest.raises(SystemExit, match=r'--controllers-out .*/no/c.yaml: cannot write: No such file'):
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_:
         main(['design', str(UGV_FILE), '--controllers-out', str(tmp_path / 'no' / 'c.yaml')])
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert exit_.value.code == 2
+    assert err.endswith(f"the folder {tmp_path / 'no'} does not exist (create it first)")
 
 
 def test_simulate_json_is_the_simulator_with_the_disturbance(capsys):
@@ -64,7 +68,7 @@ def test_bad_loop_file_gives_one_line_and_exit_1(tmp_path, capsys):
     bad.write_text('T: 0.1\nN: 0\n')
     assert main(['design', str(bad)]) == 1
     err = capsys.readouterr().err.strip()
-    assert err == f'dr-ugv design: {bad}: N: must be an integer >= 1, got 0'
+    assert err == f'dr-ugv design: {bad}: N: must be an integer in [1, 1000], got 0'
 
 
 def test_bad_option_value_is_a_usage_error(capsys):
@@ -90,3 +94,24 @@ def test_help_and_argument_errors_answer_without_the_heavy_imports(argv):
             'print(sorted(m for m in ("rclpy", "scipy", "matplotlib", "control") if m in sys.modules))')
     out = subprocess.run([sys.executable, '-c', code, *argv], capture_output=True, text=True, timeout=60)
     assert out.stdout.strip().splitlines()[-1] == '[]', out.stdout + out.stderr
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['simulate', str(UGV_FILE), '--strategy', 'mbdr', '--steps', '100000000'], 'must be in [1, 1000000]'),
+    (['simulate', str(UGV_FILE), '--strategy', 'mbdr', '--steps', '10', '--plot', '/nonexistent/x.png'],
+     'the folder /nonexistent does not exist'),
+    (['simulate', str(UGV_FILE), '--strategy', 'mbdr', '--steps', '10', '--disturbance', '-1,2'],
+     "goes after '=', e.g. --disturbance=-1,2"),
+    (['bag', 'report', 'b', '--csv', '/nonexistent/r.csv'], 'the folder /nonexistent does not exist'),
+])
+def test_bad_arguments_are_one_line_before_any_work(capsys, argv, message):
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exit_.value.code == 2 and message in err[-1] and 'Traceback' not in '\n'.join(err)
+
+
+def test_a_negative_disturbance_after_the_equals_sign_runs(capsys):
+    out = run_json(capsys, 'simulate', str(UGV_FILE), '--strategy', 'ic', '--steps', '30',
+                   '--disturbance=-1,2', '--json')
+    assert len(out['y']) == 30

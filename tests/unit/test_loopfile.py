@@ -35,10 +35,18 @@ def test_pid_without_ti_has_no_integral_action():
 @pytest.mark.parametrize('data, key', [
     (with_(N=None), 'N: missing'),
     (with_(plant=None), 'plant: missing'),
-    (with_(N=0), 'N: must be an integer >= 1'),
+    (with_(N=0), r'N: must be an integer in \[1, 1000\]'),
+    (with_(N=10000), r'N: must be an integer in \[1, 1000\]'),
+    (with_(T=1e-300), r'T: the fast period must be in \[0.0001, 10\] s'),
+    (with_(T=1e300), r'T: the fast period must be in \[0.0001, 10\] s'),
+    (with_(controller={'kind': 'pid', 'Kp': 1e308, 'Ti': 0.12}), r'controller.Kp: must be in \[-1e\+06'),
+    (with_(controller={'kind': 'pid', 'Kp': 6, 'Ti': 0.12, 'Td': 1e3}), 'controller.Td: must be in'),
+    (with_(controller={'kind': 'pid', 'Kp': 6, 'Ti': 0.12, 'Nd': 0}), 'controller.Nd: must be > 0'),
+    (with_(plant={'num': [0.1276], 'den': [1e-300, 1]}), 'plant.num: a coefficient over the leading'),
+    (with_(plant={'num': [1e-300], 'den': [1e-300, 1]}), 'plant.den: a coefficient over the leading'),
     (with_(N=2.5), 'N: must be an integer'),
-    (with_(T=0), 'T: the fast period must be > 0'),
-    (with_(T=-0.1), 'T: the fast period must be > 0'),
+    (with_(T=0), 'T: the fast period must be in'),
+    (with_(T=-0.1), 'T: the fast period must be in'),
     (with_(T='0.1'), 'T: must be a number'),
     (with_(plant={'num': [1, 2, 3], 'den': [1, 1]}), 'plant: improper'),
     (with_(plant={'num': [1, 2], 'den': [1, 1]}), 'plant: must be strictly proper'),
@@ -71,3 +79,15 @@ def test_unreadable_and_non_yaml_files(tmp_path):
     bad.write_text('- 1\n- 2\n')
     with pytest.raises(LoopFileError, match='mapping'):
         load_loop(bad)
+
+
+def test_yaml_1_2_floats_and_unreadable_files(tmp_path):
+    f = tmp_path / 'loop.yaml'
+    f.write_text('T: 1e-1\nN: 3\nplant: {num: [1.276e-1], den: [1.235e-1, 1]}\n'
+                 'controller: {kind: pid, Kp: 6, Ti: 1.2e-1}\n')
+    spec = load_loop(f)
+    assert spec.T == 0.1 and spec.controller.Ti == 0.12
+    f.write_bytes(b'T: 0.1\n\xff\xfe\x00\x81')
+    with pytest.raises(LoopFileError, match='not UTF-8 text') as err:
+        load_loop(f)
+    assert err.value.source == str(f) and '\n' not in str(err.value)

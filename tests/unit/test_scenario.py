@@ -41,9 +41,14 @@ def test_compare_grid_is_cases_times_strategies_times_n(data):
 
 @pytest.mark.parametrize('changes, key, message', [
     ({'strategy': 'pid'}, 'strategy', 'must be one of'),
-    ({'N': 0}, 'N', 'must be an integer >= 1'),
-    ({'T': -1}, 'T', 'the fast period must be > 0'),
-    ({'duration_limit': 0}, 'duration_limit', 'must be a number of seconds > 0'),
+    ({'N': 0}, 'N', 'must be an integer in [1, 1000]'),
+    ({'T': -1}, 'T', 'the fast period must be in'),
+    ({'duration_limit': 0}, 'duration_limit', 'must be a number of seconds in (0, 1e+07]'),
+    ({'duration_limit': float('inf')}, 'duration_limit', 'must be a number of seconds in (0, 1e+07]'),
+    ({'duration_limit': 2e7}, 'duration_limit', 'must be a number of seconds in (0, 1e+07]'),
+    ({'seed': 2**31}, 'seed', 'must be an integer in [0, 2147483647]'),
+    ({'N': 1001}, 'N', 'must be an integer in [1, 1000]'),
+    ({'T': 11}, 'T', 'the fast period must be in [0.0001, 10] s'),
     ({'path': 'nowhere.yaml'}, 'path', 'cannot read'),
     ({'servo': {'left': {'gain': -1}}}, 'servo.left', 'gain must be'),
     ({'servo': {'left': {'gian': 1}}}, 'servo.left.gian', 'unknown key'),

@@ -5,6 +5,8 @@ import argparse
 import json
 import sys
 
+from dr_ugv_control.commands import output_file
+
 __all__ = ['add_subcommands']
 # The handlers import the bag modules when they run: `dr-ugv --help` answers without them.
 
@@ -24,7 +26,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument('bags', nargs='+', metavar='BAG', help='bag folders')
     p.add_argument('--baseline', type=int, default=0, metavar='I', help='index of the baseline run')
     p.add_argument('--json', action='store_true', help='print {"runs": [...]} instead of the table')
-    p.add_argument('--csv', metavar='FILE', help='also write the table as CSV')
+    p.add_argument('--csv', metavar='FILE', type=output_file, help='also write the table as CSV')
     p.add_argument('--plot', metavar='DIR', help='write trajectories, wheel speeds and energy figures')
     p.add_argument('--allow-incomplete', action='store_true',
                    help='report a bag that fails its verification too, marked INCOMPLETE with its defects '
@@ -60,7 +62,10 @@ def _report(args) -> int:
         print(f'dr-ugv bag report: {err}', file=sys.stderr)
     reports = [run.report for run in runs]
     if reports:
-        baseline = min(max(args.baseline, 0), len(reports) - 1)
+        if not 0 <= args.baseline < len(reports):
+            raise argparse.ArgumentTypeError(f'--baseline {args.baseline}: there are {len(reports)} runs to '
+                                             f'compare (0 to {len(reports) - 1})')
+        baseline = args.baseline
         if args.json:
             print(json.dumps(report_json(reports, baseline)))
         else:

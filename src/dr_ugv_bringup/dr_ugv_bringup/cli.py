@@ -7,7 +7,7 @@ import sys
 from dr_ugv_bringup import bag_commands, scenario_commands
 from dr_ugv_control import analysis_commands
 from dr_ugv_control import commands as control_commands
-from dr_ugv_control.commands import core_errors
+from dr_ugv_control.commands import ArgumentParser, core_errors
 
 DESCRIPTION = """\
 Dual-rate wheel-speed control for a differential-drive UGV whose output (wheel speed and
@@ -19,8 +19,8 @@ ic (dual-rate inferential control: a model fills the N-1 missing samples) and mb
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog='dr-ugv', description=DESCRIPTION,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(prog='dr-ugv', description=DESCRIPTION,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
     control_commands.add_subcommands(sub)
     analysis_commands.add_subcommands(sub)
@@ -39,6 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:
         if not isinstance(exc, core_errors()):
             raise
+        if isinstance(exc, OSError):     # a file that cannot be written (or read) where the command works
+            exc = f'{exc.filename}: {exc.strerror}' if exc.filename else exc
         print(f'dr-ugv {args.command}: {exc}', file=sys.stderr)
         return 1
 

@@ -19,6 +19,7 @@ from typing import Any
 import yaml
 
 from dr_ugv_control.errors import InputError
+from dr_ugv_control.limits import DURATION_S, SEED, within
 from dr_ugv_control.loopfile import LoopFileError, LoopSpec, parse_loop
 from dr_ugv_control.share import resolve
 from dr_ugv_control.strategies import STRATEGIES
@@ -110,11 +111,13 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Path = Path('.')
     except (PathFileError, ValueError) as exc:
         raise fail('path', str(exc)) from None
     duration = data['duration_limit']
-    if isinstance(duration, bool) or not isinstance(duration, int | float) or not duration > 0:
-        raise fail('duration_limit', f'must be a number of seconds > 0, got {duration!r}')
+    if isinstance(duration, bool) or not isinstance(duration, int | float) \
+            or not within(duration, DURATION_S, low_open=True):
+        raise fail('duration_limit', f'must be a number of seconds in (0, {DURATION_S[1]:g}], '
+                                     f'got {duration!r}')
     seed = data.get('seed', 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise fail('seed', f'must be an integer >= 0, got {seed!r}')
+    if isinstance(seed, bool) or not isinstance(seed, int) or not within(seed, SEED):
+        raise fail('seed', f'must be an integer in [{SEED[0]}, {SEED[1]}], got {seed!r}')
 
     geometry = _section(data, 'robot', DiffDriveGeometry, fail)
     actuator = data.get('actuator', {})

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from .commands import output_file
 from .names import ANALYSIS_STRATEGIES
 
 __all__ = ['add_subcommands']
@@ -27,7 +28,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                    help='frequencies in rad/s (default: 200 log-spaced up to π/T)')
     p.add_argument('--json', action='store_true',
                    help='print {"spectral_radius", "stable", "freqresp": {"omega", "re", "im"}}')
-    p.add_argument('--plot', metavar='PNG', help='write the DR Bode figure (Y/R and Y/D, with aliases)')
+    p.add_argument('--plot', metavar='PNG', type=output_file,
+                   help='write the DR Bode figure (Y/R and Y/D, with aliases)')
     p.set_defaults(func=_analyze)
 
     p = sub.add_parser(
@@ -42,7 +44,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                    help='strategy to analyse (repeatable; default all three)')
     p.add_argument('--omega', type=_omega_list, metavar='w1,w2,...',
                    help='QFT frequencies in rad/s (default: 8 log-spaced up to 0.9 π/T)')
-    p.add_argument('--plot', metavar='PNG', help='write the Nichols chart with the bounds')
+    p.add_argument('--plot', metavar='PNG', type=output_file, help='write the Nichols chart with the bounds')
     p.add_argument('--json', action='store_true', help='print the analysis as JSON')
     p.set_defaults(func=_qft)
 

@@ -5,19 +5,31 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
 
+from .limits import MAX_STEPS
 from .names import STRATEGIES
 
-__all__ = ['add_subcommands', 'core_errors']
+__all__ = ['add_subcommands', 'core_errors', 'output_file', 'ArgumentParser']
 # The command modules import the core (python-control, scipy, rclpy) in their handlers, not at import:
 # `dr-ugv --help` and an argument error answer without waiting for them.
 
 
 def core_errors() -> tuple[type[Exception], ...]:
-    """The core's errors that a command reports as one line."""
-    from .loopfile import LoopFileError
-    from .synthesis import SynthesisError
-    return (LoopFileError, SynthesisError)
+    """The errors that a command reports as one line: bad input (files, keys, designs) and files that cannot
+    be written."""
+    from .errors import InputError
+    return (InputError, OSError)
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse's, which also says how to give an option a value that starts with '-' (a negative
+    number): argparse takes such a value for an option."""
+
+    def error(self, message: str):
+        if message.endswith('expected one argument'):
+            message += " (a value that starts with '-' goes after '=', e.g. --disturbance=-1,2)"
+        super().error(message)
 
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
@@ -28,7 +40,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                     'G_R^T/(1 + G_R^T G_m^T) (ripple-free) at T, with M = G_R G_m/(1 + G_R G_m).')
     p.add_argument('loop', help='loop file (YAML)')
     p.add_argument('--json', action='store_true', help='print {"GR", "G1", "G2"} as {num, den, dt}')
-    p.add_argument('--controllers-out', metavar='YAML',
+    p.add_argument('--controllers-out', metavar='YAML', type=output_file,
                    help='write the controllers file that a wheel_controller node runs on numpy alone '
                         '(parameter controllers_file)')
     p.set_defaults(func=_design)
@@ -39,12 +51,13 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                     'fast measures every sample, IC and MBDR every N-th (k mod N = 0).')
     p.add_argument('loop', help='loop file (YAML)')
     p.add_argument('--strategy', choices=STRATEGIES, required=True)
-    p.add_argument('--steps', type=_positive_int, required=True, metavar='K', help='number of fast periods')
+    p.add_argument('--steps', type=_steps, required=True, metavar='K',
+                   help=f'number of fast periods (at most {MAX_STEPS})')
     p.add_argument('--reference', default='step', metavar='step[:A]',
                    help='reference r(kT): a step of amplitude A (default 1)')
     p.add_argument('--disturbance', default=None, metavar='A,omega',
                    help='output disturbance d(t) = A sin(omega t), omega in rad/s')
-    p.add_argument('--plot', metavar='PNG', help='write the step response figure')
+    p.add_argument('--plot', metavar='PNG', type=output_file, help='write the step response figure')
     p.add_argument('--json', action='store_true', help='print {"t", "r", "y", "u"}')
     p.set_defaults(func=_simulate)
 
@@ -58,11 +71,7 @@ def _design(args) -> int:
     d = design(load_loop(args.loop))
     c = d.controllers
     if args.controllers_out:
-        try:
-            save_controllers(c, args.controllers_out)
-        except OSError as err:
-            raise SystemExit(f'dr-ugv design: --controllers-out {args.controllers_out}: cannot write: '
-                             f'{err.strerror}') from None
+        save_controllers(c, args.controllers_out)
     tfs = {'GR': c.GR, 'G1': c.G1, 'G2': c.G2}
     if args.json:
         print(json.dumps({k: tf.as_dict() if tf is not None else None for k, tf in tfs.items()}))
@@ -102,14 +111,24 @@ def _simulate(args) -> int:
     return 0
 
 
-def _positive_int(text: str) -> int:
+def _steps(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f'expected a whole number, got {text!r}') from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f'must be >= 1, got {value}')
+    if not 1 <= value <= MAX_STEPS:
+        raise argparse.ArgumentTypeError(f'must be in [1, {MAX_STEPS}] fast periods, got {value}')
     return value
+
+
+def output_file(text: str) -> Path:
+    """An argparse type for a file to write: its folder must exist (checked before any work is done)."""
+    path = Path(text)
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f'{text}: the folder {path.parent} does not exist (create it first)')
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f'{text}: is a folder, not a file')
+    return path
 
 
 def _step_amplitude(text: str) -> float:

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import InputError
+from .limits import COEFFICIENT, KP, PERIOD_S, RATIO_N, TD_S, TI_S, within
 from .yamlio import read_file
 
 if TYPE_CHECKING:
@@ -90,11 +91,11 @@ def parse_loop(data: Any, source: str = '<loop>') -> LoopSpec:
         return data[key]
 
     T = _number(required('T'), 'T', fail)
-    if not T > 0:
-        raise fail('T', f'the fast period must be > 0 s, got {T}')
+    if not within(T, PERIOD_S):
+        raise fail('T', f'the fast period must be in [{PERIOD_S[0]:g}, {PERIOD_S[1]:g}] s, got {T}')
     N = required('N')
-    if isinstance(N, bool) or not isinstance(N, int) or N < 1:
-        raise fail('N', f'must be an integer >= 1, got {N!r}')
+    if isinstance(N, bool) or not isinstance(N, int) or not within(N, RATIO_N):
+        raise fail('N', f'must be an integer in [{RATIO_N[0]}, {RATIO_N[1]}], got {N!r}')
     plant = parse_tf(required('plant'), 'plant', T, fail, strictly_proper=True)
     model = parse_tf(data['model'], 'model', T, fail, strictly_proper=True) if 'model' in data else plant
     controller = _controller(required('controller'), T, fail)
@@ -120,6 +121,10 @@ def parse_tf(spec: Any, key: str, T: float, fail, strictly_proper: bool = False)
         raise fail(f'{key}.num', 'the transfer function is zero')
     if num.size > den.size:
         raise fail(key, 'improper transfer function (numerator degree above denominator degree)')
+    for part, coefficients in (('num', num), ('den', den)):
+        if np.abs(coefficients / den[0]).max() > COEFFICIENT:
+            raise fail(f'{key}.{part}', f'a coefficient over the leading denominator one exceeds '
+                                        f'{COEFFICIENT:g} in magnitude: rescale the transfer function')
     if strictly_proper and num.size == den.size:
         raise fail(key, 'must be strictly proper (deg num < deg den): the output at kT may not depend '
                         'on the input at kT')
@@ -146,10 +151,13 @@ def _controller(spec: Any, T: float, fail) -> PID | ct.TransferFunction:
         Kp = _number(spec['Kp'], 'controller.Kp', fail)
         Ti = _number(spec.get('Ti', math.inf), 'controller.Ti', fail, allow_inf=True)
         Td = _number(spec.get('Td', 0.0), 'controller.Td', fail)
-        if not Ti > 0:
-            raise fail('controller.Ti', f'must be > 0 s (.inf for no integral action), got {Ti}')
-        if Td < 0:
-            raise fail('controller.Td', f'must be >= 0 s, got {Td}')
+        if not abs(Kp) <= KP:
+            raise fail('controller.Kp', f'must be in [-{KP:g}, {KP:g}], got {Kp}')
+        if not within(Ti, TI_S):
+            raise fail('controller.Ti', f'must be in [{TI_S[0]:g}, inf] s (.inf for no integral action), '
+                                        f'got {Ti}')
+        if not within(Td, TD_S):
+            raise fail('controller.Td', f'must be in [{TD_S[0]:g}, {TD_S[1]:g}] s, got {Td}')
         Nd = _number(spec.get('Nd', DEFAULT_ND), 'controller.Nd', fail, allow_inf=True)
         if not Nd > 0:
             raise fail('controller.Nd', f'must be > 0 (the derivative filter; .inf: none), got {Nd}')

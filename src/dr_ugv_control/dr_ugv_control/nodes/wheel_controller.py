@@ -37,6 +37,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState, TimeReference
 
 from dr_ugv_control.controllers import Controllers, ControllersFileError, load_controllers
+from dr_ugv_control.limits import KP, PERIOD_S, RATIO_N, TD_S, TI_S
 from dr_ugv_control.loopfile import DEFAULT_ND, LoopFileError
 from dr_ugv_control.strategies import STRATEGIES, make_strategy
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, LoopSupervisor
@@ -70,8 +71,8 @@ class WheelControllerNode(Node):
         self.joint = p.string('joint', f'{wheel}_wheel_joint', 'the wheel in JointState messages')
         strategy = p.string('strategy', 'mbdr', 'control strategy of the core (dr_ugv_control.strategies)',
                             STRATEGIES)
-        T = p.double('period', 0.1, 'fast (control) period T, s', 0.0, 10.0, low_open=True)
-        N = p.integer('N', 3, 'the position sensor is read every N fast periods (slow period N T)', 1, 1000)
+        T = p.double('period', 0.1, 'fast (control) period T, s', *PERIOD_S)
+        N = p.integer('N', 3, 'the position sensor is read every N fast periods (slow period N T)', *RATIO_N)
         loop = {
             'T': T, 'N': N,
             'plant': {'num': p.doubles('plant.num', [0.1276], 'process numerator, descending powers of s '
@@ -82,10 +83,10 @@ class WheelControllerNode(Node):
                       'den': p.doubles('model.den', [0.1235, 1.0], 'designer model denominator (paper\'s '
                                                                     'mismatch: [0.2, 1.0])')},
             'controller': {'kind': 'pid',
-                           'Kp': p.double('pid.Kp', 6.0, 'PI gain Kp, V per rad/s (eq. 13)'),
-                           'Ti': p.double('pid.Ti', 0.12, 'integral time Ti, s (.inf: none)', 0.0, math.inf,
-                                          low_open=True, finite=False),
-                           'Td': p.double('pid.Td', 0.0, 'derivative time Td, s', 0.0, 100.0),
+                           'Kp': p.double('pid.Kp', 6.0, 'PI gain Kp, V per rad/s (eq. 13)', -KP, KP),
+                           'Ti': p.double('pid.Ti', 0.12, 'integral time Ti, s (.inf: none)', *TI_S,
+                                          finite=False),
+                           'Td': p.double('pid.Td', 0.0, 'derivative time Td, s', *TD_S),
                            'Nd': p.double('pid.Nd', DEFAULT_ND, 'derivative filter: the derivative acts '
                                           'through 1/(1 + s Td/Nd) (.inf: none)', 0.0, math.inf,
                                           low_open=True, finite=False)},

@@ -26,6 +26,7 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from dr_ugv_control.limits import PERIOD_S
 from dr_ugv_control.share import resolve
 from dr_ugv_pursuit.path import PathFileError, load_path
 from dr_ugv_pursuit.pursuit import PurePursuit, PursuitParams
@@ -63,7 +64,7 @@ class PurePursuitNode(Node):
     def __init__(self):
         super().__init__('pure_pursuit')
         p = Params(self)
-        T = p.double('period', 0.1, 'fast period T, s (stamps are on its grid)', 0.0, 10.0, low_open=True)
+        T = p.double('period', 0.1, 'fast period T, s (stamps are on its grid)', *PERIOD_S)
         path_file = p.string('path_file', 'package://dr_ugv_pursuit/paths/h_path.yaml',
                              'path YAML (dr_ugv_pursuit.path): package://<pkg>/<file> (installed) or a path, '
                              'relative to the working directory')

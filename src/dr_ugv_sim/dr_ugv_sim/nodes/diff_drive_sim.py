@@ -44,6 +44,7 @@ try:  # part of every ROS 2 install; missing from the pip wheels this workspace 
 except ImportError:  # pragma: no cover - depends on the installation
     TFMessage = None
 
+from dr_ugv_control.limits import DURATION_S, PERIOD_S
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.interfaces import PROGRESS, WHEELS
@@ -66,7 +67,7 @@ class DiffDriveSimNode(Node):
     def __init__(self):
         super().__init__('diff_drive_sim')
         p = Params(self)
-        T = p.double('period', 0.1, 'fast period T, s', 0.0, 10.0, low_open=True)
+        T = p.double('period', 0.1, 'fast period T, s', *PERIOD_S)
         self.lockstep = p.boolean('lockstep', True, 'step when both commands of the period are in (true) '
                                                      'or on a timer with held commands (false)')
         if self.lockstep:
@@ -77,7 +78,7 @@ class DiffDriveSimNode(Node):
         self.window = p.integer('recorder_window', 0, 'lockstep: publish period k only once the recorder '
                                 'holds every message of period k - window (its /recorder/progress); 0: no '
                                 'recorder in the loop', 0, DEPTH // 2)
-        self.duration = p.double('duration', 0.0, 'stop after this simulated time, s (0: never)', 0.0, 1e7)
+        self.duration = p.double('duration', 0.0, 'stop after this simulated time, s (0: never)', *DURATION_S)
         timeout = p.double('command_timeout', 0.5, 'real time: a command older than this (s) gives 0 V '
                                                    '(0 disables)', 0.0, 3600.0)
         servos = {}

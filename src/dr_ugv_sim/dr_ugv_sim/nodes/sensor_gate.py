@@ -23,6 +23,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, TimeReference
 
+from dr_ugv_control.limits import PERIOD_S, RATIO_N, SEED
 from dr_ugv_control.patterns import KINDS
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.inputs import PeriodInputs
@@ -43,17 +44,17 @@ class SensorGateNode(Node):
         follow_no_clock(self, 'the gate reads no clock: its time is the stamps of /odom and /wheel_encoders')
         p = Params(self)
         defaults = GateParams()
-        T = p.double('period', defaults.period, 'fast period T, s', 0.0, 10.0, low_open=True)
+        T = p.double('period', defaults.period, 'fast period T, s', *PERIOD_S)
         with p.core("'N', 'pattern.*', 'energy.*'"):
             self.params = GateParams(
                 period=T,
-                N=p.integer('N', defaults.N, 'sample every N-th fast period (eq. 1)', 1, 1000),
+                N=p.integer('N', defaults.N, 'sample every N-th fast period (eq. 1)', *RATIO_N),
                 kind=p.string('pattern.kind', defaults.kind, 'which scheduled samples are lost', KINDS),
                 p_loss=p.double('pattern.p_loss', defaults.p_loss, 'random: loss probability of a scheduled '
                                 'sample; bursts: probability a burst starts', 0.0, 0.999),
                 burst_stay=p.double('pattern.burst_stay', defaults.burst_stay, 'bursts: probability a burst '
                                     'goes on', 0.0, 0.999),
-                seed=p.integer('pattern.seed', defaults.seed, 'seed of the loss draws', 0, 2**31 - 1),
+                seed=p.integer('pattern.seed', defaults.seed, 'seed of the loss draws', *SEED),
                 energy_per_sample=p.double('energy.per_sample', defaults.energy_per_sample,
                                            'sensor energy per measurement above idle, J (HC-SR04 estimate)',
                                            0.0, 1e3),
