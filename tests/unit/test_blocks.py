@@ -64,3 +64,8 @@ def test_actuator_saturates_then_removes_the_dead_zone():
     assert act.saturated(11.2) and not act.saturated(11.0)
     with pytest.raises(ValueError, match='dead_zone'):
         Actuator(saturation=1.0, dead_zone=2.0)
+
+
+def test_a_static_gain_is_a_block_without_state():
+    block = DiscreteBlock(DiscreteTF((2.5,), (1.0,), 0.1))
+    assert block.A.shape == (0, 0) and [block.step(u) for u in (1.0, -2.0)] == [2.5, -5.0]

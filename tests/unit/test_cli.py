@@ -115,3 +115,22 @@ def test_a_negative_disturbance_after_the_equals_sign_runs(capsys):
     out = run_json(capsys, 'simulate', str(UGV_FILE), '--strategy', 'ic', '--steps', '30',
                    '--disturbance=-1,2', '--json')
     assert len(out['y']) == 30
+
+
+def test_qft_of_a_large_n_is_refused_up_front_naming_the_limit(capsys, tmp_path):
+    loop = tmp_path / 'n.yaml'
+    loop.write_text(UGV_FILE.read_text().replace('N: 3', 'N: 51'))
+    assert main(['qft', str(loop), '--mu', '0.6', '--delta-w0', '1.5']) == 1
+    assert capsys.readouterr().err.strip() == (f'dr-ugv qft: {loop}: N: 51: the QFT analysis takes N <= 50 '
+                                               '(its lifted loops lose precision beyond)')
+
+
+def test_fast_runs_where_mbdr_cannot_and_mbdr_says_why(capsys, tmp_path):
+    # an unstable, non-minimum-phase model: G2 (model-matching) is unstable; the fast loop needs no G2
+    loop = tmp_path / 'nmp.yaml'
+    loop.write_text('T: 0.1\nN: 2\nplant: {num: [-1, 1], den: [1, 3, 2]}\n'
+                    'controller: {kind: pid, Kp: 0.5, Ti: 2}\n')
+    out = run_json(capsys, 'simulate', str(loop), '--strategy', 'fast', '--steps', '20', '--json')
+    assert len(out['u']) == 20
+    assert main(['simulate', str(loop), '--strategy', 'mbdr', '--steps', '20']) == 1
+    assert 'mbdr.variant: G2 (model-matching) has poles outside' in capsys.readouterr().err

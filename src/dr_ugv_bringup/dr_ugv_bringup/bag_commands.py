@@ -63,8 +63,8 @@ def _report(args) -> int:
     reports = [run.report for run in runs]
     if reports:
         if not 0 <= args.baseline < len(reports):
-            raise argparse.ArgumentTypeError(f'--baseline {args.baseline}: there are {len(reports)} runs to '
-                                             f'compare (0 to {len(reports) - 1})')
+            raise argparse.ArgumentTypeError(f'--baseline {args.baseline}: out of range (the runs are 0 to '
+                                             f'{len(reports) - 1})')
         baseline = args.baseline
         if args.json:
             print(json.dumps(report_json(reports, baseline)))

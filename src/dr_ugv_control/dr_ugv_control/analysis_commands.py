@@ -105,7 +105,8 @@ def _analyze(args) -> int:
 
 
 def _qft(args) -> int:
-    from .loopfile import load_loop
+    from .limits import QFT_MAX_N
+    from .loopfile import LoopFileError, load_loop
     from .qft import Spec, analyze_strategy, gain_scan, margins_from_mu
     from .synthesis import design
     gains = np.logspace(-2, 3, 101)
@@ -113,7 +114,11 @@ def _qft(args) -> int:
         raise argparse.ArgumentTypeError(f'--mu: must be in (0, 1), got {args.mu}')
     if not args.delta_w0 > 0:
         raise argparse.ArgumentTypeError(f'--delta-w0: must be > 0 rad/s, got {args.delta_w0}')
-    d = design(load_loop(args.loop))
+    spec = load_loop(args.loop)
+    if spec.N > QFT_MAX_N:
+        raise LoopFileError(spec.source, 'N', f'{spec.N}: the QFT analysis takes N <= {QFT_MAX_N} (its '
+                                              'lifted loops lose precision beyond)')
+    d = design(spec)
     omega = args.omega if args.omega is not None else np.logspace(-2.5, 0, 8) * 0.9 * math.pi / d.T
     _check_nyquist(omega, d.T)
     spec = Spec(args.mu, args.delta_w0)

@@ -54,7 +54,8 @@ class DiscreteBlock:
         n = len(den) - 1
         self.dt = tf.dt
         self.A = np.eye(n, k=-1)
-        self.A[0, :] = -den[1:]
+        if n:                      # n = 0: a static gain, y = D u
+            self.A[0, :] = -den[1:]
         self.B = np.eye(n)[0] if n else np.zeros(0)
         self.D = float(num[0])
         self.C = num[1:] - self.D * den[1:]

@@ -116,7 +116,19 @@ def pid_discrete(Kp: float, Ti: float, Td: float, T: float, Nd: float = math.inf
 
 
 def design(spec: LoopSpec) -> Design:
-    """Synthesize G_R^T, G1^{NT} and G2^T for ``spec`` (paper sec. 2; eqs. 13-15 for the UGV)."""
+    """Synthesize G_R^T, G1^{NT} and G2^T for ``spec`` (paper sec. 2; eqs. 13-15 for the UGV).
+
+    A loop the validator let through but whose numbers still defeat the linear algebra (a badly scaled
+    plant, say) is a SynthesisError, not a numpy traceback."""
+    try:
+        with np.errstate(over='raise', invalid='raise', divide='raise'):
+            return _design(spec)
+    except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError, OverflowError) as err:
+        raise SynthesisError(spec.source, '', f'the design is numerically singular ({err}): check the '
+                             'scale of the plant, model and controller') from None
+
+
+def _design(spec: LoopSpec) -> Design:
     T, N = spec.T, spec.N
     model_T = _at_period(spec.model, T)
     plant_T = _at_period(spec.plant, T)

@@ -1,0 +1,99 @@
+"""Every input file, valid or broken, ends in a result or in one line (property-based, hypothesis).
+
+Loop files go through the command line (`dr-ugv design` and `dr-ugv simulate`, in process): exit 0 with a
+well-formed result, or exit 1 with one line on stderr naming the file, never an exception; scenario files
+through their validator: a Scenario, or one ScenarioError line. Each example has a time bound."""
+import json
+import math
+from pathlib import Path
+
+import yaml
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
+
+from dr_ugv_bringup.cli import main
+from dr_ugv_bringup.scenario import ScenarioError, grid, parse_scenario
+
+from conftest import ROOT
+
+SCENARIO = ROOT / 'src' / 'dr_ugv_bringup' / 'scenarios' / 'h_path.yaml'
+BOUND = settings(max_examples=60, deadline=5000, suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+# numbers as a user might write them, including the extremes and the wrong types
+numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**6, 10**6),
+                    st.sampled_from([0, 1e-300, 1e300, -1.0, 0.1, 0.12, 6, '0.1', None, True]))
+wild_tf = st.fixed_dictionaries({'num': st.one_of(st.lists(numbers, max_size=4), numbers),
+                                 'den': st.one_of(st.lists(numbers, max_size=4), numbers)})
+first_order = st.builds(lambda k, tau: {'num': [k], 'den': [tau, 1]}, st.floats(0.01, 10),
+                        st.floats(0.01, 10))
+second_order = st.builds(lambda k, a, b: {'num': [k], 'den': [1, a + b, a * b]}, st.floats(0.01, 10),
+                         st.floats(0.05, 5), st.floats(0.05, 5))
+pid = st.fixed_dictionaries({'kind': st.just('pid'), 'Kp': st.floats(-20, 20)}, optional={
+    'Ti': st.one_of(st.floats(0.01, 10), st.just(math.inf)), 'Td': st.floats(0, 1),
+    'Nd': st.one_of(st.floats(1, 100), st.just(math.inf))})
+# a loop as a user writes one, then none to three of its keys replaced by anything at all
+valid_loops = st.fixed_dictionaries(
+    {'T': st.sampled_from([0.01, 0.05, 0.1, 0.5]), 'N': st.integers(1, 10),
+     'plant': st.one_of(first_order, second_order), 'controller': pid},
+    optional={'model': st.one_of(first_order, second_order),
+              'mbdr': st.fixed_dictionaries({}, optional={
+                  'variant': st.sampled_from(['model-matching', 'ripple-free']),
+                  'resample': st.sampled_from(['log', 'hold'])})})
+wild = st.dictionaries(st.sampled_from(['T', 'N', 'plant', 'model', 'controller', 'mbdr', 'extra']),
+                       st.one_of(numbers, wild_tf, st.sampled_from([{'kind': 'pid'}, {'variant': 'x'}])),
+                       max_size=3)
+loops = st.builds(lambda loop, changes: {**loop, **changes}, valid_loops,
+                  st.one_of(st.just({}), st.just({}), wild))
+
+
+def run_cli(capsys, argv: list[str]) -> tuple[int, str, str]:
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@BOUND
+@given(loop=loops, strategy=st.sampled_from(['fast', 'ic', 'mbdr']))
+def test_a_loop_file_gives_a_design_and_a_simulation_or_one_line(tmp_path_factory, capsys, loop, strategy):
+    path = tmp_path_factory.mktemp('loop') / 'loop.yaml'
+    path.write_text(yaml.safe_dump(loop))
+    code, out, err = run_cli(capsys, ['design', str(path), '--json'])
+    event(f'design exit {code}')
+    if code == 0:
+        design = json.loads(out)
+        assert set(design) == {'GR', 'G1', 'G2'} and design['GR']['den'][0] == 1
+    else:
+        assert code == 1 and err.count('\n') == 1 and err.startswith(f'dr-ugv design: {path}: '), err
+        return
+    code, out, err = run_cli(capsys, ['simulate', str(path), '--strategy', strategy, '--steps', '30',
+                                      '--json'])
+    event(f'simulate exit {code}')
+    if code == 0:
+        y = json.loads(out)['y']
+        assert len(y) == 30
+    else:
+        # only the MBDR pair can be missing from a loop that designs (the fast and IC loops always run)
+        assert code == 1 and strategy == 'mbdr' and design['G2'] is None, err
+        assert err.count('\n') == 1 and err.startswith(f'dr-ugv simulate: {path}: '), err
+
+
+@BOUND
+@given(changes=st.one_of(st.just({}), st.dictionaries(
+    st.sampled_from(['T', 'N', 'strategy', 'duration_limit', 'seed', 'path', 'colour', 'controller', 'sensor',
+                     'servo', 'disturbance', 'compare']),
+    st.one_of(numbers, st.sampled_from([0.05, 2, 100.0, 5, 'mbdr', 'ic', 'nowhere.yaml', {}, [],
+                                        {'left': {'gain': -1}}, {'left': {'gain': 0.2}}, {'N': [0]},
+                                        {'N': [1, 2]}, {'kind': 'random', 'p_loss': 2},
+                                        {'kind': 'random', 'p_loss': 0.2}])),
+    max_size=2)))
+def test_a_scenario_file_gives_a_scenario_or_one_line(changes):
+    data = {**yaml.safe_load(SCENARIO.read_text()), **changes}
+    try:
+        runs = grid(parse_scenario(data, 'h.yaml', base=SCENARIO.parent))
+    except ScenarioError as err:
+        event('scenario refused')
+        assert '\n' not in str(err) and str(err).startswith('h.yaml: ') and err.key is not None
+        return
+    for _, run in runs:
+        assert run.T > 0 and 1 <= run.N <= 1000 and math.isfinite(run.duration_limit)
+        assert Path(run.path_file).is_file()
