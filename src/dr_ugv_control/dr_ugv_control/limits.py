@@ -2,8 +2,8 @@
 the command line and the nodes' parameter descriptors, so that a file the validator accepts starts the
 nodes, and a value a node refuses is refused before anything starts. No import."""
 
-__all__ = ['PERIOD_S', 'RATIO_N', 'DURATION_S', 'SEED', 'COEFFICIENT', 'KP', 'TI_S', 'TD_S', 'MAX_STEPS',
-           'QFT_MAX_N', 'within']
+__all__ = ['PERIOD_S', 'RATIO_N', 'DURATION_S', 'SEED', 'COEFFICIENT', 'KP', 'TI_S', 'TD_S', 'SERVO_GAIN',
+           'SERVO_TAU_S', 'PHYSICAL', 'LOSS_P', 'WHEEL_M', 'MAX_STEPS', 'QFT_MAX_N', 'within', 'check']
 
 PERIOD_S = (1e-4, 10.0)          # the fast period T, s
 RATIO_N = (1, 1000)              # N: the output is measured every N T
@@ -13,6 +13,12 @@ COEFFICIENT = 1e9                # |c| of a transfer function's coefficients ove
 KP = 1e6                         # |Kp|
 TI_S = (1e-6, float('inf'))      # Ti, s (inf: no integral action)
 TD_S = (0.0, 100.0)              # Td, s
+SERVO_GAIN = (0.0, 100.0)        # K, rad/s per V; 0 excluded
+SERVO_TAU_S = (0.0, 100.0)       # tau, s; 0 excluded
+# resistance (0 excluded), dead zone, back-EMF, sensor energy and power, pursuit settings (0 excluded)
+PHYSICAL = (0.0, 1e3)
+LOSS_P = (0.0, 0.999)            # loss and burst probabilities
+WHEEL_M = (0.0, 10.0)            # wheel radius and separation, m; 0 excluded
 MAX_STEPS = 1_000_000            # fast periods of one `dr-ugv simulate`
 QFT_MAX_N = 50                   # N of the QFT gain scan (its lifted loops lose precision beyond)
 
@@ -21,3 +27,12 @@ def within(value: float, bounds: tuple[float, float], low_open: bool = False) ->
     """``value`` in [low, high] (``low_open``: (low, high])."""
     low, high = bounds
     return (value > low if low_open else value >= low) and value <= high
+
+
+def check(name: str, value: object, bounds: tuple[float, float], unit: str = '',
+          low_open: bool = False) -> None:
+    """ValueError naming ``name`` unless ``value`` is a number within ``bounds`` (see :func:`within`)."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not within(value, bounds, low_open):
+        low, high = bounds
+        interval = f"{'(' if low_open else '['}{low:g}, {high:g}]{' ' + unit if unit else ''}"
+        raise ValueError(f'{name} must be in {interval}, got {value!r}')

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .limits import LOSS_P, check
+
 __all__ = ['MeasurementPattern']
 
 KINDS = ('periodic', 'random', 'bursts')
@@ -40,9 +42,7 @@ class MeasurementPattern:
         if self.kind not in KINDS:
             raise ValueError(f'pattern kind must be one of {", ".join(KINDS)}, got {self.kind!r}')
         for name in ('p_loss', 'burst_stay'):
-            value = getattr(self, name)
-            if not 0.0 <= value < 1.0:
-                raise ValueError(f'{name} must be in [0, 1), got {value!r}')
+            check(name, getattr(self, name), LOSS_P)
         self._rng = np.random.default_rng(self.seed)
 
     def scheduled(self, k: int) -> bool:

@@ -18,6 +18,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from dr_ugv_control.limits import PHYSICAL, check
+
 from .path import Polyline, Projection
 
 __all__ = ['Mode', 'PurePursuit', 'PursuitCommand', 'PursuitParams', 'approach_speed', 'curvature',
@@ -68,10 +70,7 @@ class PursuitParams:
 
     def __post_init__(self):
         for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) \
-                    or value <= 0:
-                raise ValueError(f'{f.name} must be a finite number > 0, got {value!r}')
+            check(f.name, getattr(self, f.name), PHYSICAL, low_open=True)
         if self.min_approach_speed > self.speed:
             raise ValueError(f'min_approach_speed must be <= speed ({self.speed} m/s), '
                              f'got {self.min_approach_speed!r}')

@@ -15,6 +15,7 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from dr_ugv_control.limits import PERIOD_S, PHYSICAL, check
 from dr_ugv_control.patterns import MeasurementPattern
 
 from .energy import sensor_energy
@@ -47,12 +48,9 @@ class GateParams:
     idle_power: float = 0.01
 
     def __post_init__(self):
-        if not (math.isfinite(self.period) and self.period > 0):
-            raise ValueError(f'period must be finite and > 0 s, got {self.period!r}')
+        check('period', self.period, PERIOD_S, 's')
         for name in ('energy_per_sample', 'idle_power'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f'{name} must be finite and >= 0, got {value!r}')
+            check(name, getattr(self, name), PHYSICAL)
         self.pattern()  # MeasurementPattern validates N, kind, p_loss, burst_stay (ValueError naming them)
 
     def pattern(self) -> MeasurementPattern:

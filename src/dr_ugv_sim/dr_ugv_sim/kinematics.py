@@ -25,6 +25,8 @@ from typing import Protocol
 
 import numpy as np
 
+from dr_ugv_control.limits import WHEEL_M, check
+
 __all__ = ['Pose2D', 'DiffDriveGeometry', 'WheelTrajectory', 'integrate_twist', 'integrate_wheels',
            'yaw_to_quaternion']
 
@@ -60,9 +62,7 @@ class DiffDriveGeometry:
 
     def __post_init__(self):
         for name in ('wheel_radius', 'wheel_separation'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f'{name} must be finite and > 0 m, got {value!r}')
+            check(name, getattr(self, name), WHEEL_M, 'm', low_open=True)
 
     def twist(self, w_left: float, w_right: float) -> tuple[float, float]:
         """Body twist (v m/s, omega rad/s) of the wheel speeds (rad/s)."""

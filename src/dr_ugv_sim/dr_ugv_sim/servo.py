@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dr_ugv_control.actuator import Actuator
+from dr_ugv_control.limits import PHYSICAL, SERVO_GAIN, SERVO_TAU_S, check, within
 
 from .energy import armature_current, held_voltage_energy, mean_current
 
@@ -52,15 +53,15 @@ class ServoParams:
     back_emf: float | None = None
 
     def __post_init__(self):
-        for name in ('gain', 'tau', 'resistance'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f'{name} must be finite and > 0, got {value!r}')
+        check('gain', self.gain, SERVO_GAIN, 'rad/s per V', low_open=True)
+        check('tau', self.tau, SERVO_TAU_S, 's', low_open=True)
+        check('resistance', self.resistance, PHYSICAL, 'ohm', low_open=True)
+        check('dead_zone', self.dead_zone, PHYSICAL, 'V')
         Actuator(saturation=self.saturation, dead_zone=self.dead_zone)  # ValueError naming either
         if self.back_emf is None:
             object.__setattr__(self, 'back_emf', 1.0 / self.gain)
         k_e = self.back_emf
-        if not (math.isfinite(k_e) and 0 <= k_e and k_e * self.gain <= 1 + 1e-12):
+        if not (within(k_e, PHYSICAL) and k_e * self.gain <= 1 + 1e-12):
             raise ValueError(f'back_emf must be in [0, 1/gain] V s/rad, got {self.back_emf!r}')
 
     @property

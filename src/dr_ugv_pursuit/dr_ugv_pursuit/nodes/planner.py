@@ -26,7 +26,7 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from dr_ugv_control.limits import PERIOD_S
+from dr_ugv_control.limits import PERIOD_S, PHYSICAL
 from dr_ugv_control.share import resolve
 from dr_ugv_pursuit.path import PathFileError, load_path
 from dr_ugv_pursuit.pursuit import PurePursuit, PursuitParams
@@ -71,7 +71,7 @@ class PurePursuitNode(Node):
         self.max_age = p.double('max_pose_age', 0.5, 'a pose older than this by the node clock, s, stops the '
                                                     'robot (0 disables)', 0.0, 3600.0)
         defaults = PursuitParams()
-        values = {f.name: p.double(f.name, getattr(defaults, f.name), _DOC[f.name], 0.0, 1e3, low_open=True)
+        values = {f.name: p.double(f.name, getattr(defaults, f.name), _DOC[f.name], *PHYSICAL, low_open=True)
                   for f in fields(PursuitParams)}
         self.joints = [p.string(f'{w}.joint', f'{w}_wheel_joint', 'joint name') for w in ('left', 'right')]
         diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps',

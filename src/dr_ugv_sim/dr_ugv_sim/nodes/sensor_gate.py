@@ -23,7 +23,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, TimeReference
 
-from dr_ugv_control.limits import PERIOD_S, RATIO_N, SEED
+from dr_ugv_control.limits import LOSS_P, PERIOD_S, PHYSICAL, RATIO_N, SEED
 from dr_ugv_control.patterns import KINDS
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.inputs import PeriodInputs
@@ -51,15 +51,15 @@ class SensorGateNode(Node):
                 N=p.integer('N', defaults.N, 'sample every N-th fast period (eq. 1)', *RATIO_N),
                 kind=p.string('pattern.kind', defaults.kind, 'which scheduled samples are lost', KINDS),
                 p_loss=p.double('pattern.p_loss', defaults.p_loss, 'random: loss probability of a scheduled '
-                                'sample; bursts: probability a burst starts', 0.0, 0.999),
+                                'sample; bursts: probability a burst starts', *LOSS_P),
                 burst_stay=p.double('pattern.burst_stay', defaults.burst_stay, 'bursts: probability a burst '
-                                    'goes on', 0.0, 0.999),
+                                    'goes on', *LOSS_P),
                 seed=p.integer('pattern.seed', defaults.seed, 'seed of the loss draws', *SEED),
                 energy_per_sample=p.double('energy.per_sample', defaults.energy_per_sample,
                                            'sensor energy per measurement above idle, J (HC-SR04 estimate)',
-                                           0.0, 1e3),
-                idle_power=p.double('energy.idle_power', defaults.idle_power, 'sensor idle power, W', 0.0,
-                                    1e3))
+                                           *PHYSICAL),
+                idle_power=p.double('energy.idle_power', defaults.idle_power, 'sensor idle power, W',
+                                    *PHYSICAL))
         self.joints = [p.string(f'{w}.joint', f'{w}_wheel_joint', 'joint name') for w in ('left', 'right')]
         diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps',
                         0.0, 3600.0)
