@@ -55,6 +55,20 @@ def test_salvage_of_a_healthy_bag_keeps_every_message(bags, tmp_path, capsys):
     assert saved > 0 and json.loads(capsys.readouterr().out)['runs'][0]['xte_rms_m'] == pytest.approx(0.02)
 
 
+def test_salvage_onto_a_folder_that_holds_files_is_one_line_and_writes_nothing(bags, capsys):
+    before = sorted(p.name for p in bags[1].iterdir())
+    assert main(['bag', 'salvage', str(bags[0]), '--out', str(bags[1])]) == 1
+    assert capsys.readouterr().err == f'dr-ugv bag: {bags[1]}: bag folder exists and is not empty\n'
+    assert sorted(p.name for p in bags[1].iterdir()) == before
+
+
+def test_a_baseline_out_of_range_is_refused_not_replaced(bags, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(['bag', 'report', *map(str, bags), '--baseline', '99'])
+    assert exit_.value.code == 2
+    assert '--baseline 99: out of range (the runs are 0 to 1)' in capsys.readouterr().err
+
+
 def test_compare_bags_finds_a_changed_message_and_accepts_an_identical_run(tmp_path):
     from dr_ugv_bringup.comparison import compare_bags
     for name, offset in (('a', 0.02), ('b', 0.02), ('c', 0.021)):
