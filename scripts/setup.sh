@@ -27,6 +27,13 @@ line = ("import os; os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join(dict.fromk
 with open(os.path.join(sysconfig.get_paths()['purelib'], 'dr_ugv_workspace.pth'), 'w') as f:
     f.write(line)
 PY
-# colcon is quick (a few seconds) and keeps ros2_ws/install in step with the sources.
-(cd ros2_ws && COLCON_DEFAULTS_FILE="$PWD/colcon_defaults.yaml" ../.venv/bin/colcon --log-base log build >/dev/null) \
-  || { echo "setup: colcon build failed; see ros2_ws/log/latest_build" >&2; exit 1; }
+# colcon keeps ros2_ws/install in step with the sources. Its install is symlinked, so only a new or removed
+# file or a changed setup.py, setup.cfg or package.xml needs a build; the stamp says whether one is due.
+built=ros2_ws/install/.dr-ugv-built
+sources=$({ find src -type f ! -path '*/__pycache__/*' ! -path '*.egg-info/*' | sort
+            cat src/*/setup.py src/*/setup.cfg src/*/package.xml; } | sha1sum | cut -d' ' -f1)
+if [ "$(cat "$built" 2>/dev/null)" != "$sources" ]; then
+  (cd ros2_ws && COLCON_DEFAULTS_FILE="$PWD/colcon_defaults.yaml" ../.venv/bin/colcon --log-base log build >/dev/null) \
+    || { echo "setup: colcon build failed; see ros2_ws/log/latest_build" >&2; exit 1; }
+  echo "$sources" > "$built"
+fi
