@@ -14,7 +14,8 @@ PACKAGES = tuple(sorted(p.parent.name for p in (ROOT / 'src').glob('*/package.xm
 # rosdep keys of the Python libraries: Debian's where it has one, rosdep's -pip keys where it has none.
 PYTHON_KEYS = {'yaml': 'python3-yaml', 'numpy': 'python3-numpy', 'scipy': 'python3-scipy',
                'matplotlib': 'python3-matplotlib', 'lz4': 'python3-lz4', 'zstandard': 'python3-zstandard',
-               'control': 'python3-control-pip', 'mcap': 'python3-mcap-pip', 'rosbags': 'python3-rosbags-pip'}
+               'control': 'python3-control-pip', 'mcap': 'python3-mcap-pip', 'rosbags': 'python3-rosbags-pip',
+               'distributed': 'python3-distributed'}
 
 
 def imported(package: str) -> set[str]:

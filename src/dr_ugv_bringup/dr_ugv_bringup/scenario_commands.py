@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -42,6 +43,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                    help=f'scenario file (YAML; default {DEFAULT_SCENARIO}, installed)')
     p.add_argument('--out', metavar='DIR', help='bags and report folder (default bags/<scenario>)')
     p.add_argument('--realtime', action='store_true', help='wall-clock pace instead of lockstep')
+    p.add_argument('--jobs', type=_jobs, default=len(os.sched_getaffinity(0)), metavar='J',
+                   help='runs at once, on a local Dask cluster (default: one per CPU; 1: one after the '
+                        'other, without Dask); the figures do not depend on it')
     p.set_defaults(func=_compare)
 
     p = verbs.add_parser(
@@ -86,21 +90,30 @@ def _run(args) -> int:
     return _guard('run', go)
 
 
+def _jobs(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f'expected a whole number >= 1, got {text!r}')
+    return int(text)
+
+
 def _compare(args) -> int:
-    from .runner import run_scenario
+    from .parallel import run_all
     from .scenario import grid, load_scenario
 
     def go() -> int:
         scn = load_scenario(args.scenario)
         out = Path(args.out) if args.out else Path('bags') / scn.name
-        bags = []
-        for name, run in grid(scn):
-            bag = out / name
-            result = run_scenario(run, bag, realtime=args.realtime)
-            print(f'{name}: {result.sim_time:.1f} s simulated in {result.wall_time:.1f} s, goal '
-                  f"{'reached' if result.goal_reached else 'not reached'}", file=sys.stderr)
-            bags.append(bag)
-        return _report(bags, out)
+        runs = [(name, run, out / name) for name, run in grid(scn)]
+        finished = 0
+
+        def done(i: int, name: str, result) -> None:
+            nonlocal finished
+            finished += 1
+            print(f'[{finished}/{len(runs)}] {name}: {result.sim_time:.1f} s simulated in '
+                  f"{result.wall_time:.1f} s, goal {'reached' if result.goal_reached else 'not reached'}",
+                  file=sys.stderr)
+        run_all(runs, args.jobs, args.realtime, done)
+        return _report([bag for _, _, bag in runs], out)
     return _guard('compare', go)
 
 

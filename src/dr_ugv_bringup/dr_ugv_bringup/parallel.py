@@ -1,0 +1,53 @@
+"""Many scenario runs at once, on Dask distributed: each run is a task that starts its own node graph.
+
+A lockstep graph keeps both cores only partly busy (every period is a chain of hand-offs), so two graphs
+side by side finish a grid sooner; their figures are the same as one after the other (lockstep). Each
+worker runs its graphs on a DDS domain block of its own (:data:`~.graph.BLOCK` domains), so that graphs
+running at the same time never meet. ``jobs = 1`` runs in this process, without Dask.
+"""
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from .graph import BLOCK, domain_id
+from .runner import RunResult, run_scenario
+from .scenario import Scenario
+
+__all__ = ['run_all']
+
+
+def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: bool = False,
+            done: Callable[[int, str, RunResult], None] | None = None) -> list[RunResult]:
+    """Run each (name, scenario, bag) and return the results in the order given; ``done(i, name, result)``
+    is called as each one finishes. A failed run raises its RunError once the runs in progress ended."""
+    done = done or (lambda i, name, result: None)
+    if jobs <= 1 or len(runs) <= 1:
+        results = []
+        for i, (name, scn, bag) in enumerate(runs):
+            results.append(run_scenario(scn, bag, realtime=realtime))
+            done(i, name, results[-1])
+        return results
+    from distributed import Client, LocalCluster, as_completed
+    first_block = (domain_id() - 1) // BLOCK
+    cluster = LocalCluster(n_workers=min(jobs, len(runs)), threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    with cluster, Client(cluster) as client:
+        futures = {client.submit(_run_on_worker, scn, bag, realtime, first_block, pure=False): i
+                   for i, (_, scn, bag) in enumerate(runs)}
+        results: dict[int, RunResult] = {}
+        for future in as_completed(futures):
+            i = futures[future]
+            results[i] = future.result()
+            done(i, runs[i][0], results[i])
+    return [results[i] for i in range(len(runs))]
+
+
+def _run_on_worker(scn: Scenario, bag: Path, realtime: bool, first_block: int) -> RunResult:
+    """One run in a Dask worker, on the worker's own domain block (the one after the client's, and so on)."""
+    from distributed import get_worker
+    block = (first_block + 1 + int(get_worker().name)) % (100 // BLOCK)
+    os.environ['DR_UGV_DOMAIN_ID'] = str(1 + BLOCK * block)
+    return run_scenario(scn, bag, realtime=realtime)

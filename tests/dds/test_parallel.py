@@ -1,0 +1,29 @@
+"""Runs side by side on a local Dask cluster (scenario compare --jobs): each graph on its own DDS domains,
+the same figures as one after the other, the results in the grid's order."""
+import pytest
+from rosproc import small_h as make_small_h
+
+from dr_ugv_bringup.analysis import analyze
+from dr_ugv_bringup.parallel import run_all
+
+
+@pytest.fixture(scope='module')
+def small_h(tmp_path_factory):
+    return make_small_h(tmp_path_factory.mktemp('scenario'), model='plant', duration_limit=40.0,
+                        name='small_h')
+
+
+def test_two_runs_at_once_give_the_figures_of_one_after_the_other(small_h, tmp_path):
+    scenarios = [('mbdr', small_h(strategy='mbdr', N=3)), ('ic', small_h(strategy='ic', N=2))]
+    figures = {}
+    for jobs in (1, 2):
+        runs = [(name, scn, tmp_path / f'j{jobs}' / name) for name, scn in scenarios]
+        seen: list[str] = []
+        results = run_all(runs, jobs, done=lambda i, name, result, seen=seen: seen.append(name))
+        assert [r.bag for r in results] == [bag.resolve() for _, _, bag in runs]
+        assert sorted(seen) == ['ic', 'mbdr']
+        figures[jobs] = [analyze(bag).report for _, _, bag in runs]
+    for one, two in zip(figures[1], figures[2], strict=True):
+        assert one.complete and two.complete and one.outcome == two.outcome == 'duration_limit'
+        for key in ('xte_rms_m', 'sensor_energy_J', 'motor_energy_J', 'completion_time_s', 'sensor_samples'):
+            assert getattr(one, key) == getattr(two, key), key
