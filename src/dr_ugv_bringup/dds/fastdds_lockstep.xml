@@ -9,9 +9,21 @@
   match a writer that has them (any publisher outside the graph); a writer that has them disabled matches
   every reader. docs/architecture.md has the measurements. rmw_fastrtps gives a writer the profile named
   after its topic where there is one.
+  Participants announce themselves every 250 ms instead of every 3 s: a participant that starts after the
+  first announcements of another is otherwise found only at the next one, which held the start of a run
+  for up to 3 s (docs/performance.md). The scenario runner loads this file for its own participant too.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
+    <participant profile_name="dr_ugv_lockstep_participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
     <data_writer profile_name="dr_ugv_lockstep_writer" is_default_profile="true">
       <qos>
         <disablePositiveAcks>

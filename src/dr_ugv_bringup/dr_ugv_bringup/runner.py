@@ -11,6 +11,7 @@ has taken what they published, the recorder last.
 from __future__ import annotations
 
 import math
+import os
 import signal
 import sys
 import tempfile
@@ -164,6 +165,8 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
     sim.overrides['lockstep'] = not realtime
     sim.overrides['recorder_window'] = 0 if realtime else recorder_window
     graph = Graph([recorder, *specs], domain=fresh_domain_id(), use_sim_time=not realtime)
+    if graph.lockstep:    # this process's participant (the probe) announces itself as the graph's do
+        os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', graph.env()['FASTRTPS_DEFAULT_PROFILES_FILE'])
     started = time.monotonic()
     with Probe(['/pursuit/tracking', '/clock', PROGRESS, PUBLISH_COUNTS], domain=graph.domain,
                name='scenario_runner') as probe:
