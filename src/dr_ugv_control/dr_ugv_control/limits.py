@@ -1,9 +1,16 @@
 """The accepted range of every numeric input, one definition read by the loop-file and scenario validators,
 the command line and the nodes' parameter descriptors, so that a file the validator accepts starts the
-nodes, and a value a node refuses is refused before anything starts. No import."""
+nodes, and a value a node refuses is refused before anything starts. :func:`setting` puts a field's
+description and range on a core dataclass, where both its validation (:func:`check_fields`) and a node's
+parameter declaration (dr_ugv_ros.params.Params.dataclass) read them. No ROS import."""
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
 
 __all__ = ['PERIOD_S', 'RATIO_N', 'DURATION_S', 'SEED', 'COEFFICIENT', 'KP', 'TI_S', 'TD_S', 'SERVO_GAIN',
-           'SERVO_TAU_S', 'PHYSICAL', 'LOSS_P', 'WHEEL_M', 'MAX_STEPS', 'QFT_MAX_N', 'within', 'check']
+           'SERVO_TAU_S', 'PHYSICAL', 'LOSS_P', 'WHEEL_M', 'MAX_STEPS', 'QFT_MAX_N', 'within', 'check',
+           'setting', 'check_fields']
 
 PERIOD_S = (1e-4, 10.0)          # the fast period T, s
 RATIO_N = (1, 1000)              # N: the output is measured every N T
@@ -36,3 +43,21 @@ def check(name: str, value: object, bounds: tuple[float, float], unit: str = '',
         low, high = bounds
         interval = f"{'(' if low_open else '['}{low:g}, {high:g}]{' ' + unit if unit else ''}"
         raise ValueError(f'{name} must be in {interval}, got {value!r}')
+
+
+def setting(default: Any, doc: str, bounds: tuple[float, float] | None = None, unit: str = '',
+            low_open: bool = False, finite: bool = True, param: str = '',
+            choices: tuple[str, ...] = ()) -> Any:
+    """A dataclass field with its description, unit and accepted range or choices (its metadata); ``param``:
+    the node parameter's name where it is not the field's."""
+    return dataclasses.field(default=default, metadata={
+        'doc': doc, 'bounds': bounds, 'unit': unit, 'low_open': low_open, 'finite': finite, 'param': param,
+        'choices': choices})
+
+
+def check_fields(obj: Any) -> None:
+    """:func:`check` every field of the dataclass ``obj`` that has a range (:func:`setting`)."""
+    for f in dataclasses.fields(obj):
+        bounds = f.metadata.get('bounds')
+        if bounds is not None:
+            check(f.name, getattr(obj, f.name), bounds, f.metadata['unit'], f.metadata['low_open'])

@@ -14,16 +14,20 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from dr_ugv_control.limits import PHYSICAL, check
+from dr_ugv_control.limits import PHYSICAL, check_fields, setting
 
 from .path import Polyline, Projection
 
 __all__ = ['Mode', 'PurePursuit', 'PursuitCommand', 'PursuitParams', 'approach_speed', 'curvature',
            'limit_wheel_speeds', 'wheel_speeds']
+
+def _positive(default: float, doc: str, unit: str):
+    return setting(default, doc, PHYSICAL, unit, low_open=True)
+
 
 @dataclass(frozen=True)
 class PursuitParams:
@@ -38,39 +42,28 @@ class PursuitParams:
     so the carrot moves smoothly between samples. ``rotate_speed`` = 0.4 rad/s turns the wheels at
     the same 0.86 rad/s; ``rotate_gain`` * N*T = 0.3 < 1, so a sampled turn does not overshoot.
 
-    lookahead: arc length (m) from the progress point to the carrot.
-    speed: nominal linear speed v (m/s).
-    wheel_radius, wheel_separation: r and b (m).
-    wheel_speed_limit: largest wheel angular speed (rad/s) the planner may ask for.
-    search_window: arc length (m) ahead of the progress point searched for the closest point.
-    cusp_tolerance: distance (m) to a cusp at which it counts as reached and the path beyond opens.
-    goal_tolerance: distance (m) to the end, and remaining length (m), at which the goal is reached.
-    approach_distance: distance to the next stop (m) below which v is scaled down linearly ...
-    min_approach_speed: ... but not below this speed (m/s).
-    rotate_enter_angle: carrot bearing |alpha| (rad) above which the robot rotates in place ...
-    rotate_exit_angle: ... until |alpha| falls below this (rad); the gap is the hysteresis.
-    rotate_speed: largest angular speed (rad/s) when rotating in place.
-    rotate_gain: proportional gain (1/s) on the bearing when rotating, so the turn slows into line.
+    Each field's meaning, unit and range are on the field.
     """
 
-    lookahead: float = 0.15
-    speed: float = 0.03
-    wheel_radius: float = 0.035
-    wheel_separation: float = 0.15
-    wheel_speed_limit: float = 1.2
-    search_window: float = 0.3
-    cusp_tolerance: float = 0.03
-    goal_tolerance: float = 0.02
-    approach_distance: float = 0.10
-    min_approach_speed: float = 0.01
-    rotate_enter_angle: float = 1.0
-    rotate_exit_angle: float = 0.15
-    rotate_speed: float = 0.4
-    rotate_gain: float = 1.0
+    lookahead: float = _positive(0.15, 'arc length from the progress point to the carrot', 'm')
+    speed: float = _positive(0.03, 'nominal linear speed v', 'm/s')
+    wheel_radius: float = _positive(0.035, 'wheel radius r', 'm')
+    wheel_separation: float = _positive(0.15, 'wheel separation b', 'm')
+    wheel_speed_limit: float = _positive(
+        1.2, 'largest wheel speed reference (both wheels scaled by one factor)', 'rad/s')
+    search_window: float = _positive(0.3, 'arc length ahead searched for the closest point', 'm')
+    cusp_tolerance: float = _positive(0.03, 'distance at which a reversal counts as reached', 'm')
+    goal_tolerance: float = _positive(
+        0.02, 'distance (and remaining length) at which the goal is reached', 'm')
+    approach_distance: float = _positive(0.10, 'length to the next stop below which v is scaled down', 'm')
+    min_approach_speed: float = _positive(0.01, 'floor of the approach speed', 'm/s')
+    rotate_enter_angle: float = _positive(1.0, 'carrot bearing above which the robot rotates in place', 'rad')
+    rotate_exit_angle: float = _positive(0.15, 'bearing below which rotation in place ends', 'rad')
+    rotate_speed: float = _positive(0.4, 'largest angular speed rotating in place', 'rad/s')
+    rotate_gain: float = _positive(1.0, 'proportional gain on the bearing while rotating', '1/s')
 
     def __post_init__(self):
-        for f in fields(self):
-            check(f.name, getattr(self, f.name), PHYSICAL, low_open=True)
+        check_fields(self)
         if self.min_approach_speed > self.speed:
             raise ValueError(f'min_approach_speed must be <= speed ({self.speed} m/s), '
                              f'got {self.min_approach_speed!r}')

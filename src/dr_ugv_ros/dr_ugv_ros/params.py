@@ -1,9 +1,11 @@
 """Validated, described parameters: declared once with descriptors and ranges, checked at start-up."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from contextlib import contextmanager
+from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
@@ -97,6 +99,33 @@ class Params:
             raise self.error(name, f'must be a non-empty list of finite numbers, got {values} '
                                    f'({description})')
         return values
+
+    def dataclass(self, cls: type, prefix: str = '', **given: Any) -> Any:
+        """An instance of the core dataclass ``cls`` whose fields are parameters (``<prefix><field>``, or the
+        name the field's metadata gives), each declared with the description, unit, default and range or
+        choices of its field (limits.setting); the fields in ``given`` are not parameters. The dataclass's
+        own checks name the parameter."""
+        values, names = dict(given), {}
+        for f in dataclasses.fields(cls):
+            if f.name in given:
+                continue
+            meta = f.metadata
+            name = names[f.name] = prefix + (meta.get('param') or f.name)
+            doc = meta.get('doc', f.name) + (f", {meta['unit']}" if meta.get('unit') else '')
+            low, high = meta.get('bounds') or (-math.inf, math.inf)
+            if f.type in ('int', int):
+                values[f.name] = self.integer(name, f.default, doc, int(low), int(high))
+            elif f.type in ('str', str):
+                values[f.name] = self.string(name, f.default, doc, meta.get('choices') or None)
+            else:
+                values[f.name] = self.double(name, f.default, doc, low, high,
+                                             low_open=meta.get('low_open', False),
+                                             finite=meta.get('finite', True))
+        try:
+            return cls(**values)
+        except ValueError as err:
+            blamed = [n for n in names if str(err).startswith(n)]
+            raise self.error(names[blamed[0]] if blamed else prefix + '*', str(err)) from None
 
     @contextmanager
     def core(self, names: str):

@@ -15,8 +15,8 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from dr_ugv_control.limits import PERIOD_S, PHYSICAL, check
-from dr_ugv_control.patterns import MeasurementPattern
+from dr_ugv_control.limits import LOSS_P, PERIOD_S, PHYSICAL, RATIO_N, SEED, check_fields, setting
+from dr_ugv_control.patterns import KINDS, MeasurementPattern
 
 from .energy import sensor_energy
 
@@ -38,19 +38,20 @@ class GateParams:
     60 ms measurement cycle it recommends -> (15 - 2) mA * 5 V * 60 ms = 3.9 mJ above idle per sample.
     """
 
-    period: float = 0.1
-    N: int = 3
-    kind: str = 'periodic'
-    p_loss: float = 0.0
-    burst_stay: float = 0.0
-    seed: int = 0
-    energy_per_sample: float = 3.9e-3
-    idle_power: float = 0.01
+    period: float = setting(0.1, 'fast period T', PERIOD_S, 's')
+    N: int = setting(3, 'sample every N-th fast period (eq. 1)', RATIO_N)
+    kind: str = setting('periodic', 'which scheduled samples are lost', param='pattern.kind', choices=KINDS)
+    p_loss: float = setting(0.0, 'random: loss probability of a scheduled sample; bursts: probability a '
+                            'burst starts', LOSS_P, param='pattern.p_loss')
+    burst_stay: float = setting(0.0, 'bursts: probability a burst goes on', LOSS_P,
+                                param='pattern.burst_stay')
+    seed: int = setting(0, 'seed of the loss draws', SEED, param='pattern.seed')
+    energy_per_sample: float = setting(3.9e-3, 'sensor energy per measurement above idle (HC-SR04 estimate)',
+                                       PHYSICAL, 'J', param='energy.per_sample')
+    idle_power: float = setting(0.01, 'sensor idle power', PHYSICAL, 'W', param='energy.idle_power')
 
     def __post_init__(self):
-        check('period', self.period, PERIOD_S, 's')
-        for name in ('energy_per_sample', 'idle_power'):
-            check(name, getattr(self, name), PHYSICAL)
+        check_fields(self)
         self.pattern()  # MeasurementPattern validates N, kind, p_loss, burst_stay (ValueError naming them)
 
     def pattern(self) -> MeasurementPattern:

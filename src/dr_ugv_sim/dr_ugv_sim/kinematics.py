@@ -25,7 +25,7 @@ from typing import Protocol
 
 import numpy as np
 
-from dr_ugv_control.limits import WHEEL_M, check
+from dr_ugv_control.limits import WHEEL_M, check_fields, setting
 
 __all__ = ['Pose2D', 'DiffDriveGeometry', 'WheelTrajectory', 'integrate_twist', 'integrate_wheels',
            'yaw_to_quaternion']
@@ -57,12 +57,11 @@ class DiffDriveGeometry:
     housing.
     """
 
-    wheel_radius: float = 0.035
-    wheel_separation: float = 0.15
+    wheel_radius: float = setting(0.035, 'wheel radius r', WHEEL_M, 'm', low_open=True)
+    wheel_separation: float = setting(0.15, 'wheel separation b', WHEEL_M, 'm', low_open=True)
 
     def __post_init__(self):
-        for name in ('wheel_radius', 'wheel_separation'):
-            check(name, getattr(self, name), WHEEL_M, 'm', low_open=True)
+        check_fields(self)
 
     def twist(self, w_left: float, w_right: float) -> tuple[float, float]:
         """Body twist (v m/s, omega rad/s) of the wheel speeds (rad/s)."""

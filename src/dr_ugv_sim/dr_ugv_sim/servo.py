@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dr_ugv_control.actuator import Actuator
-from dr_ugv_control.limits import PHYSICAL, SERVO_GAIN, SERVO_TAU_S, check, within
+from dr_ugv_control.limits import PHYSICAL, SERVO_GAIN, SERVO_TAU_S, check_fields, setting, within
 
 from .energy import armature_current, held_voltage_energy, mean_current
 
@@ -45,18 +45,16 @@ class ServoParams:
     electrical data. k_e K <= 1 is required (a steady state never generates).
     """
 
-    gain: float = GAIN
-    tau: float = TAU
-    saturation: float = BATTERY
-    dead_zone: float = DEAD_ZONE
-    resistance: float = RESISTANCE
+    gain: float = setting(GAIN, 'servo gain K (eq. 12)', SERVO_GAIN, 'rad/s per V', low_open=True)
+    tau: float = setting(TAU, 'servo time constant (eq. 12)', SERVO_TAU_S, 's', low_open=True)
+    saturation: float = setting(BATTERY, 'battery clip |u| (.inf: off)', (0.0, math.inf), 'V', low_open=True,
+                                finite=False)
+    dead_zone: float = setting(DEAD_ZONE, 'friction dead zone (0: off)', PHYSICAL, 'V')
+    resistance: float = setting(RESISTANCE, 'armature resistance', PHYSICAL, 'ohm', low_open=True)
     back_emf: float | None = None
 
     def __post_init__(self):
-        check('gain', self.gain, SERVO_GAIN, 'rad/s per V', low_open=True)
-        check('tau', self.tau, SERVO_TAU_S, 's', low_open=True)
-        check('resistance', self.resistance, PHYSICAL, 'ohm', low_open=True)
-        check('dead_zone', self.dead_zone, PHYSICAL, 'V')
+        check_fields(self)
         Actuator(saturation=self.saturation, dead_zone=self.dead_zone)  # ValueError naming either
         if self.back_emf is None:
             object.__setattr__(self, 'back_emf', 1.0 / self.gain)

@@ -17,7 +17,6 @@ the goal the references are zero.
 from __future__ import annotations
 
 import math
-from dataclasses import fields
 from pathlib import Path as FilePath
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -26,7 +25,7 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from dr_ugv_control.limits import PERIOD_S, PHYSICAL
+from dr_ugv_control.limits import PERIOD_S
 from dr_ugv_control.share import resolve
 from dr_ugv_pursuit.path import PathFileError, load_path
 from dr_ugv_pursuit.pursuit import PurePursuit, PursuitParams
@@ -40,24 +39,6 @@ from dr_ugv_ros.qos import LATEST_QOS, STREAM_QOS
 
 __all__ = ['PurePursuitNode', 'main']
 
-_DOC = {
-    'lookahead': 'arc length from the progress point to the carrot, m',
-    'speed': 'nominal linear speed v, m/s',
-    'wheel_radius': 'wheel radius r, m',
-    'wheel_separation': 'wheel separation b, m',
-    'wheel_speed_limit': 'largest wheel speed reference, rad/s (both wheels scaled by one factor)',
-    'search_window': 'arc length ahead searched for the closest point, m',
-    'cusp_tolerance': 'distance at which a reversal counts as reached, m',
-    'goal_tolerance': 'distance (and remaining length) at which the goal is reached, m',
-    'approach_distance': 'length to the next stop below which v is scaled down, m',
-    'min_approach_speed': 'floor of the approach speed, m/s',
-    'rotate_enter_angle': 'carrot bearing above which the robot rotates in place, rad',
-    'rotate_exit_angle': 'bearing below which rotation in place ends, rad',
-    'rotate_speed': 'largest angular speed rotating in place, rad/s',
-    'rotate_gain': 'proportional gain on the bearing while rotating, 1/s',
-}
-
-
 class PurePursuitNode(Node):
     """The pure_pursuit node (see the module doc)."""
 
@@ -70,14 +51,10 @@ class PurePursuitNode(Node):
                              'relative to the working directory')
         self.max_age = p.double('max_pose_age', 0.5, 'a pose older than this by the node clock, s, stops the '
                                                     'robot (0 disables)', 0.0, 3600.0)
-        defaults = PursuitParams()
-        values = {f.name: p.double(f.name, getattr(defaults, f.name), _DOC[f.name], *PHYSICAL, low_open=True)
-                  for f in fields(PursuitParams)}
         self.joints = [p.string(f'{w}.joint', f'{w}_wheel_joint', 'joint name') for w in ('left', 'right')]
         diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps',
                         0.0, 3600.0)
-        with p.core("'lookahead' .. 'rotate_gain'"):
-            params = PursuitParams(**values)
+        params = p.dataclass(PursuitParams)
         try:
             path = load_path(resolve(path_file, FilePath.cwd()))
         except (PathFileError, ValueError) as err:

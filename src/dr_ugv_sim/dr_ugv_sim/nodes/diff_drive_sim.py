@@ -44,7 +44,7 @@ try:  # part of every ROS 2 install; missing from the pip wheels this workspace 
 except ImportError:  # pragma: no cover - depends on the installation
     TFMessage = None
 
-from dr_ugv_control.limits import DURATION_S, PERIOD_S, PHYSICAL, SERVO_GAIN, SERVO_TAU_S, WHEEL_M
+from dr_ugv_control.limits import DURATION_S, PERIOD_S, PHYSICAL
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.interfaces import PROGRESS, WHEELS
@@ -54,7 +54,7 @@ from dr_ugv_ros.periods import PeriodClock
 from dr_ugv_ros.qos import DEPTH, LATEST_QOS, STREAM_QOS
 from dr_ugv_sim.diff_drive import DiffDriveParams, DiffDriveSim, OutputDisturbance, held_command
 from dr_ugv_sim.kinematics import DiffDriveGeometry, Pose2D, yaw_to_quaternion
-from dr_ugv_sim.servo import BATTERY, DEAD_ZONE, GAIN, RESISTANCE, TAU, ServoParams
+from dr_ugv_sim.servo import ServoParams
 
 __all__ = ['DiffDriveSimNode', 'main']
 
@@ -83,27 +83,11 @@ class DiffDriveSimNode(Node):
                                                    '(0 disables)', 0.0, 3600.0)
         servos = {}
         for w in WHEELS:
-            with p.core(f"'{w}.*'"):
-                gain = p.double(f'{w}.gain', GAIN, 'servo gain K, rad/s per V (eq. 12)', *SERVO_GAIN,
-                                low_open=True)
-                back_emf = p.double(f'{w}.back_emf', 0.0, 'back-EMF constant k_e, V s/rad (0: 1/gain, the '
-                                                          'loss-free motor)', *PHYSICAL)
-                servos[w] = ServoParams(
-                    gain=gain,
-                    tau=p.double(f'{w}.tau', TAU, 'servo time constant, s (eq. 12)', *SERVO_TAU_S,
-                                 low_open=True),
-                    saturation=p.double(f'{w}.saturation', BATTERY, 'battery clip |u|, V (.inf: off)', 0.0,
-                                        math.inf, low_open=True, finite=False),
-                    dead_zone=p.double(f'{w}.dead_zone', DEAD_ZONE, 'friction dead zone, V (0: off)',
-                                       *PHYSICAL),
-                    resistance=p.double(f'{w}.resistance', RESISTANCE, 'armature resistance, ohm',
-                                        *PHYSICAL, low_open=True),
-                    back_emf=back_emf or None)
-        with p.core("'wheel_radius', 'wheel_separation', 'initial_pose.*', 'disturbance.*'"):
-            geometry = DiffDriveGeometry(
-                wheel_radius=p.double('wheel_radius', 0.035, 'wheel radius r, m', *WHEEL_M, low_open=True),
-                wheel_separation=p.double('wheel_separation', 0.15, 'wheel separation b, m', *WHEEL_M,
-                                          low_open=True))
+            back_emf = p.double(f'{w}.back_emf', 0.0, 'back-EMF constant k_e, V s/rad (0: 1/gain, the '
+                                                      'loss-free motor)', *PHYSICAL)
+            servos[w] = p.dataclass(ServoParams, f'{w}.', back_emf=back_emf or None)
+        geometry = p.dataclass(DiffDriveGeometry)
+        with p.core("'initial_pose.*', 'disturbance.*'"):
             pose = Pose2D(p.double('initial_pose.x', 0.0, 'initial x in odom, m'),
                           p.double('initial_pose.y', 0.0, 'initial y in odom, m'),
                           p.double('initial_pose.yaw', math.pi / 2, 'initial yaw in odom, rad (pi/2: +y, the '

@@ -23,8 +23,6 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, TimeReference
 
-from dr_ugv_control.limits import LOSS_P, PERIOD_S, PHYSICAL, RATIO_N, SEED
-from dr_ugv_control.patterns import KINDS
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.node import follow_no_clock, run_node
@@ -43,28 +41,12 @@ class SensorGateNode(Node):
         super().__init__('sensor_gate')
         follow_no_clock(self, 'the gate reads no clock: its time is the stamps of /odom and /wheel_encoders')
         p = Params(self)
-        defaults = GateParams()
-        T = p.double('period', defaults.period, 'fast period T, s', *PERIOD_S)
-        with p.core("'N', 'pattern.*', 'energy.*'"):
-            self.params = GateParams(
-                period=T,
-                N=p.integer('N', defaults.N, 'sample every N-th fast period (eq. 1)', *RATIO_N),
-                kind=p.string('pattern.kind', defaults.kind, 'which scheduled samples are lost', KINDS),
-                p_loss=p.double('pattern.p_loss', defaults.p_loss, 'random: loss probability of a scheduled '
-                                'sample; bursts: probability a burst starts', *LOSS_P),
-                burst_stay=p.double('pattern.burst_stay', defaults.burst_stay, 'bursts: probability a burst '
-                                    'goes on', *LOSS_P),
-                seed=p.integer('pattern.seed', defaults.seed, 'seed of the loss draws', *SEED),
-                energy_per_sample=p.double('energy.per_sample', defaults.energy_per_sample,
-                                           'sensor energy per measurement above idle, J (HC-SR04 estimate)',
-                                           *PHYSICAL),
-                idle_power=p.double('energy.idle_power', defaults.idle_power, 'sensor idle power, W',
-                                    *PHYSICAL))
+        self.params = p.dataclass(GateParams)
         self.joints = [p.string(f'{w}.joint', f'{w}_wheel_joint', 'joint name') for w in ('left', 'right')]
         diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps',
                         0.0, 3600.0)
         self.gate = SensorGate(self.params)
-        self.clock_ = PeriodClock(T)
+        self.clock_ = PeriodClock(self.params.period)
         self.counters = Counters(self, self.clock_, diag, [
             'periods', 'incomplete', 'rejected_off_grid', 'rejected_out_of_order', 'repeated'])
         self.inputs = PeriodInputs(('odom', 'enc'), count=self.counters.inc)
@@ -74,7 +56,8 @@ class SensorGateNode(Node):
         self.pub_energy = self.create_publisher(DiagnosticStatus, '/sensor/energy', STREAM_QOS)
         self.create_subscription(Odometry, '/odom', lambda m: self.on_input('odom', m), STREAM_QOS)
         self.create_subscription(JointState, '/wheel_encoders', lambda m: self.on_input('enc', m), STREAM_QOS)
-        self.get_logger().info(f'gate: T = {T} s, N = {self.params.N}, pattern {self.params.kind}')
+        g = self.params
+        self.get_logger().info(f'gate: T = {g.period} s, N = {g.N}, pattern {g.kind}')
 
     def on_input(self, topic: str, msg) -> None:
         if self.inputs.offer(topic, self.clock_.index(msg.header.stamp), msg) != 'new':
