@@ -226,11 +226,13 @@ class Graph:
         return name in self.procs and self.procs[name][0].poll() is None
 
     def interrupt(self, names: list[str], timeout: float = 20.0) -> None:
-        """SIGINT the running processes among ``names`` at once and wait (at most ``timeout`` s) for them to
-        exit; a process still running then is left to :meth:`stop`."""
+        """SIGINT the running processes among ``names`` at once and wait (at most ``timeout`` s; 0: not at
+        all) for them to exit; a process still running then is left to :meth:`stop`."""
         procs = [self.procs[n][0] for n in names if self.alive(n)]
         for proc in procs:
             proc.send_signal(signal.SIGINT)
+        if not timeout:
+            return
         deadline = time.monotonic() + timeout
         for proc in procs:
             try:

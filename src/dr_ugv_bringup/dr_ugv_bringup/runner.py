@@ -253,9 +253,17 @@ def _ordered_stop(graph: Graph, probe: Probe, outcome: Outcome, period: float) -
     """Stop the simulator (the lockstep chain ends), wait until the recorder holds every message of its last
     period, say the outcome on /run_outcome, stop the other nodes (each reports its publish counts, which
     the recorder checks) and the recorder last. An aborted run is stopped the same way, so that what was
-    published before the fault is kept; only the wait for the last period is skipped."""
-    graph.interrupt(['diff_drive_sim'])
+    published before the fault is kept; only the wait for the last period is skipped. Nothing waits for a
+    process to exit but the recorder: the simulator's last period is in its publish counts, and the
+    recorder itself waits for every node's report and messages before it closes the bag."""
+    graph.interrupt(['diff_drive_sim'], timeout=0)
     if outcome.kind != 'aborted':
+        try:
+            probe.wait_for(lambda: _last_period(probe, period) is not None
+                           or not graph.alive('diff_drive_sim'), PROGRESS_TIMEOUT,
+                           what="the simulator's publish counts")
+        except TimeoutError:
+            pass            # it said nothing: the run is aborted below
         last = _last_period(probe, period)
         if last is None:
             outcome = replace(outcome, kind='aborted', node='diff_drive_sim',
@@ -269,8 +277,7 @@ def _ordered_stop(graph: Graph, probe: Probe, outcome: Outcome, period: float) -
     pub = probe.publisher(RUN_OUTCOME)
     pub.publish(outcome.message(period))
     pub.wait_for_all_acked(Duration(seconds=5))
-    graph.interrupt([n for n in graph.names if n not in ('diff_drive_sim', 'recorder')])
-    graph.interrupt(['recorder'], timeout=CLOSE_TIMEOUT + 10)
+    graph.interrupt([n for n in graph.names if n != 'diff_drive_sim'], timeout=CLOSE_TIMEOUT + 10)
     return outcome
 
 
