@@ -18,15 +18,6 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   } >"$log" 2>&1 || { tail -20 "$log" >&2; echo "setup: pip install failed (full log: $log)" >&2; exit 1; }
   echo "$want" > "$stamp"
 fi
-# The venv finds the workspace's installs through the ament index, as `source install/setup.bash` would.
-.venv/bin/python - "$root/ros2_ws/install" $packages <<'PY'
-import os, sys, sysconfig
-prefixes = os.pathsep.join(os.path.join(sys.argv[1], p) for p in sys.argv[2:])
-line = ("import os; os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join(dict.fromkeys("
-        f"{prefixes!r}.split(os.pathsep) + [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]))\n")
-with open(os.path.join(sysconfig.get_paths()['purelib'], 'dr_ugv_workspace.pth'), 'w') as f:
-    f.write(line)
-PY
 # colcon keeps ros2_ws/install in step with the sources. Its install is symlinked, so only a new or removed
 # file or a changed setup.py, setup.cfg or package.xml needs a build; the stamp says whether one is due.
 built=ros2_ws/install/.dr-ugv-built
@@ -37,3 +28,12 @@ if [ "$(cat "$built" 2>/dev/null)" != "$sources" ]; then
     || { echo "setup: colcon build failed; see ros2_ws/log/latest_build" >&2; exit 1; }
   echo "$sources" > "$built"
 fi
+# The venv finds the workspace's installs through the ament index, as `source install/setup.bash` would.
+.venv/bin/python - "$root/ros2_ws/install" $packages <<'PY'
+import os, sys, sysconfig
+prefixes = os.pathsep.join(os.path.join(sys.argv[1], p) for p in sys.argv[2:])
+line = ("import os; os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join(dict.fromkeys("
+        f"{prefixes!r}.split(os.pathsep) + [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]))\n")
+with open(os.path.join(sysconfig.get_paths()['purelib'], 'dr_ugv_workspace.pth'), 'w') as f:
+    f.write(line)
+PY
