@@ -58,7 +58,7 @@ def test_salvage_of_a_healthy_bag_keeps_every_message(bags, tmp_path, capsys):
 def test_salvage_onto_a_folder_that_holds_files_is_one_line_and_writes_nothing(bags, capsys):
     before = sorted(p.name for p in bags[1].iterdir())
     assert main(['bag', 'salvage', str(bags[0]), '--out', str(bags[1])]) == 1
-    assert capsys.readouterr().err == f'dr-ugv bag: {bags[1]}: bag folder exists and is not empty\n'
+    assert capsys.readouterr().err == f'dr-ugv bag salvage: {bags[1]}: bag folder exists and is not empty\n'
     assert sorted(p.name for p in bags[1].iterdir()) == before
 
 

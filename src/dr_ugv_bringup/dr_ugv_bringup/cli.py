@@ -35,14 +35,19 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except argparse.ArgumentTypeError as exc:
-        parser.exit(2, f'dr-ugv {args.command}: error: {exc}\n')
+        parser.exit(2, f'dr-ugv {_command(args)}: error: {exc}\n')
     except Exception as exc:
         if not isinstance(exc, core_errors()):
             raise
         if isinstance(exc, OSError):     # a file that cannot be written (or read) where the command works
             exc = f'{exc.filename}: {exc.strerror}' if exc.filename else exc
-        print(f'dr-ugv {args.command}: {exc}', file=sys.stderr)
+        print(f'dr-ugv {_command(args)}: {exc}', file=sys.stderr)
         return 1
+
+
+def _command(args: argparse.Namespace) -> str:
+    """The command as typed: ``bag report``, ``design``."""
+    return ' '.join(part for part in (args.command, getattr(args, 'verb', None)) if part)
 
 
 if __name__ == '__main__':
