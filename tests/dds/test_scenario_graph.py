@@ -13,7 +13,8 @@ from dr_ugv_bringup.bag import open_bag
 from dr_ugv_bringup.cli import main
 from dr_ugv_bringup.comparison import compare_bags
 from dr_ugv_bringup.offline import run_offline
-from dr_ugv_bringup.runner import RunError, run_scenario
+from dr_ugv_bringup.runner import RunError, run_scenario, scenario_overrides
+from dr_ugv_bringup.scenario import ScenarioError
 
 PER_PERIOD = ['/clock', '/odom', '/joint_states', '/wheel_currents', '/wheel_encoders', '/sensor/schedule',
               '/sensor/energy', '/left/voltage_cmd', '/right/voltage_cmd', '/left/controller_state',
@@ -80,3 +81,12 @@ def test_a_node_that_fails_stops_the_run_with_its_message(small_h, tmp_path, cap
             run_scenario(scn, tmp_path / 'bag')
     finally:
         scn.path_file.with_suffix('.gone').rename(scn.path_file)
+
+
+def test_a_discrete_controller_is_refused_by_the_runner_naming_the_key(small_h, tmp_path):
+    # the scenario validator accepts a discrete G_R^T; the node's parameters take a PID only
+    scn = small_h(controller={'num': [6.0, -1.0], 'den': [1.0, -1.0], 'dt': 0.1})
+    with pytest.raises(ScenarioError) as err:
+        scenario_overrides(scn)
+    assert (err.value.key, err.value.message) == ('controller', 'the wheel controller node takes a PID '
+                                                               '({kind: pid, Kp, Ti, Td, Nd})')

@@ -5,8 +5,9 @@ runs in lockstep on /clock (docs/architecture.md) as fast as the machine allows,
 with ``realtime``. The run ends at the goal (``/pursuit/tracking`` says ``goal_reached``), at the
 scenario's duration limit, or at an explicit ``duration`` (replays: the simulator then stops by itself
 at that period, so the run is as long as the one it repeats). Shutdown is ordered so that the bag holds
-every message: the simulator first (the lockstep chain stops), then the other nodes once the recorder
-has taken what they published, the recorder last.
+every message: the simulator first (the lockstep chain stops), then, once the recorder holds its last
+period, the other nodes and the recorder together: the recorder closes the bag only when every node's
+reported messages are in.
 """
 from __future__ import annotations
 
@@ -92,8 +93,8 @@ def scenario_overrides(scn: Scenario, duration: float | None = None,
     for w in WHEELS:
         loop = scn.loops[w]
         if not isinstance(loop.controller, PID):
-            raise ScenarioError(f'{scn.source}: controller: the wheel controller node takes a PID '
-                                '({kind: pid, Kp, Ti, Td})')
+            raise ScenarioError(scn.source, 'controller', 'the wheel controller node takes a PID '
+                                '({kind: pid, Kp, Ti, Td, Nd})')
         out[f'{w}_wheel_controller'] = {**common, 'strategy': scn.strategy}
         if controllers_dir is not None:
             path = Path(controllers_dir) / f'{w}_controllers.yaml'
@@ -251,11 +252,11 @@ def _goal(msg) -> bool:
 
 def _ordered_stop(graph: Graph, probe: Probe, outcome: Outcome, period: float) -> Outcome:
     """Stop the simulator (the lockstep chain ends), wait until the recorder holds every message of its last
-    period, say the outcome on /run_outcome, stop the other nodes (each reports its publish counts, which
-    the recorder checks) and the recorder last. An aborted run is stopped the same way, so that what was
-    published before the fault is kept; only the wait for the last period is skipped. Nothing waits for a
-    process to exit but the recorder: the simulator's last period is in its publish counts, and the
-    recorder itself waits for every node's report and messages before it closes the bag."""
+    period, say the outcome on /run_outcome, then stop the other nodes (each reports its publish counts,
+    which the recorder checks) and the recorder together. An aborted run is stopped the same way, so that
+    what was published before the fault is kept; only the wait for the last period is skipped. Nothing
+    waits for a process to exit but the recorder: the simulator's last period is in its publish counts,
+    and the recorder itself waits for every node's report and messages before it closes the bag."""
     graph.interrupt(['diff_drive_sim'], timeout=0)
     if outcome.kind != 'aborted':
         try:
