@@ -43,7 +43,7 @@ class Controllers:
 
     def __post_init__(self):
         for key in _TFS:
-            want = self.T * (self.N if key == 'G1' else 1)
+            want = _period(key, self.T, self.N)
             tf = getattr(self, key)
             if tf is not None and not math.isclose(tf.dt, want, rel_tol=1e-12):
                 raise ValueError(f'{key}: period {tf.dt} s, expected {want} s')
@@ -53,6 +53,11 @@ class Controllers:
             return None if tf is None else {'num': list(tf.num), 'den': list(tf.den)}
         return {'T': self.T, 'N': self.N, 'variant': self.variant,
                 **{key: coefficients(getattr(self, key)) for key in _TFS}}
+
+
+def _period(key: str, T: float, N: int) -> float:
+    """The sampling period of ``key``: G1 runs at N T, the others at T."""
+    return T * N if key == 'G1' else T
 
 
 def save_controllers(controllers: Controllers, path: str | Path) -> None:
@@ -83,7 +88,7 @@ def load_controllers(path: str | Path) -> Controllers:
             tfs[key] = None
             continue
         try:
-            tfs[key] = DiscreteTF(tuple(spec['num']), tuple(spec['den']), T * (N if key == 'G1' else 1))
+            tfs[key] = DiscreteTF(tuple(spec['num']), tuple(spec['den']), _period(key, T, N))
         except (TypeError, KeyError, ValueError) as err:
             raise ControllersFileError(path, key, f'num and den, lists of numbers ({err})') from None
     return Controllers(float(T), N, variant, **tfs)

@@ -8,9 +8,9 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-__all__ = ['PERIOD_S', 'RATIO_N', 'DURATION_S', 'SEED', 'COEFFICIENT', 'KP', 'TI_S', 'TD_S', 'SERVO_GAIN',
-           'SERVO_TAU_S', 'PHYSICAL', 'LOSS_P', 'WHEEL_M', 'MAX_STEPS', 'QFT_MAX_N', 'within', 'check',
-           'setting', 'check_fields']
+__all__ = ['PERIOD_S', 'RATIO_N', 'DURATION_S', 'SEED', 'COEFFICIENT', 'KP', 'TI_S', 'TD_S', 'ND',
+           'SERVO_GAIN', 'SERVO_TAU_S', 'PHYSICAL', 'LOSS_P', 'WHEEL_M', 'MAX_STEPS', 'QFT_MAX_N', 'within',
+           'check', 'setting', 'check_fields']
 
 PERIOD_S = (1e-4, 10.0)          # the fast period T, s
 RATIO_N = (1, 1000)              # N: the output is measured every N T
@@ -20,6 +20,7 @@ COEFFICIENT = 1e9                # |c| of a transfer function's coefficients ove
 KP = 1e6                         # |Kp|
 TI_S = (1e-6, float('inf'))      # Ti, s (inf: no integral action)
 TD_S = (0.0, 100.0)              # Td, s
+ND = (0.0, float('inf'))         # the derivative filter Nd; 0 excluded (inf: the ideal derivative)
 SERVO_GAIN = (0.0, 100.0)        # K, rad/s per V; 0 excluded
 SERVO_TAU_S = (0.0, 100.0)       # tau, s; 0 excluded
 # resistance (0 excluded), dead zone, back-EMF, sensor energy and power, pursuit settings (0 excluded)

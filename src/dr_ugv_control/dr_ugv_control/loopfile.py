@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import InputError
-from .limits import COEFFICIENT, KP, PERIOD_S, RATIO_N, TD_S, TI_S, within
+from .limits import COEFFICIENT, KP, ND, PERIOD_S, RATIO_N, TD_S, TI_S, within
 from .yamlio import read_file
 
 if TYPE_CHECKING:
@@ -159,7 +159,7 @@ def _controller(spec: Any, T: float, fail) -> PID | ct.TransferFunction:
         if not within(Td, TD_S):
             raise fail('controller.Td', f'must be in [{TD_S[0]:g}, {TD_S[1]:g}] s, got {Td}')
         Nd = _number(spec.get('Nd', DEFAULT_ND), 'controller.Nd', fail, allow_inf=True)
-        if not Nd > 0:
+        if not within(Nd, ND, low_open=True):
             raise fail('controller.Nd', f'must be > 0 (the derivative filter; .inf: none), got {Nd}')
         return PID(Kp, Ti, Td, Nd)
     if 'kind' in spec:

@@ -73,10 +73,8 @@ class Design:
 
 def as_tf(sys: ct.LTI) -> ct.TransferFunction:
     """The SISO transfer function of ``sys`` with a monic denominator (den[0] = 1)."""
-    tf = ct.tf(sys)
-    num = np.atleast_1d(np.squeeze(tf.num[0][0])).astype(float)
-    den = np.atleast_1d(np.squeeze(tf.den[0][0])).astype(float)
-    return ct.tf(num / den[0], den / den[0], tf.dt)
+    num, den = _coeffs(sys)
+    return ct.tf(num / den[0], den / den[0], sys.dt)
 
 
 def discrete_tf(sys: ct.LTI) -> DiscreteTF:
@@ -134,16 +132,16 @@ def _design(spec: LoopSpec) -> Design:
     plant_T = _at_period(spec.plant, T)
     pid = spec.controller if isinstance(spec.controller, PID) else None
     GR = pid_discrete(pid.Kp, pid.Ti, pid.Td, T, pid.Nd) if pid else as_tf(spec.controller)
-    try:
-        if pid and ct.isctime(spec.model, strict=True):
-            M = _closed_loop(pid_continuous(pid), spec.model)
-            MT, MNT = zoh(M, T), zoh(M, N * T)
-        else:
-            MT = _closed_loop(GR, model_T)
+    if pid and ct.isctime(spec.model, strict=True):
+        M = _closed_loop(pid_continuous(pid), spec.model)
+        MT, MNT = zoh(M, T), zoh(M, N * T)
+    else:
+        MT = _closed_loop(GR, model_T)
+        try:
             MNT = resample_zoh(MT, N, spec.mbdr_resample)
-    except SynthesisError as err:
-        return Design(T, N, GR, None, None, model_T, plant_T, _closed_loop(GR, model_T), None,
-                      spec.mbdr_variant, err.moved(spec.source))
+        except SynthesisError as err:      # no M^NT: the fast and IC loops are designed all the same
+            return Design(T, N, GR, None, None, model_T, plant_T, MT, None, spec.mbdr_variant,
+                          err.moved(spec.source))
     num, den = _coeffs(MNT)
     G1 = _simplify(ct.tf(den, np.polysub(den, num), N * T))
     if spec.mbdr_variant == 'model-matching':

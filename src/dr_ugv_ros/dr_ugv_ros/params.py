@@ -124,8 +124,8 @@ class Params:
         try:
             return cls(**values)
         except ValueError as err:
-            blamed = [n for n in names if str(err).startswith(n)]
-            raise self.error(names[blamed[0]] if blamed else prefix + '*', str(err)) from None
+            blamed = [n for n in names if str(err).startswith(n)]   # the longest: p_loss, not p
+            raise self.error(names[max(blamed, key=len)] if blamed else prefix + '*', str(err)) from None
 
     @contextmanager
     def core(self, names: str):

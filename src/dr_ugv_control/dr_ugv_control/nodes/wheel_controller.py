@@ -37,7 +37,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState, TimeReference
 
 from dr_ugv_control.controllers import Controllers, ControllersFileError, load_controllers
-from dr_ugv_control.limits import KP, PERIOD_S, RATIO_N, TD_S, TI_S
+from dr_ugv_control.limits import KP, ND, PERIOD_S, RATIO_N, TD_S, TI_S
 from dr_ugv_control.loopfile import DEFAULT_ND, LoopFileError
 from dr_ugv_control.strategies import STRATEGIES, make_strategy
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, LoopSupervisor
@@ -88,8 +88,8 @@ class WheelControllerNode(Node):
                                           finite=False),
                            'Td': p.double('pid.Td', 0.0, 'derivative time Td, s', *TD_S),
                            'Nd': p.double('pid.Nd', DEFAULT_ND, 'derivative filter: the derivative acts '
-                                          'through 1/(1 + s Td/Nd) (.inf: none)', 0.0, math.inf,
-                                          low_open=True, finite=False)},
+                                          'through 1/(1 + s Td/Nd) (.inf: none)', *ND, low_open=True,
+                                          finite=False)},
             'mbdr': {'variant': p.string('mbdr.variant', 'model-matching', 'MBDR G2 design',
                                          ('model-matching', 'ripple-free')),
                      'resample': p.string('mbdr.resample', 'log', 'M^NT from M^T', ('log', 'hold'))},
@@ -101,9 +101,9 @@ class WheelControllerNode(Node):
         diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps '
                                                    '(0: never)', 0.0, 3600.0)
         if controllers_file:
-            self.controllers = self._load(controllers_file, T, N)
+            self.controllers = self._load(p, controllers_file, T, N)
         else:
-            self.controllers = self._synthesise(loop, strategy)
+            self.controllers = self._synthesise(p, loop, strategy)
         try:
             self.loop = LoopSupervisor(make_strategy(strategy, self.controllers), N, T, self.max_age)
         except ValueError as err:      # a controllers file without an MBDR pair, for mbdr
@@ -126,18 +126,18 @@ class WheelControllerNode(Node):
         self.create_subscription(JointState, '/wheel_speed_ref', self.on_reference, STREAM_QOS)
         self.get_logger().info(f'{strategy} controller for {self.joint}: T = {T} s, N = {N}')
 
-    def _load(self, path: str, T: float, N: int) -> Controllers:
+    @staticmethod
+    def _load(p: Params, path: str, T: float, N: int) -> Controllers:
         try:
             controllers = load_controllers(path)
         except ControllersFileError as err:
-            raise ConfigError(self.get_name(), f"parameter 'controllers_file': {err}") from None
+            raise p.error('controllers_file', str(err)) from None
         for name, value, given in (('period', T, controllers.T), ('N', N, controllers.N)):
             if not math.isclose(value, given, rel_tol=1e-12):
-                raise ConfigError(self.get_name(), f"parameter '{name}': {value}, but the controllers file "
-                                                   f"{path} is designed for {given}")
+                raise p.error(name, f'{value}, but the controllers file {path} is designed for {given}')
         return controllers
 
-    def _synthesise(self, loop: dict, strategy: str) -> Controllers:
+    def _synthesise(self, p: Params, loop: dict, strategy: str) -> Controllers:
         # Imported here: python-control costs about a second of start-up, which a node given its
         # controllers file does not pay.
         from dr_ugv_control.loopfile import parse_loop
@@ -145,7 +145,7 @@ class WheelControllerNode(Node):
         try:
             des = design(parse_loop(loop, 'parameters')).require(strategy)
         except (LoopFileError, SynthesisError) as err:
-            raise ConfigError(self.get_name(), f"parameter '{_parameter(err.key)}': {err.message}") from None
+            raise p.error(_parameter(err.key), err.message) from None
         unstable = [z for z in des.MT.poles() if abs(z) >= 1.0]
         if unstable:
             raise ConfigError(self.get_name(), "parameters 'pid.*', 'model.*': unstable design: the closed "
