@@ -1,5 +1,8 @@
 """Runs side by side on a local Dask cluster (scenario compare --jobs): each graph on its own DDS domains,
-the same figures as one after the other, the results in the grid's order."""
+the same figures as one after the other, the results in the grid's order, each bag analysed where its run
+ran."""
+import os
+
 import pytest
 from rosproc import small_h as make_small_h
 
@@ -19,10 +22,12 @@ def test_two_runs_at_once_give_the_figures_of_one_after_the_other(small_h, tmp_p
     for jobs in (1, 2):
         runs = [(name, scn, tmp_path / f'j{jobs}' / name) for name, scn in scenarios]
         seen: list[str] = []
-        results = run_all(runs, jobs, done=lambda i, name, result, seen=seen: seen.append(name))
-        assert [r.bag for r in results] == [bag.resolve() for _, _, bag in runs]
+        results = run_all(runs, jobs, done=lambda i, name, result, seen=seen: seen.append(name),
+                          then=lambda result: (result, analyze(result.bag).report, os.getpid()))
+        assert [r.bag for r, _, _ in results] == [bag.resolve() for _, _, bag in runs]
         assert sorted(seen) == ['ic', 'mbdr']
-        figures[jobs] = [analyze(bag).report for _, _, bag in runs]
+        assert all((pid == os.getpid()) == (jobs == 1) for _, _, pid in results)
+        figures[jobs] = [report for _, report, _ in results]
     for one, two in zip(figures[1], figures[2], strict=True):
         assert one.complete and two.complete and one.outcome == two.outcome == 'duration_limit'
         for key in ('xte_rms_m', 'sensor_energy_J', 'motor_energy_J', 'completion_time_s', 'sensor_samples'):

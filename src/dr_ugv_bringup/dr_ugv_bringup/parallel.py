@@ -3,7 +3,8 @@
 A lockstep graph keeps both cores only partly busy (every period is a chain of hand-offs), so two graphs
 side by side finish a grid sooner; their figures are the same as one after the other (lockstep). Each
 worker runs its graphs on a DDS domain block of its own (:data:`~.graph.BLOCK` domains), so that graphs
-running at the same time never meet. ``jobs = 1`` runs in this process, without Dask.
+running at the same time never meet. ``jobs = 1`` runs in this process, without Dask. What a run's bag is
+for (its analysis, say) can be done in the worker right after the run (``then``), beside the next runs.
 """
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import logging
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from .graph import BLOCK, domain_id
 from .runner import RunResult, run_scenario
@@ -20,14 +22,17 @@ __all__ = ['run_all']
 
 
 def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: bool = False,
-            done: Callable[[int, str, RunResult], None] | None = None) -> list[RunResult]:
+            done: Callable[[int, str, Any], None] | None = None,
+            then: Callable[[RunResult], Any] | None = None) -> list[Any]:
     """Run each (name, scenario, bag) and return the results in the order given; ``done(i, name, result)``
-    is called as each one finishes. A failed run raises its RunError once the runs in progress ended."""
+    is called as each one finishes. With ``then``, a run's result is ``then(its RunResult)``, computed where
+    the run ran. A failed run raises its RunError once the runs in progress ended."""
     done = done or (lambda i, name, result: None)
+    then = then or _same
     if jobs <= 1 or len(runs) <= 1:
         results = []
         for i, (name, scn, bag) in enumerate(runs):
-            results.append(run_scenario(scn, bag, realtime=realtime))
+            results.append(then(run_scenario(scn, bag, realtime=realtime)))
             done(i, name, results[-1])
         return results
     from distributed import Client, LocalCluster, as_completed
@@ -35,9 +40,9 @@ def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: boo
     cluster = LocalCluster(n_workers=min(jobs, len(runs)), threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=logging.ERROR)
     with cluster, Client(cluster) as client:
-        futures = {client.submit(_run_on_worker, scn, bag, realtime, first_block, pure=False): i
+        futures = {client.submit(_run_on_worker, scn, bag, realtime, first_block, then, pure=False): i
                    for i, (_, scn, bag) in enumerate(runs)}
-        results: dict[int, RunResult] = {}
+        results: dict[int, Any] = {}
         for future in as_completed(futures):
             i = futures[future]
             results[i] = future.result()
@@ -45,9 +50,14 @@ def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: boo
     return [results[i] for i in range(len(runs))]
 
 
-def _run_on_worker(scn: Scenario, bag: Path, realtime: bool, first_block: int) -> RunResult:
+def _same(result: RunResult) -> RunResult:
+    return result
+
+
+def _run_on_worker(scn: Scenario, bag: Path, realtime: bool, first_block: int,
+                   then: Callable[[RunResult], Any]) -> Any:
     """One run in a Dask worker, on the worker's own domain block (the one after the client's, and so on)."""
     from distributed import get_worker
     block = (first_block + 1 + int(get_worker().name)) % (100 // BLOCK)
     os.environ['DR_UGV_DOMAIN_ID'] = str(1 + BLOCK * block)
-    return run_scenario(scn, bag, realtime=realtime)
+    return then(run_scenario(scn, bag, realtime=realtime))

@@ -76,6 +76,7 @@ def _guard(verb: str, fn) -> int:
 
 
 def _run(args) -> int:
+    from .analysis import analyze_bags
     from .runner import run_scenario
     from .scenario import run_name
 
@@ -86,7 +87,7 @@ def _run(args) -> int:
         goal = 'reached' if result.goal_reached else 'not reached'
         print(f'{bag}: {result.periods} periods, {result.sim_time:.1f} s simulated in '
               f'{result.wall_time:.1f} s (lockstep at {result.speed:.0f}x real time), goal {goal}')
-        return _report([bag], None)
+        return _report(*analyze_bags([bag]), None)
     return _guard('run', go)
 
 
@@ -106,20 +107,28 @@ def _compare(args) -> int:
         runs = [(name, run, out / name) for name, run in grid(scn)]
         finished = 0
 
-        def done(i: int, name: str, result) -> None:
+        def done(i: int, name: str, analysed) -> None:
             nonlocal finished
             finished += 1
+            result = analysed[0]
             print(f'[{finished}/{len(runs)}] {name}: {result.sim_time:.1f} s simulated in '
                   f"{result.wall_time:.1f} s, goal {'reached' if result.goal_reached else 'not reached'}",
                   file=sys.stderr)
-        run_all(runs, args.jobs, args.realtime, done)
-        return _report([bag for _, _, bag in runs], out)
+        analysed = run_all(runs, args.jobs, args.realtime, done, then=_analysed)
+        return _report([a for _, a in analysed if not isinstance(a, Exception)],
+                       [a for _, a in analysed if isinstance(a, Exception)], out)
     return _guard('compare', go)
 
 
-def _report(bags: list[Path], out: Path | None) -> int:
-    from .analysis import analyze_bags, format_summary, format_table, report_json, write_csv
-    runs, errors = analyze_bags(bags)
+def _analysed(result):
+    """A run's result and its bag's analysis (or the BagError that refused it): done in the run's worker."""
+    from .analysis import analyze_bags
+    runs, errors = analyze_bags([result.bag])
+    return result, (runs + errors)[0]
+
+
+def _report(runs: list, errors: list, out: Path | None) -> int:
+    from .analysis import format_summary, format_table, report_json, write_csv
     for err in errors:
         print(f'dr-ugv scenario: {err}', file=sys.stderr)
     reports = [r.report for r in runs]

@@ -12,6 +12,9 @@ class InputError(ValueError):
         self.source, self.key, self.message = str(source), key, message
         super().__init__(': '.join(part for part in (self.source, key, message) if part))
 
+    def __reduce__(self):  # pickled as it was made (errors come back from Dask workers)
+        return type(self), (self.source, self.key, self.message)
+
     def moved(self, source: object, prefix: str = ''):
         """The same error of the same class, said of ``source``, its key under ``prefix`` (``a.b``)."""
         key = '.'.join(part for part in (prefix, self.key) if part)

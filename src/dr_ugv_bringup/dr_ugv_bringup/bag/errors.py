@@ -16,6 +16,9 @@ class BagError(Exception):
         self.reason = ' '.join(str(reason).split())
         super().__init__(f'{self.path}: {self.reason}')
 
+    def __reduce__(self):  # pickled as it was made (a Dask worker's analysis sends it back)
+        return type(self), (self.path, self.reason)
+
 
 class BagMissingError(BagError):
     """The path does not exist."""
