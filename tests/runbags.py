@@ -34,8 +34,8 @@ TOPICS = {
     '/right_wheel/controller_state': ('sensor_msgs/msg/JointState', RELIABLE),
     '/path': ('nav_msgs/msg/Path', LATCHED),
     '/pursuit/lookahead_point': ('geometry_msgs/msg/PointStamped', RELIABLE),
-    '/pursuit/tracking': ('diagnostic_msgs/msg/DiagnosticStatus', RELIABLE),
-    '/sensor/energy': ('diagnostic_msgs/msg/DiagnosticStatus', RELIABLE),
+    '/pursuit/tracking': ('diagnostic_msgs/msg/DiagnosticArray', RELIABLE),
+    '/sensor/energy': ('diagnostic_msgs/msg/DiagnosticArray', RELIABLE),
     '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray', RELIABLE),
     '/publish_counts': ('diagnostic_msgs/msg/DiagnosticArray', LATCHED),
     '/run_outcome': ('diagnostic_msgs/msg/DiagnosticStatus', LATCHED),
@@ -44,6 +44,9 @@ TOPICS = {
 PERIOD_TOPICS = ('/clock', '/odom', '/tf', '/joint_states', '/wheel_currents', '/sensor/schedule',
                  '/left_wheel/voltage_cmd', '/right_wheel/voltage_cmd', '/left_wheel/controller_state',
                  '/right_wheel/controller_state', '/sensor/energy')
+# Bags recorded before the feedback was a stamped DiagnosticArray (write_run(former_feedback=True)).
+FORMER_FEEDBACK = {'/pursuit/tracking': 'diagnostic_msgs/msg/DiagnosticStatus',
+                   '/sensor/energy': 'diagnostic_msgs/msg/DiagnosticStatus'}
 PUBLISHER = '/synthetic_graph'
 JOINTS = ['left_wheel_joint', 'right_wheel_joint']
 WHEEL_RADIUS = 0.05  # m
@@ -92,10 +95,6 @@ def path_msg(t: float, xy: np.ndarray):
         for x, y in xy])
 
 
-def ser(msg, topic: str) -> bytes:
-    return TS.serialize_cdr(msg, TOPICS[topic][0])
-
-
 def along(path_xy: np.ndarray, s: float) -> tuple[np.ndarray, float]:
     """Point at arc length s (m) on the polyline and the segment heading (rad)."""
     seg = np.diff(path_xy, axis=0)
@@ -114,7 +113,7 @@ def write_run(
     custom_data: dict[str, str] | None = None,
     skip: Sequence[str] = (), t0: float = 1000.0, compression: str = 'none', energy_per_sample: float = 0.01,
     recv_delay_ns: int = 1_000_000, lose: Callable[[str, int], bool] = lambda topic, k: False,
-    outcome: str | None = None,
+    outcome: str | None = None, former_feedback: bool = False,
 ) -> int:
     """Write a run bag; return the number of messages. Receive times are stamps + ``recv_delay_ns``.
 
@@ -122,8 +121,15 @@ def write_run(
     normal, yaw = segment heading + ``heading_offset``; wheels get ``voltage(t)`` (V), ``current(t)`` (A).
     The bag carries the run-integrity record of a dr-ugv run (custom data, one node's /publish_counts, the
     /run_outcome: ``outcome``, default goal or duration_limit); a message for which ``lose(topic, k)`` is
-    counted as published but not written, as a recorder that lost it would.
+    counted as published but not written, as a recorder that lost it would. ``former_feedback``: the
+    tracking and energy feedback as the DiagnosticStatus of older bags (their stamp in ``stamp_s``).
     """
+    types = {**{t: m for t, (m, _) in TOPICS.items()}, **(FORMER_FEEDBACK if former_feedback else {})}
+
+    def feedback(t: float, name: str, values: dict[str, str]):
+        if former_feedback:
+            return status(name, {'stamp_s': repr(t), **values})
+        return M['diagnostic_msgs/msg/DiagnosticArray'](header=header(t, ''), status=[status(name, values)])
     data = {'strategy': 'MBDR', 'N': str(N), 'scenario': 'synthetic', 'dead_zone_V': '0.5',
             'saturation_V': '6', 'period_ns': str(round(T * 1e9)),
             'period_topics': ','.join(t for t in PERIOD_TOPICS if t not in skip), 'publishers': PUBLISHER}
@@ -132,9 +138,9 @@ def write_run(
     count = 0
     published: dict[str, int] = {}
     with BagWriter(bag, custom_data=data, compression=compression) as w:
-        for topic, (msgtype, qos) in TOPICS.items():
+        for topic, (_, qos) in TOPICS.items():
             if topic not in skip:
-                w.add_topic(topic, msgtype, qos)
+                w.add_topic(topic, types[topic], qos)
 
         def put(topic: str, t: float, msg) -> None:
             nonlocal count
@@ -142,7 +148,7 @@ def write_run(
                 return
             published[topic] = published.get(topic, 0) + 1
             if not lose(topic, round((t - t0) / T)):
-                w.write(topic, round(t * 1e9) + recv_delay_ns, ser(msg, topic))
+                w.write(topic, round(t * 1e9) + recv_delay_ns, TS.serialize_cdr(msg, types[topic]))
                 count += 1
 
         put('/path', t0, path_msg(t0, path_xy))
@@ -178,8 +184,8 @@ def write_run(
                     header=header(t),
                     point=M['geometry_msgs/msg/Point'](x=float(x) + 0.3, y=float(y), z=0.0)))
                 reached = reached or (goal_at_s is not None and tr >= goal_at_s)
-                put('/pursuit/tracking', t, status('pursuit', {
-                    'stamp_s': repr(t), 'cross_track_error_m': f'{offset(tr):.6f}',
+                put('/pursuit/tracking', t, feedback(t, 'pursuit', {
+                    'cross_track_error_m': f'{offset(tr):.6f}',
                     'heading_error_rad': f'{heading_offset:.6f}',
                     'goal_reached': 'true' if reached else 'false'}))
             for side in ('left', 'right'):
@@ -187,8 +193,8 @@ def write_run(
                     joint_state(t, [f'{side}_wheel_joint'], (), (), [voltage(tr)]))
                 put(f'/{side}_wheel/controller_state', t, joint_state(
                     t, ['e', 'u_fb', 'u_ff'], (), (), [float(v) for v in rng.normal(0, 1, 3)]))
-            put('/sensor/energy', t, status('sensor_gate', {
-                'stamp_s': repr(t), 'samples': str(samples), 'energy_J': repr(samples * energy_per_sample)}))
+            put('/sensor/energy', t, feedback(t, 'sensor_gate', {
+                'samples': str(samples), 'energy_J': repr(samples * energy_per_sample)}))
             if k % round(1 / T) == 0:
                 put('/diagnostics', t, M['diagnostic_msgs/msg/DiagnosticArray'](
                     header=header(t, ''), status=[status('sim', {'rejected_nan': '0', 'stale': '0'})]))

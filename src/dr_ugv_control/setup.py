@@ -20,6 +20,7 @@ setup(
     entry_points={
         'console_scripts': [
             'wheel_controller = dr_ugv_control.nodes.wheel_controller:main',
+            'cmd_vel_bridge = dr_ugv_control.nodes.cmd_vel_bridge:main',
         ],
     },
 )

@@ -7,7 +7,7 @@ it where `ros2 launch dr_ugv_bringup h_path.launch.py` looks for it.
 import ast
 import re
 
-from dr_ugv_bringup.stack import NODE_TABLE, NODES, stack
+from dr_ugv_bringup.stack import FRONT_ENDS, NODE_TABLE, NODES, stack
 from dr_ugv_control.share import resolve, share
 
 from conftest import ROOT
@@ -28,8 +28,8 @@ def test_the_launch_file_and_the_scenario_runner_start_one_graph():
     loops = [n for n in ast.walk(tree)
              if isinstance(n, ast.For) and getattr(n.iter, 'id', '') == 'NODE_TABLE']
     assert loops, 'the launch file starts a node for each entry of NODE_TABLE'
-    specs = stack()
-    assert [s.name for s in specs] == list(NODES)
+    specs = stack() + stack(nodes=('diff_drive_sim', 'sensor_gate', *NODES[3:], *FRONT_ENDS))[-1:]
+    assert [s.name for s in specs] == list(NODES) + list(FRONT_ENDS) == [n for n, *_ in NODE_TABLE]
     for spec, (name, package, executable, params) in zip(specs, NODE_TABLE, strict=True):
         assert executable in entry_points(package), (package, executable)
         assert (spec.name, spec.package, spec.executable) == (name, package, executable)

@@ -13,8 +13,9 @@ CORE_PACKAGES = ('dr_ugv_control', 'dr_ugv_sim', 'dr_ugv_pursuit')
 # The bring-up's modules that work on files and arrays only (the rest run or talk to node processes).
 BRINGUP_CORE = ('bag', 'stamps', 'verify', 'analysis', 'analysis.plots', 'comparison', 'scenario', 'offline',
                 'stack')
-NODES = ('dr_ugv_control.nodes.wheel_controller', 'dr_ugv_sim.nodes.diff_drive_sim',
-         'dr_ugv_sim.nodes.sensor_gate', 'dr_ugv_pursuit.nodes.planner', 'dr_ugv_bringup.nodes.recorder')
+NODES = ('dr_ugv_control.nodes.wheel_controller', 'dr_ugv_control.nodes.cmd_vel_bridge',
+         'dr_ugv_sim.nodes.diff_drive_sim', 'dr_ugv_sim.nodes.sensor_gate', 'dr_ugv_pursuit.nodes.planner',
+         'dr_ugv_bringup.nodes.recorder')
 
 
 def loaded_after_import(modules: list[str]) -> set[str]:

@@ -7,16 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
 from dr_ugv_pursuit.path import Polyline, h_path
-from dr_ugv_pursuit.pursuit import (
-    Mode,
-    PurePursuit,
-    PursuitParams,
-    approach_speed,
-    curvature,
-    limit_wheel_speeds,
-    wheel_speeds,
-)
+from dr_ugv_pursuit.pursuit import Mode, PurePursuit, PursuitParams, approach_speed, curvature
 
 P = PursuitParams()
 LINE = Polyline([(0.0, 0.0), (2.0, 0.0)])

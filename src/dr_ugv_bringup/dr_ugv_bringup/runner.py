@@ -28,6 +28,7 @@ from dr_ugv_control.loopfile import PID
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.pursuit import PursuitParams
 from dr_ugv_ros.interfaces import PUBLISH_COUNTS, WHEELS
+from dr_ugv_ros.params import param_name
 from dr_ugv_ros.periods import PeriodClock
 
 from .graph import PERIOD_TOPICS, PROGRESS, RUN_OUTCOME, Graph, Probe, fresh_domain_id, recorded_topics
@@ -87,7 +88,7 @@ def scenario_overrides(scn: Scenario, duration: float | None = None,
             'energy.per_sample': g.energy_per_sample, 'energy.idle_power': g.idle_power}
     skip = {'wheel_radius', 'wheel_separation'}
     planner = {**common, 'path_file': str(scn.path_file),
-               **{f.name: float(getattr(scn.pursuit, f.name)) for f in fields(PursuitParams)
+               **{param_name(f): float(getattr(scn.pursuit, f.name)) for f in fields(PursuitParams)
                   if f.name not in skip}}
     out = {'diff_drive_sim': sim, 'sensor_gate': gate, 'pure_pursuit': planner}
     for w in WHEELS:
@@ -247,7 +248,8 @@ def _wait_for_end(graph: Graph, probe: Probe, scn: Scenario, duration: float | N
 
 
 def _goal(msg) -> bool:
-    return any(v.key == 'goal_reached' and v.value == 'true' for v in msg.values)
+    """A /pursuit/tracking message says the goal is reached."""
+    return any(v.key == 'goal_reached' and v.value == 'true' for s in msg.status for v in s.values)
 
 
 def _ordered_stop(graph: Graph, probe: Probe, outcome: Outcome, period: float) -> Outcome:

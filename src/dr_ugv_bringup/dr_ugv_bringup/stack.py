@@ -15,7 +15,7 @@ import yaml
 from dr_ugv_control.share import executable, resolve
 from dr_ugv_ros.interfaces import publishers
 
-__all__ = ['CONFIG', 'NODES', 'NODE_TABLE', 'params_files', 'DEFAULT_PATH', 'LOCKSTEP_PROFILE',
+__all__ = ['CONFIG', 'NODES', 'FRONT_ENDS', 'NODE_TABLE', 'params_files', 'DEFAULT_PATH', 'LOCKSTEP_PROFILE',
            'DEFAULT_SCENARIO', 'NodeSpec', 'stack', 'publisher_count']
 
 CONFIG = 'package://dr_ugv_bringup/config/'
@@ -26,8 +26,11 @@ NODE_TABLE = (
     ('pure_pursuit', 'dr_ugv_pursuit', 'pure_pursuit', 'pure_pursuit.yaml'),
     ('left_wheel_controller', 'dr_ugv_control', 'wheel_controller', 'wheel_controller.yaml'),
     ('right_wheel_controller', 'dr_ugv_control', 'wheel_controller', 'wheel_controller.yaml'),
+    ('cmd_vel_bridge', 'dr_ugv_control', 'cmd_vel_bridge', 'cmd_vel_bridge.yaml'),
 )
-NODES = tuple(name for name, *_ in NODE_TABLE)
+# The scenario graph; the velocity front end is for robots driven by another planner.
+FRONT_ENDS = ('cmd_vel_bridge',)
+NODES = tuple(name for name, *_ in NODE_TABLE if name not in FRONT_ENDS)
 DEFAULT_PATH = 'package://dr_ugv_pursuit/paths/h_path.yaml'
 DEFAULT_SCENARIO = 'package://dr_ugv_bringup/scenarios/h_path.yaml'
 # Fast DDS profile of lockstep graphs: writers do not wait for positive ACKs (see the file)
@@ -80,12 +83,15 @@ def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dic
           nodes: tuple[str, ...] = NODES, probe: str | None = 'probe') -> list[NodeSpec]:
     """The standard graph with ``strategy`` on both wheels. N defaults to 1 for ``fast`` (the paper's
     single-rate loop measures every period) and 3 otherwise; it is set on every node. ``overrides`` maps
-    a node name to extra -p values; ``nodes`` selects which of the five to start. The simulator waits
+    a node name to extra -p values; ``nodes`` selects which to start (the wheel controllers follow
+cmd_vel_bridge's references when it runs instead of the planner). The simulator waits
     before t_0 for the other nodes and for the ``probe`` node (None: no probe)."""
     N = N if N is not None else (1 if strategy == 'fast' else 3)
     table = {name: NodeSpec(package, exe, name, params_files(name)) for name, package, exe, _ in NODE_TABLE}
     for wheel in ('left', 'right'):
         table[f'{wheel}_wheel_controller'].overrides['strategy'] = strategy
+        if 'cmd_vel_bridge' in nodes and 'pure_pursuit' not in nodes:
+            table[f'{wheel}_wheel_controller'].overrides['reference_mode'] = 'latest'
     wait = [n for n in nodes if n != 'diff_drive_sim'] + ([probe] if probe else [])
     if wait:
         table['diff_drive_sim'].overrides['wait_for_nodes'] = wait

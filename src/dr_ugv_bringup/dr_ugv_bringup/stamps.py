@@ -8,7 +8,8 @@ Where the stamp is:
 * a message whose first field is ``std_msgs/Header`` or ``builtin_interfaces/Time`` (``rosgraph_msgs/Clock``):
   the 8 bytes after the 4-byte CDR encapsulation header;
 * ``tf2_msgs/TFMessage``: the header of its first transform;
-* ``diagnostic_msgs/DiagnosticStatus`` (no header): its ``stamp_s`` value, as the gate and the planner write.
+* ``diagnostic_msgs/DiagnosticStatus`` (no header): its ``stamp_s`` value, as the gate and the planner wrote
+  before their feedback became a stamped DiagnosticArray (older bags).
 Any other message, or one without such a value: None.
 """
 from __future__ import annotations
@@ -19,8 +20,8 @@ import struct
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
-__all__ = ['STAMP_KEY', 'stamp_ns', 'stamps_ns', 'cdr_string', 'diagnostic_status', 'status_value',
-           'has_leading_stamp']
+__all__ = ['STAMP_KEY', 'stamp_ns', 'stamps_ns', 'cdr_string', 'diagnostic_status', 'first_status',
+           'status_value', 'has_leading_stamp']
 
 STAMP_KEY = 'stamp_s'
 DIAGNOSTIC_STATUS = 'diagnostic_msgs/msg/DiagnosticStatus'
@@ -52,11 +53,12 @@ def cdr_string(d: bytes | memoryview, p: int) -> tuple[int, str]:
     return p + 4 + n, bytes(d[p + 4:p + 3 + n]).decode('utf-8')
 
 
-def _status_values(d: bytes | memoryview) -> tuple[tuple[str, str, str], int, int]:
-    """A CDR DiagnosticStatus's (name, message, hardware_id), the offset of its values and their count."""
+def _status_values(d: bytes | memoryview, at: int = 4) -> tuple[tuple[str, str, str], int, int]:
+    """The (name, message, hardware_id) of the CDR DiagnosticStatus at offset ``at`` (4: a message of its
+    own), the offset of its values and their count."""
     if len(d) < 4 or d[0] != 0 or d[1] != 1:
         raise ValueError('not little-endian plain CDR')
-    p, name = cdr_string(d, 5)
+    p, name = cdr_string(d, at + 1)
     p, message = cdr_string(d, p)
     p, hardware_id = cdr_string(d, p)
     p += -(p - 4) % 4
@@ -64,16 +66,28 @@ def _status_values(d: bytes | memoryview) -> tuple[tuple[str, str, str], int, in
     return (name, message, hardware_id), p + 4, n
 
 
-def diagnostic_status(d: bytes | memoryview) -> dict[str, object]:
-    """The strings of a CDR DiagnosticStatus: ``name``, ``message``, ``hardware_id``, ``values`` (a dict).
+def diagnostic_status(d: bytes | memoryview, at: int = 4) -> dict[str, object]:
+    """The strings of a CDR DiagnosticStatus (at offset ``at``: see :func:`first_status`): ``name``,
+    ``message``, ``hardware_id``, ``values`` (a dict).
 
     Raises ValueError or struct.error on a malformed message."""
-    (name, message, hardware_id), p, n = _status_values(d)
+    (name, message, hardware_id), p, n = _status_values(d, at)
     values = {}
     for _ in range(n):
         p, key = cdr_string(d, p)
         p, values[key] = cdr_string(d, p)
     return {'name': name, 'message': message, 'hardware_id': hardware_id, 'values': values}
+
+
+def first_status(d: bytes | memoryview) -> dict[str, object]:
+    """:func:`diagnostic_status` of the first status of a CDR DiagnosticArray (empty strings and values
+    when it has none)."""
+    p, _ = cdr_string(d, 12)            # after the stamp: the header's frame_id
+    p += -(p - 4) % 4
+    (n,) = struct.unpack_from('<I', d, p)
+    if not n:
+        return {'name': '', 'message': '', 'hardware_id': '', 'values': {}}
+    return diagnostic_status(d, p + 4)
 
 
 def status_value(d: bytes | memoryview, key: str) -> str | None:

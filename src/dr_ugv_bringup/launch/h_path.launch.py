@@ -4,20 +4,22 @@ The same five nodes and installed parameter files that `dr-ugv scenario run` sta
 dr_ugv_bringup.stack; there without `launch`, which is not available as pip wheels). Arguments, all
 optional: strategy (fast | ic | ic-realign | mbdr), N, path_file (package://<pkg>/<file> or a path),
 use_sim_time, lockstep, record (true: the dr-ugv recorder records the stack's topics into bag, with the
-simulator in its lockstep loop). For lockstep speed, start it as `dr-ugv scenario run` starts its nodes
+simulator in its lockstep loop), cmd_vel (true: cmd_vel_bridge instead of the planner, so that another
+planner's /cmd_vel drives the wheel loops). For lockstep speed, start it as `dr-ugv scenario run` starts its
+nodes
 (docs/architecture.md); the node processes inherit both: `FASTRTPS_DEFAULT_PROFILES_FILE=<the prefix of
 dr_ugv_bringup>/share/dr_ugv_bringup/dds/fastdds_lockstep.xml chrt -b 0 ros2 launch dr_ugv_bringup
 h_path.launch.py`.
 """
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
-from launch.conditions import IfCondition
+from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
-from dr_ugv_bringup.stack import DEFAULT_PATH, NODE_TABLE
+from dr_ugv_bringup.stack import DEFAULT_PATH, FRONT_ENDS, NODE_TABLE
 
 RECORDER_WINDOW = 100   # as dr_ugv_bringup.runner: the simulator stays this close to the recorder
 
@@ -25,23 +27,32 @@ RECORDER_WINDOW = 100   # as dr_ugv_bringup.runner: the simulator stays this clo
 def generate_launch_description() -> LaunchDescription:
     arg = LaunchConfiguration
     config = PathJoinSubstitution([FindPackageShare('dr_ugv_bringup'), 'config'])
-    record = arg('record')
+    record, cmd_vel = arg('record'), arg('cmd_vel')
+    with_planner = [n for n, *_ in NODE_TABLE if n != 'diff_drive_sim' and n not in FRONT_ENDS]
+    with_bridge = [n for n in with_planner if n != 'pure_pursuit'] + list(FRONT_ENDS)
     overrides = {'use_sim_time': ParameterValue(arg('use_sim_time'), value_type=bool),
                  'N': ParameterValue(arg('N'), value_type=int)}
     nodes = []
     for name, package, executable, params_file in NODE_TABLE:
-        extra = dict(overrides)
+        extra, condition = dict(overrides), None
         if executable == 'wheel_controller':
             extra['strategy'] = arg('strategy')
+            extra['reference_mode'] = PythonExpression(
+                ['"latest" if "', cmd_vel, '" == "true" else "sampled"'])
         if executable == 'pure_pursuit':
             extra['path_file'] = arg('path_file')
+            condition = UnlessCondition(cmd_vel)
+        if name in FRONT_ENDS:
+            condition = IfCondition(cmd_vel)
         if executable == 'diff_drive_sim':
             extra['lockstep'] = ParameterValue(arg('lockstep'), value_type=bool)
-            others = [n for n, *_ in NODE_TABLE if n != 'diff_drive_sim']
-            extra['wait_for_nodes'] = others
+            extra['wait_for_nodes'] = ParameterValue(PythonExpression(
+                [repr(with_bridge), ' if "', cmd_vel, '" == "true" else ', repr(with_planner)]),
+                value_type=list[str])
             extra['recorder_window'] = ParameterValue(
                 PythonExpression([f'{RECORDER_WINDOW} if "', record, '" == "true" else 0']), value_type=int)
         nodes.append(Node(package=package, executable=executable, name=name, output='screen',
+                          condition=condition,
                           parameters=[PathJoinSubstitution([config, 'common.yaml']),
                                       PathJoinSubstitution([config, params_file]), extra]))
     recorder = Node(package='dr_ugv_bringup', executable='recorder', name='recorder', output='screen',
@@ -57,5 +68,8 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument('lockstep', default_value='true', description='false: wall-clock pace'),
         DeclareLaunchArgument('record', default_value='false', description='true: record to bag'),
         DeclareLaunchArgument('bag', default_value='bags/launch', description='bag folder (must not exist)'),
+        DeclareLaunchArgument('cmd_vel', default_value='false',
+                              description='true: /cmd_vel drives the wheel loops (cmd_vel_bridge), no '
+                                          'planner'),
         *nodes, recorder,
     ])

@@ -48,12 +48,13 @@ def check(name: str, value: object, bounds: tuple[float, float], unit: str = '',
 
 def setting(default: Any, doc: str, bounds: tuple[float, float] | None = None, unit: str = '',
             low_open: bool = False, finite: bool = True, param: str = '',
-            choices: tuple[str, ...] = ()) -> Any:
+            choices: tuple[str, ...] = (), runtime: bool = False, deprecated: str = '') -> Any:
     """A dataclass field with its description, unit and accepted range or choices (its metadata); ``param``:
-    the node parameter's name where it is not the field's."""
+    the node parameter's name where it is not the field's; ``runtime``: the parameter may be set while the
+    node runs; ``deprecated``: the parameter's former name, still accepted (with a warning) for a release."""
     return dataclasses.field(default=default, metadata={
         'doc': doc, 'bounds': bounds, 'unit': unit, 'low_open': low_open, 'finite': finite, 'param': param,
-        'choices': choices})
+        'choices': choices, 'runtime': runtime, 'deprecated': deprecated})
 
 
 def check_fields(obj: Any) -> None:

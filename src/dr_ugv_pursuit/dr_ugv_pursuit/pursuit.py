@@ -18,15 +18,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
 from dr_ugv_control.limits import PHYSICAL, check_fields, setting
 
 from .path import Polyline, Projection
 
-__all__ = ['Mode', 'PurePursuit', 'PursuitCommand', 'PursuitParams', 'approach_speed', 'curvature',
-           'limit_wheel_speeds', 'wheel_speeds']
+__all__ = ['Mode', 'PurePursuit', 'PursuitCommand', 'PursuitParams', 'approach_speed', 'curvature']
 
-def _positive(default: float, doc: str, unit: str):
-    return setting(default, doc, PHYSICAL, unit, low_open=True)
+def _positive(default: float, doc: str, unit: str, runtime: bool = True, rpp: tuple[str, str] = ('', '')):
+    """A positive setting; ``rpp``: (the name Nav2's Regulated Pure Pursuit gives the same setting, which is
+    the node parameter's; the parameter's former name, still accepted and deprecated)."""
+    return setting(default, doc, PHYSICAL, unit, low_open=True, runtime=runtime, param=rpp[0],
+                   deprecated=rpp[1])
 
 
 @dataclass(frozen=True)
@@ -42,24 +45,30 @@ class PursuitParams:
     so the carrot moves smoothly between samples. ``rotate_speed`` = 0.4 rad/s turns the wheels at
     the same 0.86 rad/s; ``rotate_gain`` * N*T = 0.3 < 1, so a sampled turn does not overshoot.
 
-    Each field's meaning, unit and range are on the field.
+    Each field's meaning, unit and range are on the field. All but the robot's geometry may change while
+    the planner runs (node parameters, from the next position sample on). Where Nav2's Regulated Pure
+    Pursuit has a parameter of the same meaning, the node parameter has its name.
     """
 
-    lookahead: float = _positive(0.15, 'arc length from the progress point to the carrot', 'm')
-    speed: float = _positive(0.03, 'nominal linear speed v', 'm/s')
-    wheel_radius: float = _positive(0.035, 'wheel radius r', 'm')
-    wheel_separation: float = _positive(0.15, 'wheel separation b', 'm')
+    lookahead: float = _positive(0.15, 'arc length from the progress point to the carrot', 'm',
+                                 rpp=('lookahead_dist', 'lookahead'))
+    speed: float = _positive(0.03, 'nominal linear speed v', 'm/s', rpp=('desired_linear_vel', 'speed'))
+    wheel_radius: float = _positive(0.035, 'wheel radius r', 'm', runtime=False)
+    wheel_separation: float = _positive(0.15, 'wheel separation b', 'm', runtime=False)
     wheel_speed_limit: float = _positive(
         1.2, 'largest wheel speed reference (both wheels scaled by one factor)', 'rad/s')
     search_window: float = _positive(0.3, 'arc length ahead searched for the closest point', 'm')
     cusp_tolerance: float = _positive(0.03, 'distance at which a reversal counts as reached', 'm')
     goal_tolerance: float = _positive(
         0.02, 'distance (and remaining length) at which the goal is reached', 'm')
-    approach_distance: float = _positive(0.10, 'length to the next stop below which v is scaled down', 'm')
-    min_approach_speed: float = _positive(0.01, 'floor of the approach speed', 'm/s')
+    approach_distance: float = _positive(0.10, 'length to the next stop below which v is scaled down', 'm',
+                                         rpp=('approach_velocity_scaling_dist', 'approach_distance'))
+    min_approach_speed: float = _positive(0.01, 'floor of the approach speed', 'm/s',
+                                          rpp=('min_approach_linear_velocity', 'min_approach_speed'))
     rotate_enter_angle: float = _positive(1.0, 'carrot bearing above which the robot rotates in place', 'rad')
     rotate_exit_angle: float = _positive(0.15, 'bearing below which rotation in place ends', 'rad')
-    rotate_speed: float = _positive(0.4, 'largest angular speed rotating in place', 'rad/s')
+    rotate_speed: float = _positive(0.4, 'largest angular speed rotating in place', 'rad/s',
+                                    rpp=('rotate_to_heading_angular_vel', 'rotate_speed'))
     rotate_gain: float = _positive(1.0, 'proportional gain on the bearing while rotating', '1/s')
 
     def __post_init__(self):
@@ -129,26 +138,6 @@ def approach_speed(speed: float, distance: float, approach_distance: float, min_
     ``approachVelocityConstraint``, driven by path length, not by the lookahead: PR #3047).
     """
     return max(min_speed, speed * min(1.0, distance / approach_distance))
-
-
-def wheel_speeds(v: float, omega: float, wheel_radius: float, wheel_separation: float) -> tuple[float, float]:
-    """Diff-drive inverse kinematics: wheel angular speeds (rad/s), left and right.
-
-    w_l = (v - omega*b/2) / r,  w_r = (v + omega*b/2) / r; positive drives the robot forward.
-    """
-    half = 0.5 * omega * wheel_separation
-    return (v - half) / wheel_radius, (v + half) / wheel_radius
-
-
-def limit_wheel_speeds(w_left: float, w_right: float, limit: float) -> tuple[float, float, float]:
-    """Scale both wheels by one factor so that neither exceeds ``limit`` (rad/s).
-
-    Clipping each wheel on its own would change the ratio w_r/w_l, i.e. the curvature of the arc
-    (ros2_controllers #470); a common factor keeps it. Returns (w_left, w_right, factor <= 1).
-    """
-    peak = max(abs(w_left), abs(w_right))
-    factor = 1.0 if peak <= limit else limit / peak
-    return w_left * factor, w_right * factor, factor
 
 
 def _wrap(angle: float) -> float:

@@ -13,10 +13,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = ['Topic', 'TOPICS', 'BY_NAME', 'PERIOD_TOPICS', 'PUBLISH_COUNTS', 'HELD_REPORTS', 'PROGRESS',
-           'RUN_OUTCOME', 'EVERY_NODE', 'WHEELS', 'topic', 'publishers', 'markdown_table']
+           'RUN_OUTCOME', 'EVERY_NODE', 'OUTSIDE', 'WHEELS', 'topic', 'publishers', 'markdown_table']
 
 WHEELS = ('left', 'right')
 EVERY_NODE = '*'
+OUTSIDE = 'outside'     # a publisher outside the stack: another planner, teleop, a test
 
 # The topics of run integrity (docs/architecture.md), read by nodes, runner, recorder and analysis alike.
 PUBLISH_COUNTS = '/publish_counts'
@@ -27,7 +28,8 @@ RUN_OUTCOME = '/run_outcome'
 
 @dataclass(frozen=True)
 class Topic:
-    """One topic. ``publishers``: node names (``*``: every node of the stack; empty: the runner).
+    """One topic. ``publishers``: node names (``*``: every node of the stack; ``outside``: a node outside the
+    stack; empty: the runner).
     ``per_period``: exactly one message per fast period, from the first period to the last (the recorder's
     progress and the bag verification count them). ``recorded``: written into a run's bag."""
 
@@ -46,7 +48,7 @@ def _wheel_topics(suffix: str, type_: str, what: str) -> tuple[Topic, ...]:
                  for w in WHEELS)
 
 
-SIM, GATE, PLANNER = ('diff_drive_sim',), ('sensor_gate',), ('pure_pursuit',)
+SIM, GATE, PLANNER, BRIDGE = ('diff_drive_sim',), ('sensor_gate',), ('pure_pursuit',), ('cmd_vel_bridge',)
 TOPICS: tuple[Topic, ...] = (
     Topic('/clock', 'rosgraph_msgs/msg/Clock', 'stream', SIM, 'every T',
           'simulated time (lockstep) → pure_pursuit, recorder', True),
@@ -66,15 +68,23 @@ TOPICS: tuple[Topic, ...] = (
           'the gated wheel speeds → wheel controllers'),
     Topic('/sensor/schedule', 'sensor_msgs/msg/TimeReference', 'stream', GATE, 'every T',
           '`sample` or `none` for the period → wheel controllers', True),
-    Topic('/sensor/energy', 'diagnostic_msgs/msg/DiagnosticStatus', 'stream', GATE, 'every T',
-          'samples, lost samples, sensor energy (J)', True),
-    Topic('/wheel_speed_ref', 'sensor_msgs/msg/JointState', 'stream', PLANNER, 'each position sample',
+    Topic('/sensor/energy', 'diagnostic_msgs/msg/DiagnosticArray', 'stream', GATE, 'every T',
+          'stamped; samples, lost samples, sensor energy (J)', True),
+    Topic('/wheel_speed_ref', 'sensor_msgs/msg/JointState', 'stream', PLANNER + BRIDGE,
+          'each position sample (planner), each command (bridge)',
           'wheel-speed references (velocity, rad/s) → wheel controllers'),
-    Topic('/path', 'nav_msgs/msg/Path', 'latest', PLANNER, 'once', 'the path followed'),
+    Topic('/plan', 'nav_msgs/msg/Path', 'latest', (OUTSIDE,), 'at will',
+          'a new path → pure_pursuit, followed from the first position sample at or after its stamp'),
+    Topic('/path', 'nav_msgs/msg/Path', 'latest', PLANNER, 'at start, on each new path', 'the path followed'),
+    Topic('/cmd_vel', 'geometry_msgs/msg/TwistStamped', 'stream', PLANNER + (OUTSIDE,),
+          'each position sample (planner, with publish_cmd_vel)',
+          'body twist (v m/s, omega rad/s) → cmd_vel_bridge'),
     Topic('/pursuit/lookahead_point', 'geometry_msgs/msg/PointStamped', 'stream', PLANNER,
           'each position sample', 'the carrot'),
-    Topic('/pursuit/tracking', 'diagnostic_msgs/msg/DiagnosticStatus', 'stream', PLANNER,
-          'each position sample', 'cross-track and heading error, progress, remaining length, mode, goal'),
+    Topic('/pursuit/tracking', 'diagnostic_msgs/msg/DiagnosticArray', 'stream', PLANNER,
+          'each position sample', 'stamped; cross-track and heading error (m, rad), progress, remaining '
+          'length, '
+          'v, omega, mode, goal'),
     *_wheel_topics('voltage_cmd', 'sensor_msgs/msg/JointState',
                    'the command u(k) (effort, V) → diff_drive_sim'),
     *_wheel_topics('controller_state', 'sensor_msgs/msg/JointState',
@@ -112,6 +122,7 @@ def markdown_table() -> str:
     rows = ['| topic | type | from | what | QoS | when |', '|---|---|---|---|---|---|']
     for t in TOPICS:
         who = 'every node' if EVERY_NODE in t.publishers else ', '.join(t.publishers) or 'runner'
+        who = who.replace(OUTSIDE, 'another node (Nav2, teleop, …)')
         kind = t.type.replace('/msg/', '/')
         rows.append(f'| `{t.name}` | {kind} | {who} | {t.what} | {t.qos} | {t.rate} |')
     return '\n'.join(rows)

@@ -1,13 +1,14 @@
-"""Validated, described parameters: declared once with descriptors and ranges, checked at start-up."""
+"""Validated, described parameters: declared once with descriptors and ranges, checked at start-up; the
+ones that are safe to change while a node runs are writable, checked by the same ranges when set."""
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -25,11 +26,14 @@ class ConfigError(Exception):
 
 
 class Params:
-    """Declare read-only parameters with descriptors and ranges, and validate them once at start-up.
+    """Declare parameters with descriptors and ranges, and validate them once at start-up.
 
     Every getter declares the parameter (so ``ros2 param describe`` shows its description and range),
     reads the value from the overrides (YAML ``--params-file`` or ``-p``) and raises :class:`ConfigError`
-    with one message naming the parameter when the value is of the wrong type or out of range.
+    with one message naming the parameter when the value is of the wrong type or out of range. A parameter
+    is read-only unless declared ``runtime``; the node applies a runtime one through :meth:`on_set`, after
+    rclpy has checked its type and range against the same descriptor. A ``deprecated`` name is the
+    parameter's former one: still read, with a warning.
     """
 
     def __init__(self, node: Node):
@@ -38,9 +42,30 @@ class Params:
     def error(self, name: str, message: str) -> ConfigError:
         return ConfigError(self.node.get_name(), f"parameter '{name}': {message}", name)
 
-    def _declare(self, name: str, default, descriptor: ParameterDescriptor, kind: str):
+    def _renamed(self, old: str, name: str, default):
+        """The value given under the former name ``old`` (warned about), else ``default``."""
+        given = self.node._parameter_overrides.get(old)
+        if not old or given is None:
+            return default
+        new = self.node._parameter_overrides.get(name)
+        if new is not None and new.value != given.value:
+            raise self.error(old, f"the former name of '{name}', which is given too ({new.value!r}): "
+                                  f"give only '{name}'")
+        self.node.get_logger().warn(f"parameter '{old}' is deprecated: use '{name}' (the old name is "
+                                    'accepted until the next release)')
+        if type(given.value) is not type(default) and not (isinstance(default, float)
+                                                           and type(given.value) is int):
+            raise self.error(old, f'must be of the type of {default!r}, got {given.value!r}')
+        return float(given.value) if isinstance(default, float) else given.value
+
+    def _declare(self, name: str, default, descriptor: ParameterDescriptor, kind: str, runtime: bool = False,
+                 deprecated: str = ''):
         descriptor.name = name
-        descriptor.read_only = True
+        descriptor.read_only = not runtime
+        if runtime:
+            descriptor.additional_constraints = ' '.join(
+                (descriptor.additional_constraints, 'may be set while the node runs')).strip()
+        default = self._renamed(deprecated, name, default)
         try:
             return self.node.declare_parameter(name, default, descriptor).value
         except InvalidParameterTypeException as err:
@@ -52,27 +77,31 @@ class Params:
                                    f'({descriptor.description})') from None
 
     def double(self, name: str, default: float, description: str, low: float = -math.inf,
-               high: float = math.inf, low_open: bool = False, finite: bool = True) -> float:
+               high: float = math.inf, low_open: bool = False, finite: bool = True, runtime: bool = False,
+               deprecated: str = '') -> float:
         """A double in [low, high] ((low, high] with ``low_open``); finite unless ``finite`` is False."""
         rng = [FloatingPointRange(from_value=float(low), to_value=float(high))] \
             if (low, high) != (-math.inf, math.inf) else []
         value = self._declare(name, float(default), ParameterDescriptor(
-            description=description, floating_point_range=rng), 'a double (write 3.0, not 3)')
+            description=description, floating_point_range=rng), 'a double (write 3.0, not 3)', runtime,
+            deprecated)
         if math.isnan(value) or (finite and math.isinf(value)):
             raise self.error(name, f'must be a finite number, got {value} ({description})')
         if low_open and value <= low:
             raise self.error(name, f'must be > {low}, got {value} ({description})')
         return value
 
-    def integer(self, name: str, default: int, description: str, low: int, high: int) -> int:
+    def integer(self, name: str, default: int, description: str, low: int, high: int, runtime: bool = False,
+                deprecated: str = '') -> int:
         return self._declare(name, int(default), ParameterDescriptor(
             description=description, integer_range=[IntegerRange(from_value=low, to_value=high, step=1)]),
-            'an integer')
+            'an integer', runtime, deprecated)
 
-    def string(self, name: str, default: str, description: str, choices: Sequence[str] | None = None) -> str:
+    def string(self, name: str, default: str, description: str, choices: Sequence[str] | None = None,
+               runtime: bool = False, deprecated: str = '') -> str:
         constraints = f'one of: {", ".join(choices)}' if choices else ''
         value = self._declare(name, default, ParameterDescriptor(
-            description=description, additional_constraints=constraints), 'a string')
+            description=description, additional_constraints=constraints), 'a string', runtime, deprecated)
         if choices and value not in choices:
             raise self.error(name, f'unknown value {value!r} (expected {constraints})')
         return value
@@ -102,30 +131,57 @@ class Params:
 
     def dataclass(self, cls: type, prefix: str = '', **given: Any) -> Any:
         """An instance of the core dataclass ``cls`` whose fields are parameters (``<prefix><field>``, or the
-        name the field's metadata gives), each declared with the description, unit, default and range or
-        choices of its field (limits.setting); the fields in ``given`` are not parameters. The dataclass's
-        own checks name the parameter."""
-        values, names = dict(given), {}
+        name the field's metadata gives), each declared with the description, unit, default, range or
+        choices, runtime flag and former name of its field (limits.setting); the fields in ``given`` are not
+        parameters. The dataclass's own checks name the parameter."""
+        values = dict(given)
         for f in dataclasses.fields(cls):
             if f.name in given:
                 continue
             meta = f.metadata
-            name = names[f.name] = prefix + (meta.get('param') or f.name)
+            name = prefix + param_name(f)
             doc = meta.get('doc', f.name) + (f", {meta['unit']}" if meta.get('unit') else '')
             low, high = meta.get('bounds') or (-math.inf, math.inf)
+            how = {'runtime': meta.get('runtime', False),
+                   'deprecated': prefix + meta['deprecated'] if meta.get('deprecated') else ''}
             if f.type in ('int', int):
-                values[f.name] = self.integer(name, f.default, doc, int(low), int(high))
+                values[f.name] = self.integer(name, f.default, doc, int(low), int(high), **how)
             elif f.type in ('str', str):
-                values[f.name] = self.string(name, f.default, doc, meta.get('choices') or None)
+                values[f.name] = self.string(name, f.default, doc, meta.get('choices') or None, **how)
             else:
                 values[f.name] = self.double(name, f.default, doc, low, high,
                                              low_open=meta.get('low_open', False),
-                                             finite=meta.get('finite', True))
+                                             finite=meta.get('finite', True), **how)
         try:
             return cls(**values)
         except ValueError as err:
-            blamed = [n for n in names if str(err).startswith(n)]   # the longest: p_loss, not p
-            raise self.error(names[max(blamed, key=len)] if blamed else prefix + '*', str(err)) from None
+            raise self.error(*_blame(err, cls, prefix)) from None
+
+    @staticmethod
+    def updated(instance: Any, changes: Mapping[str, Any], prefix: str = '') -> Any:
+        """The dataclass ``instance`` (built by :meth:`dataclass`) with the parameters of ``changes`` that
+        carry its fields; ValueError naming the parameter when the dataclass refuses the new values."""
+        fields = {prefix + param_name(f): f.name for f in dataclasses.fields(instance)}
+        values = {fields[n]: v for n, v in changes.items() if n in fields}
+        if not values:
+            return instance
+        try:
+            return dataclasses.replace(instance, **values)
+        except ValueError as err:
+            name, message = _blame(err, type(instance), prefix)
+            raise ValueError(f"parameter '{name}': {message}") from None
+
+    def on_set(self, apply: Callable[[dict[str, Any]], None]) -> None:
+        """Call ``apply({name: value})`` when runtime parameters are set (rclpy has checked their type and
+        range); a ValueError it raises refuses the whole set, its message the reason ``ros2 param set``
+        shows."""
+        def callback(parameters: list[Parameter]) -> SetParametersResult:
+            try:
+                apply({p.name: p.value for p in parameters})
+            except ValueError as err:
+                return SetParametersResult(successful=False, reason=str(err))
+            return SetParametersResult(successful=True)
+        self.node.add_on_set_parameters_callback(callback)
 
     @contextmanager
     def core(self, names: str):
@@ -134,6 +190,21 @@ class Params:
             yield
         except ValueError as err:
             raise ConfigError(self.node.get_name(), f'parameter {names}: {err}') from None
+
+
+def param_name(f: dataclasses.Field) -> str:
+    """The parameter that carries the field ``f`` (limits.setting's ``param``, else its name)."""
+    return f.metadata.get('param') or f.name
+
+
+def _blame(err: ValueError, cls: type, prefix: str) -> tuple[str, str]:
+    """(the parameter, the message) of a dataclass's refusal, which starts with the field's name."""
+    text = str(err)
+    blamed = [f for f in dataclasses.fields(cls) if text.startswith(f.name)]
+    if not blamed:
+        return prefix + '*', text
+    f = max(blamed, key=lambda f: len(f.name))       # the longest: p_loss, not p
+    return prefix + param_name(f), prefix + param_name(f) + text[len(f.name):]
 
 
 def _range_text(descriptor: ParameterDescriptor) -> str:

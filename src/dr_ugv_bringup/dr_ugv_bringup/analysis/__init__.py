@@ -14,15 +14,16 @@ give the same figures):
   ``velocity`` (rad/s), stamped t_k, held between samples. Wheels are matched by name: a joint name
   containing ``left`` / ``right``; messages without names are taken in the order (left, right).
 * ``/sensor/schedule`` sensor_msgs/TimeReference: ``source == 'sample'`` counts a position sample.
-* ``/sensor/energy`` diagnostic_msgs/DiagnosticStatus, cumulative values: keys ``samples`` and ``energy_J``.
-* ``/pursuit/tracking`` DiagnosticStatus: key ``goal_reached`` (``true``/``false``).
+* ``/sensor/energy`` diagnostic_msgs/DiagnosticArray, stamped t_k, cumulative values of its status: keys
+  ``samples`` and ``energy_J``.
+* ``/pursuit/tracking`` DiagnosticArray, stamped with the sample's t_k: key ``goal_reached``
+  (``true``/``false``).
 * ``/<wheel>/voltage_cmd`` JointState (optional): command u(k) in ``effort`` (V), for the dead-zone and
   saturation times.
 
-DiagnosticStatus has no header: a ``/pursuit/tracking`` status is placed at its ``stamp_s`` value (the
-sample time the planner writes into it); other statuses, and tracking statuses without that key, at the
-stamp of the last ``/odom`` received before them (the simulator publishes the state at t_k first; the
-nodes answer it).
+Older bags carry both as a DiagnosticStatus, which has no header: a status is placed at its ``stamp_s``
+value (the sample time the node wrote into it); one without that key at the stamp of the last ``/odom``
+received before it (the simulator publishes the state at t_k first; the nodes answer it).
 
 Custom data of the bag (filled by the recorder): ``strategy`` (``fast``, ``IC``, ``MBDR``...), ``N``
 (integer, slow/fast period ratio), ``scenario`` (name), and optionally ``dead_zone_V`` and ``saturation_V``

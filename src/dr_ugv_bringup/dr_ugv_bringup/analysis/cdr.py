@@ -8,11 +8,12 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from ..bag import RawMessages
-from ..stamps import diagnostic_status
+from ..stamps import diagnostic_status, first_status
 
-__all__ = ['JOINT_STATE', 'DIAGNOSTIC', 'WALKERS', 'decode_topic']
+__all__ = ['JOINT_STATE', 'DIAGNOSTIC', 'DIAGNOSTIC_ARRAY', 'WALKERS', 'decode_topic']
 
 JOINT_STATE, DIAGNOSTIC = 'sensor_msgs/msg/JointState', 'diagnostic_msgs/msg/DiagnosticStatus'
+DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
 
 
 class _Cdr:
@@ -115,7 +116,8 @@ def decode_topic(
 ) -> tuple[dict[str, np.ndarray], list[dict[str, object]]]:
     """Decode the named numbers (float64 arrays, NaN where absent) and the labels (strings) of each message.
 
-    ``msgtype`` is DiagnosticStatus or one of :data:`WALKERS`. Number names: ``sec``, ``nanosec`` (header
+    ``msgtype`` is DiagnosticStatus, DiagnosticArray (the labels of its first status; numbers: its header's
+    ``sec``, ``nanosec``) or one of :data:`WALKERS`. Number names: ``sec``, ``nanosec`` (header
     stamp), Odometry ``x y z qx qy qz qw vx vy vz wx wy wz``, JointState ``position[i]``, ``velocity[i]``,
     ``effort[i]``, TimeReference ``ref_sec``, ``ref_nanosec``, DiagnosticStatus ``level``. Raises ValueError
     or struct.error on a malformed message.
@@ -124,6 +126,11 @@ def decode_topic(
     if msgtype == DIAGNOSTIC:  # string values: always one by one
         labels = [diagnostic_status(raw.message(i)) for i in range(n)]
         return {k: raw.buf[raw.starts + 4].astype(float) for k in numbers if k == 'level'}, labels
+    if msgtype == DIAGNOSTIC_ARRAY:
+        labels = [first_status(raw.message(i)) for i in range(n)]
+        stamps = {k: np.array([struct.unpack_from(fmt, raw.message(i), at)[0] for i in range(n)], float)
+                  for k, fmt, at in (('sec', '<i', 4), ('nanosec', '<I', 8)) if k in numbers}
+        return stamps, labels
     walk = WALKERS[msgtype]
     out = {k: np.full(n, np.nan) for k in numbers}
     labels: list[dict[str, object]] = [{}] * n

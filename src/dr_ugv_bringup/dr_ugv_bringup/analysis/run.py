@@ -22,7 +22,7 @@ from ..bag import (
     open_bag,
     read_raw,
 )
-from ..stamps import STAMP_KEY
+from ..stamps import stamps_ns
 from ..verify import Verdict, needed_topics, verify
 from .cdr import JOINT_STATE, _Cdr, _path, decode_topic
 from .geometry import cross_track, motor_energy
@@ -36,6 +36,8 @@ WHEEL_SPEED_REF, SCHEDULE, SENSOR_ENERGY, TRACKING = (
 # The types the analysis decodes, from the interface table.
 TYPES = {t: BY_NAME[t].type for t in (ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS, WHEEL_SPEED_REF, SCHEDULE,
                                        SENSOR_ENERGY, TRACKING)}
+# Bags recorded before the feedback became a stamped DiagnosticArray carry a DiagnosticStatus there.
+FORMER_TYPES = dict.fromkeys((TRACKING, SENSOR_ENERGY), 'diagnostic_msgs/msg/DiagnosticStatus')
 REQUIRED = (ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS, WHEEL_SPEED_REF, TRACKING)
 VOLTAGE_CMD = re.compile(r'^/(\w+)/voltage_cmd$')
 GOAL_KEY, SAMPLES_KEY, ENERGY_KEY = 'goal_reached', 'samples', 'energy_J'
@@ -208,7 +210,7 @@ def _read_verified(path: str | os.PathLike[str], allow_incomplete: bool) \
     if missing:
         raise MissingTopicError(bag.path, f'missing topic {", ".join(missing)}')
     for t, info in bag.topics.items():
-        if t in TYPES and info.msgtype != TYPES[t]:
+        if t in TYPES and info.msgtype not in (TYPES[t], FORMER_TYPES.get(t)):
             raise MissingTopicError(bag.path, f'{t} has type {info.msgtype}, expected {TYPES[t]}')
     commands = {w: t for t, info in bag.topics.items()
                 if (m := VOLTAGE_CMD.match(t)) and info.msgtype == JOINT_STATE
@@ -267,11 +269,12 @@ def _end_of_run(dec: _Decoder, raw: dict[str, RawMessages], poses: _Poses) -> tu
     _, track_labels = dec(TRACKING, ())
     goal = np.array([str(lab['values'].get(GOAL_KEY, '')).strip().lower() in _TRUE for lab in track_labels],
                     dtype=bool)
-    t_track = poses.place(raw[TRACKING].log_time_ns)
-    # The planner writes the sample's stamp into the status (key stamp_s): exact, whatever the arrival order.
-    stamp_s = [lab['values'].get(STAMP_KEY) for lab in track_labels]
-    if stamp_s and all(v is not None for v in stamp_s):
-        t_track = np.array([_float(v) for v in stamp_s]) - poses.t0 * 1e-9
+    # The feedback's stamp (older bags: its stamp_s value) is the sample's: exact, whatever the arrival
+    # order; a bag without it, by arrival.
+    r = raw[TRACKING]
+    stamps = stamps_ns(r.buf, r.starts, r.lengths, dec.bag.topics[TRACKING].msgtype)
+    stamped = len(stamps) and (stamps >= 0).all()
+    t_track = (stamps - poses.t0) * 1e-9 if stamped else poses.place(r.log_time_ns)
     reached = bool(goal.any())
     return (float(t_track[goal].min()) if reached else float(poses.t[-1])), reached
 

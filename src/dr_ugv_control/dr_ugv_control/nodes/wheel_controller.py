@@ -5,8 +5,10 @@ Inputs, all stamped t_k = k T and buffered by k (docs/architecture.md, lockstep 
 * ``/sensor/schedule`` (sensor_msgs/TimeReference): ``sample`` or ``none`` for period k;
 * ``/sensor/wheel_speeds`` (sensor_msgs/JointState): the gated measured wheel speed (velocity, rad/s) of
   joint ``<wheel>_wheel_joint``, on the periods the schedule says ``sample``;
-* ``/wheel_speed_ref`` (sensor_msgs/JointState): the wheel-speed reference (velocity, rad/s), published by
-  the planner on every position sample, i.e. on the same periods; held in between.
+* ``/wheel_speed_ref`` (sensor_msgs/JointState): the wheel-speed reference (velocity, rad/s). With
+  ``reference_mode: sampled`` (the stack's planner) it comes on every position sample, i.e. on the same
+  periods, and a period waits for it; held in between. With ``reference_mode: latest`` (any other source,
+  e.g. cmd_vel_bridge) a period uses the newest reference stamped at or before t_k and waits for none.
 
 Period k is computed exactly once, in order, when its schedule is there and, for a ``sample`` period,
 the sample and the reference stamped t_k too (dr_ugv_ros.inputs.PeriodInputs). A period whose missing
@@ -98,6 +100,11 @@ class WheelControllerNode(Node):
                                     '--controllers-out); empty: synthesised from plant, model, pid, mbdr')
         self.max_age = p.double('max_sample_age', MAX_SAMPLE_AGE, 'newest valid sample older than this (s) '
                                 'stops the loop: u = 0 V (0 disables)', 0.0, 3600.0)
+        self.sampled_refs = p.string('reference_mode', 'sampled', "sampled: a reference on every sample "
+                                     "period, waited for (the stack's planner); latest: the newest reference "
+                                     'stamped at or before the period, never waited for (cmd_vel_bridge, any '
+                                     'planner)', ('sampled', 'latest')) == 'sampled'
+        self.refs: dict[int, float] = {}     # latest mode: references by period, not yet in use
         diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps '
                                                    '(0: never)', 0.0, 3600.0)
         if controllers_file:
@@ -117,8 +124,8 @@ class WheelControllerNode(Node):
             'periods', 'samples_used', 'samples_missing', 'incomplete', 'skipped', 'rejected_nonfinite',
             'rejected_out_of_order', 'rejected_off_grid', 'repeated', 'stale', 'stale_periods', 'restarts'])
         # the schedule starts the sequence of periods (a reference may come before it)
-        self.inputs = PeriodInputs(('schedule', 'sample', 'ref'), leads=('schedule',),
-                                   count=self.counters.inc)
+        topics = ('schedule', 'sample', 'ref') if self.sampled_refs else ('schedule', 'sample')
+        self.inputs = PeriodInputs(topics, leads=('schedule',), count=self.counters.inc)
         self.pub_cmd = self.create_publisher(JointState, f'{wheel}/voltage_cmd', STREAM_QOS)
         self.pub_state = self.create_publisher(JointState, f'{wheel}/controller_state', STREAM_QOS)
         self.create_subscription(TimeReference, '/sensor/schedule', self.on_schedule, STREAM_QOS)
@@ -171,11 +178,20 @@ class WheelControllerNode(Node):
         self._offer('sample', msg, self._value(msg, 'velocity'))
 
     def on_reference(self, msg: JointState) -> None:
-        self._offer('ref', msg, self._value(msg, 'velocity'))
+        value = self._value(msg, 'velocity')
+        if self.sampled_refs:
+            self._offer('ref', msg, value)
+            return
+        k = self.clock_.index(msg.header.stamp)
+        if k is None:
+            self.counters.inc('rejected_off_grid')
+        elif value is not None:
+            self.refs[k] = value          # a later reference for the same period replaces it
 
     def _offer(self, topic: str, msg, value) -> None:
         if self.inputs.offer(topic, self.clock_.index(msg.header.stamp), value) == 'new':
-            while (period := self.inputs.take(_needs)) is not None:
+            needs = _needs if self.sampled_refs else _needs_no_ref
+            while (period := self.inputs.take(needs)) is not None:
                 self.compute(*period)
 
     # -- periods -----------------------------------------------------------------------------------
@@ -186,6 +202,9 @@ class WheelControllerNode(Node):
             self.counters.inc('incomplete' if 'schedule' in have else 'skipped')
         sampled = have.get('schedule', False)
         y = have.get('sample') if sampled else None
+        if not self.sampled_refs and self.refs and min(self.refs) <= k:
+            have['ref'] = self.refs[max(j for j in self.refs if j <= k)]
+            self.refs = {j: v for j, v in self.refs.items() if j > k}
         if have.get('ref') is not None:
             self.r = have['ref']
         loop = self.loop
@@ -211,6 +230,13 @@ def _needs(k: int, have: dict) -> tuple[str, ...]:
     if 'schedule' not in have:
         return ('schedule',)
     return ('sample', 'ref') if have['schedule'] else ()
+
+
+def _needs_no_ref(k: int, have: dict) -> tuple[str, ...]:
+    """reference_mode latest: a period needs its schedule, a ``sample`` period also the sample."""
+    if 'schedule' not in have:
+        return ('schedule',)
+    return ('sample',) if have['schedule'] else ()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -5,9 +5,21 @@ It follows the path of ``path_file`` (default: the H path of sec. 7), published 
 the paper: one ``PurePursuit.update`` per sample, whose wheel-speed references go out on
 ``/wheel_speed_ref`` (sensor_msgs/JointState, velocity, rad/s) stamped with the sample's t_k, with the
 carrot on ``/pursuit/lookahead_point`` and the tracking feedback on ``/pursuit/tracking``
-(diagnostic_msgs/DiagnosticStatus: stamp_s, cross_track_error m (+ left), heading_error rad, progress m,
-remaining_length m, v m/s, omega rad/s, path_index (segment), mode track|rotate|goal, goal_reached).
-Between samples it publishes nothing: the wheel controllers hold the last references.
+(diagnostic_msgs/DiagnosticArray stamped t_k, one status whose values are numbers that plotting tools read:
+cross_track_error m (+ left), heading_error rad, progress m, remaining_length m, v m/s, omega rad/s,
+path_index (segment); and mode track|rotate|goal, goal_reached true|false).
+Between samples it publishes nothing: the wheel controllers hold the last references. With
+``publish_cmd_vel`` it also publishes the body twist (v, omega) on ``/cmd_vel`` (geometry_msgs/TwistStamped,
+``base_link``), so that it can drive another robot's velocity interface.
+
+A new path at run time: a nav_msgs/Path on ``/plan`` (in the path's frame, at least two distinct points),
+followed from the first position sample stamped at or after the path's stamp (at once for a zero stamp):
+a slow-grid boundary, so a period never mixes two paths. The planner starts over on it (progress, cusps,
+goal) and republishes ``/path``. A path it cannot follow is rejected with a warning and counted.
+
+The pursuit settings (all but the wheel geometry) may be set while the node runs (``ros2 param set``):
+rclpy checks each against the range of its descriptor, the planner against the settings' own rules
+(dr_ugv_pursuit.pursuit.PursuitParams); they apply from the next position sample.
 
 Every sample gets an answer stamped t_k, because the controllers wait for it: a NaN/inf pose is
 rejected and counted and the last references are repeated; a pose older than ``max_pose_age`` by the
@@ -19,15 +31,15 @@ from __future__ import annotations
 import math
 from pathlib import Path as FilePath
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PointStamped, PoseStamped
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from dr_ugv_control.limits import PERIOD_S
 from dr_ugv_control.share import resolve
-from dr_ugv_pursuit.path import PathFileError, load_path
+from dr_ugv_pursuit.path import PathFileError, Polyline, load_path
 from dr_ugv_pursuit.pursuit import PurePursuit, PursuitParams
 from dr_ugv_ros.convert import quaternion_to_yaw
 from dr_ugv_ros.diagnostics import Counters
@@ -54,7 +66,11 @@ class PurePursuitNode(Node):
         self.joints = [p.string(f'{w}.joint', f'{w}_wheel_joint', 'joint name') for w in ('left', 'right')]
         diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps',
                         0.0, 3600.0)
+        self.cmd_vel = p.boolean('publish_cmd_vel', False, 'also publish the body twist on /cmd_vel')
+        self.base_frame = p.string('base_frame_id', 'base_link', 'the frame of /cmd_vel (REP-105)')
+        self.params = p
         params = p.dataclass(PursuitParams)
+        p.on_set(self._retune)
         try:
             path = load_path(resolve(path_file, FilePath.cwd()))
         except (PathFileError, ValueError) as err:
@@ -64,30 +80,62 @@ class PurePursuitNode(Node):
         self.held = [0.0, 0.0]
         self.counters = Counters(self, self.clock_, diag, [
             'samples', 'rejected_nonfinite', 'rejected_out_of_order', 'rejected_off_grid', 'repeated',
-            'stale'])
+            'stale', 'paths', 'rejected_paths'])
+        self.next_path: tuple[int, Polyline] | None = None     # (stamp ns, path) of a path from /plan
         self.inputs = PeriodInputs(('pose',), count=self.counters.inc)
         self.pub_ref = self.create_publisher(JointState, '/wheel_speed_ref', STREAM_QOS)
         self.pub_carrot = self.create_publisher(PointStamped, '/pursuit/lookahead_point', STREAM_QOS)
-        self.pub_tracking = self.create_publisher(DiagnosticStatus, '/pursuit/tracking', STREAM_QOS)
-        pub_path = self.create_publisher(Path, '/path', LATEST_QOS)
+        self.pub_tracking = self.create_publisher(DiagnosticArray, '/pursuit/tracking', STREAM_QOS)
+        self.pub_cmd_vel = self.create_publisher(TwistStamped, '/cmd_vel', STREAM_QOS)
+        self.pub_path = self.create_publisher(Path, '/path', LATEST_QOS)
+        self.publish_path(path)
+        self.frame_id = path.frame_id
+        self.create_subscription(PoseStamped, '/sensor/pose', self.on_pose, STREAM_QOS)
+        self.create_subscription(Path, '/plan', self.on_plan, LATEST_QOS)
+        self.get_logger().info(f'following {path_file} ({path.length:.2f} m) at {params.speed} m/s')
+
+    def _retune(self, changes: dict) -> None:
+        self.pursuit.params = self.params.updated(self.pursuit.params, changes)
+
+    def publish_path(self, path: Polyline, stamp=None) -> None:
         msg = Path()
         msg.header.frame_id = path.frame_id
+        if stamp is not None:
+            msg.header.stamp = stamp
         for x, y in path.points:
             pose = PoseStamped()
             pose.header.frame_id = path.frame_id
             pose.pose.position.x, pose.pose.position.y = float(x), float(y)
             pose.pose.orientation.w = 1.0
             msg.poses.append(pose)
-        pub_path.publish(msg)
-        self.frame_id = path.frame_id
-        self.create_subscription(PoseStamped, '/sensor/pose', self.on_pose, STREAM_QOS)
-        self.get_logger().info(f'following {path_file} ({path.length:.2f} m) at {params.speed} m/s')
+        self.pub_path.publish(msg)
+
+    def on_plan(self, msg: Path) -> None:
+        points = [(q.pose.position.x, q.pose.position.y) for q in msg.poses]
+        frame = msg.header.frame_id or self.frame_id
+        try:
+            if frame != self.frame_id:
+                raise ValueError(f'its frame is {frame!r}, the robot is tracked in {self.frame_id!r}')
+            path = Polyline(points, frame)
+        except ValueError as err:
+            self.counters.inc('rejected_paths')
+            self.get_logger().warn(f'/plan rejected: {err}')
+            return
+        self.next_path = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, path)
 
     def on_pose(self, msg: PoseStamped) -> None:
         if self.inputs.offer('pose', self.clock_.index(msg.header.stamp), msg) != 'new':
             return
         k, _ = self.inputs.take_latest()      # a pose comes on sample periods only: each is taken as it comes
         self.counters.inc('samples')
+        if self.next_path is not None and k * self.clock_.period_ns >= self.next_path[0]:
+            path = self.next_path[1]
+            self.next_path = None
+            self.pursuit = PurePursuit(path, self.pursuit.params)
+            self.counters.inc('paths')
+            self.publish_path(path, self.clock_.stamp(k))
+            self.get_logger().info(f'new path from /plan ({path.length:.2f} m), from t = '
+                                   f'{self.clock_.seconds(k):.3f} s')
         q, pos = msg.pose.orientation, msg.pose.position
         values = (pos.x, pos.y, q.x, q.y, q.z, q.w)
         age = (self.get_clock().now().nanoseconds - k * self.clock_.period_ns) * 1e-9
@@ -107,15 +155,22 @@ class PurePursuitNode(Node):
             carrot.header.frame_id = self.frame_id
             carrot.point.x, carrot.point.y = cmd.lookahead_point
             self.pub_carrot.publish(carrot)
-            self.pub_tracking.publish(DiagnosticStatus(
+            if self.cmd_vel:
+                twist = TwistStamped()
+                twist.header.stamp, twist.header.frame_id = stamp, self.base_frame
+                twist.twist.linear.x, twist.twist.angular.z = float(cmd.v), float(cmd.omega)
+                self.pub_cmd_vel.publish(twist)
+            tracking = DiagnosticArray(status=[DiagnosticStatus(
                 level=DiagnosticStatus.OK, name=f'{self.get_name()}/tracking', hardware_id='dr_ugv',
                 message=cmd.mode.value, values=[KeyValue(key=key, value=repr(float(x))) for key, x in (
-                    ('stamp_s', self.clock_.seconds(k)), ('cross_track_error', cmd.cross_track_error),
-                    ('heading_error', cmd.heading_error), ('progress', cmd.progress),
-                    ('remaining_length', cmd.remaining_length), ('v', cmd.v), ('omega', cmd.omega))] + [
+                    ('cross_track_error', cmd.cross_track_error), ('heading_error', cmd.heading_error),
+                    ('progress', cmd.progress), ('remaining_length', cmd.remaining_length), ('v', cmd.v),
+                    ('omega', cmd.omega))] + [
                     KeyValue(key='path_index', value=str(int(cmd.segment))),
                     KeyValue(key='mode', value=cmd.mode.value),
-                    KeyValue(key='goal_reached', value='true' if cmd.goal_reached else 'false')]))
+                    KeyValue(key='goal_reached', value='true' if cmd.goal_reached else 'false')])])
+            tracking.header.stamp = stamp
+            self.pub_tracking.publish(tracking)
         self.counters.tick(k)
 
     def publish_ref(self, k: int, wheels: list[float]) -> None:

@@ -100,8 +100,9 @@ class DiffDriveSimNode(Node):
                          'measurement: a sensor error only', ('output', 'measurement')))
             params = DiffDriveParams(period=T, left=servos['left'], right=servos['right'], geometry=geometry,
                                      initial_pose=pose, disturbance=disturbance, command_timeout=timeout)
-        self.odom_frame = p.string('odom_frame', 'odom', 'fixed frame (REP-105)')
-        self.base_frame = p.string('base_frame', 'base_link', 'robot frame (REP-105)')
+        self.odom_frame = p.string('odom_frame_id', 'odom', 'fixed frame (REP-105)', deprecated='odom_frame')
+        self.base_frame = p.string('base_frame_id', 'base_link', 'robot frame (REP-105)',
+                                   deprecated='base_frame')
         self.joints = [p.string(f'{w}.joint', f'{w}_wheel_joint', 'joint name') for w in WHEELS]
         diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps',
                         0.0, 3600.0)

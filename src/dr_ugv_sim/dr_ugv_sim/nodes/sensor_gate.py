@@ -5,8 +5,8 @@ wheel speeds), and asks the core gate whether sample k passes (every N-th period
 or bursts). A passed sample goes out on ``/sensor/pose`` (geometry_msgs/PoseStamped) and
 ``/sensor/wheel_speeds`` (sensor_msgs/JointState, velocity), stamped t_k, the time it was sampled. Then,
 always, ``/sensor/schedule`` (sensor_msgs/TimeReference, source ``sample`` or ``none``) and
-``/sensor/energy`` (diagnostic_msgs/DiagnosticStatus, cumulative: stamp_s, samples (taken), lost,
-triggered (taken + lost: the sensor fired), energy_J).
+``/sensor/energy`` (diagnostic_msgs/DiagnosticArray stamped t_k, one status, cumulative numbers: samples
+(taken), lost, triggered (taken + lost: the sensor fired), energy_J).
 
 A state with a NaN/inf value is rejected by the core and counted; its period still gets a schedule
 (``none``) so that the controllers can go on. If period k is incomplete and the missing input's topic
@@ -17,7 +17,7 @@ The gate reads no clock, so it sets its ``use_sim_time`` false (it would only wa
 """
 from __future__ import annotations
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -53,7 +53,7 @@ class SensorGateNode(Node):
         self.pub_pose = self.create_publisher(PoseStamped, '/sensor/pose', STREAM_QOS)
         self.pub_speeds = self.create_publisher(JointState, '/sensor/wheel_speeds', STREAM_QOS)
         self.pub_schedule = self.create_publisher(TimeReference, '/sensor/schedule', STREAM_QOS)
-        self.pub_energy = self.create_publisher(DiagnosticStatus, '/sensor/energy', STREAM_QOS)
+        self.pub_energy = self.create_publisher(DiagnosticArray, '/sensor/energy', STREAM_QOS)
         self.create_subscription(Odometry, '/odom', lambda m: self.on_input('odom', m), STREAM_QOS)
         self.create_subscription(JointState, '/wheel_encoders', lambda m: self.on_input('enc', m), STREAM_QOS)
         g = self.params
@@ -97,13 +97,13 @@ class SensorGateNode(Node):
         sched.header.stamp = stamp
         self.pub_schedule.publish(sched)
         g = self.gate
-        self.pub_energy.publish(DiagnosticStatus(
-            level=DiagnosticStatus.OK, name=f'{self.get_name()}/energy', hardware_id='dr_ugv',
-            message=f't = {self.clock_.seconds(k):.3f} s',
-            values=[KeyValue(key='stamp_s', value=repr(self.clock_.seconds(k))),
-                    KeyValue(key='samples', value=str(g.taken)), KeyValue(key='lost', value=str(g.lost)),
+        energy = DiagnosticArray(status=[DiagnosticStatus(
+            level=DiagnosticStatus.OK, name=f'{self.get_name()}/energy', hardware_id='dr_ugv', message='ok',
+            values=[KeyValue(key='samples', value=str(g.taken)), KeyValue(key='lost', value=str(g.lost)),
                     KeyValue(key='triggered', value=str(g.triggered)),
-                    KeyValue(key='energy_J', value=repr(g.energy))]))
+                    KeyValue(key='energy_J', value=repr(g.energy))])])
+        energy.header.stamp = stamp
+        self.pub_energy.publish(energy)
         self.counters.inc('periods')
         self.counters.tick(k, lambda: {'taken': g.taken, 'skipped': g.skipped, 'lost': g.lost,
                                        'rejected_nonfinite': g.rejected_nonfinite, 'energy_J': g.energy})

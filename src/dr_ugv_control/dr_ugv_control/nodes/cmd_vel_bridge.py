@@ -1,0 +1,96 @@
+"""cmd_vel_bridge: drive the dual-rate wheel loops from any planner's velocity command.
+
+Subscribes ``/cmd_vel`` (geometry_msgs/TwistStamped; geometry_msgs/Twist with
+``enable_stamped_cmd_vel: false``, as Nav2's option) and publishes ``/wheel_speed_ref``
+(sensor_msgs/JointState, velocity, rad/s) through dr_ugv_control.cmd_vel: diff-drive inverse kinematics
+with diff_drive_controller's ``wheel_radius``, ``wheel_separation`` and ``cmd_vel_timeout``, the
+references stamped on the fast grid (the first period at or after the command's stamp; a zero stamp, or an
+unstamped Twist: the node clock's now). A check every T by the node clock (use_sim_time: /clock) sends zero
+references once the newest command is older than ``cmd_vel_timeout``. Run the wheel controllers with
+``reference_mode: latest`` to follow it. A NaN/inf command is rejected and counted; the references held.
+"""
+from __future__ import annotations
+
+from geometry_msgs.msg import Twist, TwistStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from dr_ugv_control.cmd_vel import CmdVelFrontEnd, CmdVelParams, WheelReference
+from dr_ugv_control.limits import PERIOD_S
+from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.interfaces import WHEELS
+from dr_ugv_ros.node import run_node
+from dr_ugv_ros.params import Params
+from dr_ugv_ros.periods import PeriodClock
+from dr_ugv_ros.qos import STREAM_QOS, qos_of
+
+__all__ = ['CmdVelBridgeNode', 'main']
+
+
+class CmdVelBridgeNode(Node):
+    """The cmd_vel_bridge node (see the module doc)."""
+
+    def __init__(self):
+        super().__init__('cmd_vel_bridge')
+        self.params = p = Params(self)
+        T = p.double('period', 0.1, 'fast period T of the wheel loops, s (the references are stamped on its '
+                                    'grid)', *PERIOD_S)
+        stamped = p.boolean('enable_stamped_cmd_vel', True, 'true: /cmd_vel is TwistStamped; false: Twist')
+        self.joints = [p.string(f'{w}.joint', f'{w}_wheel_joint', 'joint name') for w in WHEELS]
+        diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps',
+                        0.0, 3600.0)
+        self.front = CmdVelFrontEnd(p.dataclass(CmdVelParams), T)
+        p.on_set(self._retune)
+        self.clock_ = PeriodClock(T)
+        self.counters = Counters(self, self.clock_, diag, ['commands', 'rejected_nonfinite', 'timeouts'])
+        self.pub_ref = self.create_publisher(JointState, '/wheel_speed_ref', qos_of('/wheel_speed_ref'))
+        if stamped:
+            self.create_subscription(TwistStamped, '/cmd_vel', self.on_stamped, STREAM_QOS)
+        else:
+            self.create_subscription(Twist, '/cmd_vel', self.on_twist, STREAM_QOS)
+        self.create_timer(T, self.check_timeout)
+        self.get_logger().info(f'/cmd_vel ({"TwistStamped" if stamped else "Twist"}) -> /wheel_speed_ref, '
+                               f'T = {T} s, timeout {self.front.params.cmd_vel_timeout} s')
+
+    def _retune(self, changes: dict) -> None:
+        self.front.params = self.params.updated(self.front.params, changes)
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def on_stamped(self, msg: TwistStamped) -> None:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self._command(t if t > 0 else self._now(), msg.twist)
+
+    def on_twist(self, msg: Twist) -> None:
+        self._command(self._now(), msg)
+
+    def _command(self, t: float, twist: Twist) -> None:
+        try:
+            ref = self.front.command(t, twist.linear.x, twist.angular.z)
+        except ValueError:
+            self.counters.inc('rejected_nonfinite')
+            return
+        self.counters.inc('commands')
+        self._publish(ref)
+
+    def check_timeout(self) -> None:
+        ref = self.front.expire(self._now())
+        if ref is not None:
+            self.counters.inc('timeouts')
+            self.get_logger().warn(f'no /cmd_vel for {self.front.params.cmd_vel_timeout} s: wheels stopped')
+            self._publish(ref)
+
+    def _publish(self, ref: WheelReference) -> None:
+        msg = JointState(name=self.joints, velocity=[ref.left, ref.right])
+        msg.header.stamp = self.clock_.stamp(ref.k)
+        self.pub_ref.publish(msg)
+        self.counters.tick(ref.k)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(CmdVelBridgeNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
