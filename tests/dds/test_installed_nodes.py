@@ -17,7 +17,7 @@ from dr_ugv_pursuit.path import load_path
 UP = {'diff_drive_sim': 'lockstep simulation, T = 0.1 s', 'sensor_gate': 'gate: T = 0.1 s, N = 3',
       'pure_pursuit': 'following package://dr_ugv_pursuit/paths/h_path.yaml '
                       f'({load_path(ROOT / "src/dr_ugv_pursuit/paths/h_path.yaml").length:.2f} m)',
-      'wheel_controller': 'controller for',
+      'wheel_controller': 'controller for', 'cmd_vel_bridge': '/cmd_vel (TwistStamped) -> /wheel_speed_ref',
       'recorder': 'recording'}
 EXECUTABLES = sorted({(pkg, exe) for _, pkg, exe, _ in NODE_TABLE} | {('dr_ugv_bringup', 'recorder')})
 
@@ -40,5 +40,6 @@ def test_an_installed_node_comes_up_on_its_defaults_anywhere(package, executable
     assert up, ''.join(lines)
     assert proc.returncode == 0, ''.join(lines)
     if executable == 'recorder':                 # a bag named for the time, with the stack's topics
-        bag, = (tmp_path / 'bags').iterdir()
-        assert sorted(open_bag(bag).topics) == sorted(t.split(':')[0] for t in recorded_topics()[0])
+        bag, = (tmp_path / 'bags').iterdir()       # and /tf, which it makes from /odom without tf2_msgs
+        stack_topics = {t.split(':')[0] for t in recorded_topics()[0]}
+        assert sorted(open_bag(bag).topics) == sorted(stack_topics | {'/tf'})

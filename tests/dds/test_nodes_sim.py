@@ -172,7 +172,7 @@ def test_gate_passes_the_scheduled_samples_stamped_and_counts_their_energy():
         sched = probe.by_period('/sensor/schedule')
         pose, speeds = probe.by_period('/sensor/pose'), probe.by_period('/sensor/wheel_speeds')
         odom, enc = probe.by_period('/odom'), probe.by_period('/wheel_encoders')
-        energy = {kv.key: kv.value for kv in probe.get('/sensor/energy')[-1].values}
+        energy = {kv.key: kv.value for kv in probe.get('/sensor/energy')[-1].status[0].values}
         assert {n: r.returncode for n, r in graph.stop().items()} == {'diff_drive_sim': 0, 'sensor_gate': 0}
     pattern = MeasurementPattern(N=N, kind='random', p_loss=p_loss, seed=seed)
     expected = [k for k in range(K + 1) if pattern.available(k)]

@@ -22,8 +22,14 @@ def test_two_runs_at_once_give_the_figures_of_one_after_the_other(small_h, tmp_p
     for jobs in (1, 2):
         runs = [(name, scn, tmp_path / f'j{jobs}' / name) for name, scn in scenarios]
         seen: list[str] = []
+        told: dict[int, list] = {}
         results = run_all(runs, jobs, done=lambda i, name, result, seen=seen: seen.append(name),
-                          then=lambda result: (result, analyze(result.bag).report, os.getpid()))
+                          then=lambda result: (result, analyze(result.bag).report, os.getpid()),
+                          progress=lambda i, t, told=told: told.setdefault(i, []).append(t))
+        # each run said it started, then how far it got, in order, never beyond its end
+        for i, (result, _, _) in enumerate(results):
+            assert told[i][0] is None and all(t is not None for t in told[i][1:]), told
+            assert told[i][1:] == sorted(told[i][1:]) and all(t <= result.sim_time for t in told[i][1:])
         assert [r.bag for r, _, _ in results] == [bag.resolve() for _, _, bag in runs]
         assert sorted(seen) == ['ic', 'mbdr']
         assert all((pid == os.getpid()) == (jobs == 1) for _, _, pid in results)

@@ -90,3 +90,31 @@ def test_a_discrete_controller_is_refused_by_the_runner_naming_the_key(small_h, 
         scenario_overrides(scn)
     assert (err.value.key, err.value.message) == ('controller', 'the wheel controller node takes a PID '
                                                                '({kind: pid, Kp, Ti, Td, Nd})')
+
+
+def test_the_recorded_feedback_decodes_into_numbers_and_tf_is_the_odometry(small_h, tmp_path):
+    """What a viewer plots: stamped feedback whose values are numbers; /tf with the pose of /odom."""
+    run_scenario(small_h(strategy='mbdr', N=3), tmp_path / 'bag')
+    with AnyReader([tmp_path / 'bag'], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        msgs = {}
+        for conn, _, raw in reader.messages():
+            msgs.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    stamps = {}
+    for topic, numeric in (('/pursuit/tracking', ('cross_track_error', 'heading_error', 'progress', 'v')),
+                           ('/sensor/energy', ('samples', 'lost', 'energy_J'))):
+        values = [{kv.key: kv.value for kv in m.status[0].values} for m in msgs[topic]]
+        table = np.array([[float(v[key]) for key in numeric] for v in values])
+        assert np.isfinite(table).all() and len(table) == len(msgs[topic]), topic
+        stamps[topic] = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in msgs[topic]]
+        assert stamps[topic] == sorted(stamps[topic]) and len(set(stamps[topic])) == len(stamps[topic])
+    assert np.all(np.diff(table[:, 2]) >= 0)                    # the sensor's energy only grows
+    odom, tf = msgs['/odom'], msgs['/tf']
+    assert len(tf) == len(odom)
+    for o, t in zip(odom, tf, strict=True):
+        (tr,) = t.transforms
+        assert (tr.header.stamp, tr.header.frame_id) == (o.header.stamp, 'odom')
+        assert tr.child_frame_id == 'base_link'
+        p = o.pose.pose
+        assert (tr.transform.translation.x, tr.transform.translation.y, tr.transform.rotation.z,
+                tr.transform.rotation.w) == (p.position.x, p.position.y, p.orientation.z, p.orientation.w)
+    assert o.pose.covariance[0] == o.pose.covariance[35] == 1e-9 and o.pose.covariance[1] == 0.0

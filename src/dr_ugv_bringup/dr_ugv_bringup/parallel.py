@@ -20,19 +20,26 @@ from .scenario import Scenario
 
 __all__ = ['run_all']
 
+PROGRESS_TOPIC = 'dr-ugv-progress'
+
 
 def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: bool = False,
             done: Callable[[int, str, Any], None] | None = None,
-            then: Callable[[RunResult], Any] | None = None) -> list[Any]:
+            then: Callable[[RunResult], Any] | None = None,
+            progress: Callable[[int, float | None], None] | None = None) -> list[Any]:
     """Run each (name, scenario, bag) and return the results in the order given; ``done(i, name, result)``
-    is called as each one finishes. With ``then``, a run's result is ``then(its RunResult)``, computed where
+    is called as each one finishes, ``progress(i, t)`` as run i starts (t None) and as it goes (t: the
+    simulated time reached, s). With ``then``, a run's result is ``then(its RunResult)``, computed where
     the run ran. A failed run raises its RunError once the runs in progress ended."""
     done = done or (lambda i, name, result: None)
     then = then or _same
+    progress = progress or (lambda i, t: None)
     if jobs <= 1 or len(runs) <= 1:
         results = []
         for i, (name, scn, bag) in enumerate(runs):
-            results.append(then(run_scenario(scn, bag, realtime=realtime)))
+            progress(i, None)
+            results.append(then(run_scenario(scn, bag, realtime=realtime,
+                                             progress=lambda t, i=i: progress(i, t))))
             done(i, name, results[-1])
         return results
     from distributed import Client, LocalCluster, as_completed
@@ -40,7 +47,9 @@ def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: boo
     cluster = LocalCluster(n_workers=min(jobs, len(runs)), threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=logging.ERROR)
     with cluster, Client(cluster) as client:
-        futures = {client.submit(_run_on_worker, scn, bag, realtime, first_block, then, pure=False): i
+        # the workers' progress comes as Dask events, handled on the client's event loop
+        client.subscribe_topic(PROGRESS_TOPIC, lambda event: progress(*event[1]))
+        futures = {client.submit(_run_on_worker, i, scn, bag, realtime, first_block, then, pure=False): i
                    for i, (_, scn, bag) in enumerate(runs)}
         results: dict[int, Any] = {}
         for future in as_completed(futures):
@@ -54,10 +63,13 @@ def _same(result: RunResult) -> RunResult:
     return result
 
 
-def _run_on_worker(scn: Scenario, bag: Path, realtime: bool, first_block: int,
+def _run_on_worker(i: int, scn: Scenario, bag: Path, realtime: bool, first_block: int,
                    then: Callable[[RunResult], Any]) -> Any:
-    """One run in a Dask worker, on the worker's own domain block (the one after the client's, and so on)."""
+    """Run i in a Dask worker, on the worker's own domain block (the one after the client's, and so on)."""
     from distributed import get_worker
-    block = (first_block + 1 + int(get_worker().name)) % (100 // BLOCK)
+    worker = get_worker()
+    block = (first_block + 1 + int(worker.name)) % (100 // BLOCK)
     os.environ['DR_UGV_DOMAIN_ID'] = str(1 + BLOCK * block)
-    return then(run_scenario(scn, bag, realtime=realtime))
+    worker.log_event(PROGRESS_TOPIC, (i, None))
+    return then(run_scenario(scn, bag, realtime=realtime,
+                             progress=lambda t: worker.log_event(PROGRESS_TOPIC, (i, t))))

@@ -17,6 +17,7 @@ import signal
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
 from importlib.metadata import version
 from pathlib import Path
@@ -47,6 +48,8 @@ RECORDER_WINDOW = 100
 PROGRESS_TIMEOUT = 60.0
 # Wall seconds the recorder may take, at its stop, for the nodes' publish counts and their messages.
 CLOSE_TIMEOUT = 10.0
+# Wall seconds between two progress reports of a run.
+PROGRESS_EVERY = 0.5
 
 
 class RunError(RuntimeError):
@@ -129,11 +132,13 @@ def custom_data(scn: Scenario, period_topics: list[str], reporters: list[str]) -
 
 
 def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: float | None = None,
-                 recorder_window: int = RECORDER_WINDOW) -> RunResult:
+                 recorder_window: int = RECORDER_WINDOW,
+                 progress: Callable[[float], None] | None = None) -> RunResult:
     """Run ``scn`` through the node graph, recording every topic into the bag folder ``bag``.
 
     In lockstep the simulator stays within ``recorder_window`` periods of the recorder (0: not at all,
-    which only a benchmark of what the guarantee costs should choose).
+    which only a benchmark of what the guarantee costs should choose). ``progress(t)`` is told the
+    simulated time reached (s) about every :data:`PROGRESS_EVERY` s of wall time.
 
     Raises :class:`RunError` when a node fails; the bag is then closed all the same, holds what was
     published up to the fault and says, on /run_outcome, that the run was aborted and why."""
@@ -141,11 +146,12 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: flo
     if bag.exists():
         raise RunError(f'{bag}: the bag folder exists already (choose another --out)')
     with tempfile.TemporaryDirectory(prefix='dr-ugv-controllers-') as controllers:
-        return _run(scn, bag, realtime, duration, recorder_window, Path(controllers))
+        return _run(scn, bag, realtime, duration, recorder_window, Path(controllers),
+                    progress or (lambda t: None))
 
 
 def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recorder_window: int,
-         controllers_dir: Path) -> RunResult:
+         controllers_dir: Path, progress: Callable[[float], None]) -> RunResult:
     overrides = scenario_overrides(scn, duration, controllers_dir)
     specs = stack(scn.strategy, scn.N, overrides, probe='scenario_runner')
     topics, durable = recorded_topics()
@@ -175,7 +181,7 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
         probe.publisher(RUN_OUTCOME)
         graph.start()
         try:
-            outcome = _wait_for_end(graph, probe, scn, duration, realtime)
+            outcome = _wait_for_end(graph, probe, scn, duration, realtime, progress)
             outcome = _ordered_stop(graph, probe, outcome, scn.T)
         finally:
             results = graph.stop()
@@ -225,9 +231,10 @@ class Outcome:
 
 
 def _wait_for_end(graph: Graph, probe: Probe, scn: Scenario, duration: float | None,
-                  realtime: bool) -> Outcome:
+                  realtime: bool, progress: Callable[[float], None]) -> Outcome:
     limit = duration if duration is not None else scn.duration_limit
     last_k, last_change = -1, time.monotonic()
+    told = last_change
     while True:
         for name, code in graph.poll().items():
             if code is not None:
@@ -241,6 +248,9 @@ def _wait_for_end(graph: Graph, probe: Probe, scn: Scenario, duration: float | N
             return Outcome('duration_limit', k)
         if k != last_k:
             last_k, last_change = k, time.monotonic()
+            if last_change - told >= PROGRESS_EVERY:
+                told = last_change
+                progress(k * scn.T)
         elif time.monotonic() - last_change > STALL_TIMEOUT and not realtime:
             return Outcome('aborted', max(k, 0), error=f'the lockstep graph stalled at period {k} for '
                                                        f'{STALL_TIMEOUT:.0f} s')

@@ -5,6 +5,8 @@ import argparse
 import json
 import os
 import sys
+import threading
+import time
 from pathlib import Path
 
 import yaml
@@ -105,19 +107,54 @@ def _compare(args) -> int:
         scn = load_scenario(args.scenario)
         out = Path(args.out) if args.out else Path('bags') / scn.name
         runs = [(name, run, out / name) for name, run in grid(scn)]
-        finished = 0
-
-        def done(i: int, name: str, analysed) -> None:
-            nonlocal finished
-            finished += 1
-            result = analysed[0]
-            print(f'[{finished}/{len(runs)}] {name}: {result.sim_time:.1f} s simulated in '
-                  f"{result.wall_time:.1f} s, goal {'reached' if result.goal_reached else 'not reached'}",
-                  file=sys.stderr)
-        analysed = run_all(runs, args.jobs, args.realtime, done, then=_analysed)
+        with _Progress([name for name, _, _ in runs]) as shown:
+            analysed = run_all(runs, args.jobs, args.realtime, shown.done, then=_analysed,
+                               progress=shown.progress)
         return _report([a for _, a in analysed if not isinstance(a, Exception)],
                        [a for _, a in analysed if isinstance(a, Exception)], out)
     return _guard('compare', go)
+
+
+class _Progress:
+    """``[i/n] run NAME`` as each run starts, a bar (on a terminal) of the runs done with the simulated time
+    and speed of those going, and a line for each run that ends. Told from two threads (Dask's events)."""
+
+    def __init__(self, names: list[str]):
+        from tqdm import tqdm
+        self.names, self.write = names, tqdm.write
+        self.bar = tqdm(total=len(names), unit='run', file=sys.stderr, disable=None, dynamic_ncols=True)
+        self.going: dict[int, tuple[float, float]] = {}       # run -> (wall start, simulated time)
+        self.lock = threading.Lock()
+
+    def __enter__(self) -> _Progress:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.bar.close()
+
+    def progress(self, i: int, t: float | None) -> None:
+        with self.lock:
+            if t is None:
+                self.going[i] = (time.monotonic(), 0.0)
+                self.write(f'[{i + 1}/{len(self.names)}] run {self.names[i]}', file=sys.stderr)
+            elif i in self.going:
+                self.going[i] = (self.going[i][0], t)
+            self._show()
+
+    def done(self, i: int, name: str, analysed) -> None:
+        result = analysed[0]
+        goal = 'reached' if result.goal_reached else 'not reached'
+        with self.lock:
+            self.going.pop(i, None)
+            self.bar.update(1)
+            self.write(f'[{i + 1}/{len(self.names)}] {name}: {result.sim_time:.1f} s simulated in '
+                       f'{result.wall_time:.1f} s, goal {goal}', file=sys.stderr)
+            self._show()
+
+    def _show(self) -> None:
+        now = time.monotonic()
+        self.bar.set_postfix_str('; '.join(f'{self.names[i]} {t:.0f} s at {t / max(now - start, 1e-9):.0f}x'
+                                           for i, (start, t) in sorted(self.going.items())))
 
 
 def _analysed(result):

@@ -11,7 +11,9 @@ publishers. Subscriptions are reliable and keep-all, so the reader never drops w
 transient local for ``durable_topics``, so what was published before the recorder matched (a latched
 /path) is recorded too, volatile otherwise (a transient-local reader would not match a volatile publisher).
 The offered QoS stored for each topic is read from the graph when its first message arrives (or at close
-for a topic that stayed silent).
+for a topic that stayed silent). With ``tf_from_odom`` (default) and /odom but no /tf among the topics
+(tf2_msgs has no pip wheel, so no node publishes /tf), the recorder writes /tf itself from each /odom
+(dr_ugv_bringup.odom_tf), stamped alike; the custom data ``tf`` says so.
 
 Run integrity (docs/architecture.md):
 * ``period_topics`` (with ``period``, T in s, and ``first_period``): topics that carry one message per
@@ -44,6 +46,7 @@ from sensor_msgs.msg import TimeReference
 
 from dr_ugv_bringup.bag import BagWriter
 from dr_ugv_bringup.graph import PERIOD_TOPICS, PROGRESS, RUN_OUTCOME, recorded_topics
+from dr_ugv_bringup.odom_tf import TF_TYPE, tf_from_odometry
 from dr_ugv_bringup.rosio import bag_qos, message_class
 from dr_ugv_bringup.stamps import stamp_ns
 from dr_ugv_bringup.verify import count_mismatches, published_totals
@@ -156,6 +159,8 @@ class Recorder(Node):
                                         '/publish_counts when they stop')
         self.close_timeout = p.double('close_timeout', 10.0, 'at a stop, wait at most this long (s, wall) '
                                       'for the expected reports and their messages', 0.0, 3600.0)
+        tf_from_odom = p.boolean('tf_from_odom', True, 'write /tf from /odom when /tf is not recorded (no '
+                                 'node can publish it without tf2_msgs)')
         if not output:       # as `ros2 bag record`: a new folder named for the time, here under bags/
             output = time.strftime('bags/dr_ugv_%Y_%m_%d-%H_%M_%S')
         if not topic_entries:     # the stack's topics, one message per period on most
@@ -184,6 +189,10 @@ class Recorder(Node):
             self.bag = BagWriter(output, custom_data=custom_data)
         except (OSError, ValueError) as exc:
             raise p.error('output', str(exc)) from None
+        self.tf_from_odom = tf_from_odom and '/odom' in self.topics and '/tf' not in self.topics
+        if self.tf_from_odom:
+            self.bag.add_topic('/tf', TF_TYPE)
+            self.bag.custom_data['tf'] = 'from /odom, by the recorder'
         self.progress = PeriodProgress(period_topics, first if first >= 0 else None)
         self.latest_ns = 0                       # newest stamp seen: the log time of a stamp-less message
         self.reports: dict[str, dict[str, int]] = {}    # node -> topic -> messages it published
@@ -223,6 +232,7 @@ class Recorder(Node):
     def _callback(self, name: str, msgtype: str):
         by_period = name in self.progress.next
         stamped = self.log_time == 'stamp'
+        tf = self.tf_from_odom and name == '/odom'
 
         def record(data: bytes) -> None:
             if name not in self.declared:
@@ -237,6 +247,8 @@ class Recorder(Node):
             log = (stamp if stamp is not None else self.latest_ns) if stamped \
                 else self.get_clock().now().nanoseconds
             self.bag.write(name, log, data, stamp if stamp is not None else log)
+            if tf:
+                self.bag.write('/tf', log, tf_from_odometry(data), stamp if stamp is not None else log)
             self.last_arrival = time.monotonic()
             if name == PUBLISH_COUNTS:
                 self._take_report(data)

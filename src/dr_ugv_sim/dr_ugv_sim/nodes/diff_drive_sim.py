@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 import time
 
+import numpy as np
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -103,6 +104,16 @@ class DiffDriveSimNode(Node):
         self.odom_frame = p.string('odom_frame_id', 'odom', 'fixed frame (REP-105)', deprecated='odom_frame')
         self.base_frame = p.string('base_frame_id', 'base_link', 'robot frame (REP-105)',
                                    deprecated='base_frame')
+        # The pose is exact (ground truth): a tiny variance rather than zeros, which many consumers read as
+        # "unknown" (diff_drive_controller's parameters: x, y, z, roll, pitch, yaw)
+        self.covariance = {}
+        for kind in ('pose', 'twist'):
+            name = f'{kind}_covariance_diagonal'
+            variances = p.doubles(name, [1e-9] * 6, f'/odom {kind} variances (x, y, z, roll, pitch, yaw: m², '
+                                  'rad², per s²): ground truth, exact up to rounding')
+            if len(variances) != 6 or min(variances) < 0:
+                raise p.error(name, f'must be 6 variances >= 0, got {variances}')
+            self.covariance[kind] = np.diag(variances).ravel()
         self.joints = [p.string(f'{w}.joint', f'{w}_wheel_joint', 'joint name') for w in WHEELS]
         diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps',
                         0.0, 3600.0)
@@ -225,6 +236,7 @@ class DiffDriveSimNode(Node):
         pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = qx, qy, qz, qw
         v, omega = self.sim.params.geometry.twist(st.left.speed, st.right.speed)
         odom.twist.twist.linear.x, odom.twist.twist.angular.z = v, omega
+        odom.pose.covariance, odom.twist.covariance = self.covariance['pose'], self.covariance['twist']
         self.pub_odom.publish(odom)
         if self.pub_tf is not None:
             tf = TransformStamped(child_frame_id=self.base_frame)
