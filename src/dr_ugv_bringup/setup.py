@@ -13,6 +13,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
         ('share/' + PACKAGE + '/scenarios', glob('scenarios/*.yaml')),
+        ('share/' + PACKAGE + '/studies', glob('studies/*.yaml')),
         ('share/' + PACKAGE + '/dds', glob('dds/*.xml')),
         ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
     ],

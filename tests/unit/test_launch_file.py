@@ -49,6 +49,7 @@ def test_colcon_installs_the_launch_file_and_the_data():
     installed = share('dr_ugv_bringup') / 'launch' / LAUNCH.name
     assert installed.read_text() == LAUNCH.read_text()
     data = [('dr_ugv_bringup', 'config'), ('dr_ugv_bringup', 'scenarios'), ('dr_ugv_bringup', 'dds'),
+            ('dr_ugv_bringup', 'studies'),
             ('dr_ugv_pursuit', 'paths'), ('dr_ugv_control', 'loops')]
     for package, folder in data:
         source = sorted(p.name for p in (ROOT / 'src' / package / folder).iterdir())

@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from dr_ugv_bringup import bag_commands, scenario_commands
+from dr_ugv_bringup import bag_commands, scenario_commands, study_commands
 from dr_ugv_control import analysis_commands
 from dr_ugv_control import commands as control_commands
 from dr_ugv_control.commands import ArgumentParser, core_errors
@@ -26,6 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     analysis_commands.add_subcommands(sub)
     scenario_commands.add_subcommands(sub)
     bag_commands.add_subcommands(sub)
+    study_commands.add_subcommands(sub)
     return parser
 
 

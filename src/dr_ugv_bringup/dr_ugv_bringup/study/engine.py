@@ -1,0 +1,88 @@
+"""The points of a study on Dask distributed, each computed once: a point's figures are cached under the
+hash of its scenario (every value that makes the run) and the code's version, so an interrupted study
+resumes with the points it lacks. A local cluster by default; ``scheduler``: the address of a running
+one (its workers need dr-ugv installed). Progress with the ETA on a tqdm bar. No ROS."""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import sys
+from collections.abc import Callable
+from importlib.metadata import version
+from pathlib import Path
+from typing import Any
+
+from ..scenario import Scenario
+from .evaluate import evaluate
+from .spec import Point, Study
+
+__all__ = ['point_key', 'run_study', 'CACHE_VERSION']
+
+# Bump when what a point computes changes (the figures, their definitions): old cache entries then miss.
+CACHE_VERSION = 1
+
+
+def point_key(scenario: Scenario) -> str:
+    """The content hash of a point: its whole scenario and the code's version."""
+    text = json.dumps({'scenario': scenario.data, 'cache': CACHE_VERSION,
+                       'dr_ugv': version('dr_ugv_bringup')}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def _row(point: Point, key: str, figures: dict[str, Any]) -> dict[str, Any]:
+    return {'point': point.index, 'question': point.question, 'strategy': point.strategy,
+            **point.values, **figures, 'key': key}
+
+
+def run_study(study: Study, out: Path, jobs: int | None = None, scheduler: str | None = None,
+              on_row: Callable[[dict], None] | None = None) -> list[dict[str, Any]]:
+    """Every point's row (the axes' values, the figures, its key), in the study's order; the computed
+    ones are written to ``out/cache/<key>.json`` as they come."""
+    cache = out / 'cache'
+    cache.mkdir(parents=True, exist_ok=True)
+    scenarios = [study.scenario(p) for p in study.points]
+    keys = [point_key(s) for s in scenarios]
+    rows: dict[int, dict[str, Any]] = {}
+    todo: dict[str, list[int]] = {}              # key -> the points that share it
+    for i, key in enumerate(keys):
+        f = cache / f'{key}.json'
+        if f.is_file():
+            rows[i] = _row(study.points[i], key, json.loads(f.read_text()))
+        else:
+            todo.setdefault(key, []).append(i)
+    if todo:
+        _compute(todo, scenarios, study, cache, rows, jobs, scheduler, on_row or (lambda row: None))
+    return [rows[i] for i in range(len(study.points))]
+
+
+def _compute(todo: dict[str, list[int]], scenarios: list[Scenario], study: Study, cache: Path,
+             rows: dict[int, dict], jobs: int | None, scheduler: str | None, on_row) -> None:
+    from distributed import Client, LocalCluster, as_completed
+    from tqdm import tqdm
+    if scheduler:
+        cluster = None
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=min(jobs or os.cpu_count() or 1, len(todo)), threads_per_worker=1,
+                               processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+        client = Client(cluster)
+    try:
+        futures = {client.submit(evaluate, scenarios[ids[0]], key=f'point-{key}', pure=False): key
+                   for key, ids in todo.items()}
+        with tqdm(total=len(futures), unit='point', file=sys.stderr, desc=study.name, disable=None) as bar:
+            for future in as_completed(futures):
+                key = futures[future]
+                figures = future.result()
+                tmp = cache / f'{key}.json.tmp'
+                tmp.write_text(json.dumps(figures))
+                tmp.replace(cache / f'{key}.json')        # whole or absent: safe to interrupt
+                for i in todo[key]:
+                    rows[i] = _row(study.points[i], key, figures)
+                    on_row(rows[i])
+                bar.update(1)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

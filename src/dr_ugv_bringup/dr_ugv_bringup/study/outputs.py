@@ -1,0 +1,205 @@
+"""What a study gives: the table (Parquet and CSV), the maps (PNG) and report.md, all from the rows alone.
+
+The maps return the values they draw, so that a test can hold them against the table. No ROS.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ['write_table', 'paired', 'plot_xte_ratio', 'plot_stability', 'plot_energy', 'write_report',
+           'PAPER_POWER_CUT']
+
+PAPER_POWER_CUT = 0.27      # "27 % less power from N = 1 to 3" (the paper's conclusion)
+
+
+def write_table(rows: Sequence[dict[str, Any]], out: Path) -> tuple[Path, Path]:
+    """``study.parquet`` (pyarrow) and ``study.csv``: one row per point."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    columns = list(rows[0])
+    table = pa.Table.from_pylist([dict(r) for r in rows])
+    pq.write_table(table, out / 'study.parquet')
+    with open(out / 'study.csv', 'w', newline='') as f:
+        w = csv.DictWriter(f, columns)
+        w.writeheader()
+        w.writerows(rows)
+    return out / 'study.parquet', out / 'study.csv'
+
+
+def paired(rows: Sequence[dict[str, Any]], a: str = 'ic', b: str = 'mbdr') -> list[tuple[dict, dict]]:
+    """The draws' (row of ``a``, row of ``b``) pairs: the same point run with both strategies."""
+    by = {(r['point'], r['strategy']): r for r in rows if not r['question']}
+    return [(by[(i, a)], by[(i, b)]) for (i, s) in sorted(by) if s == a and (i, b) in by]
+
+
+def _ratio(ic: dict, mbdr: dict) -> float:
+    """xte RMS of IC over MBDR's (> 1: MBDR tracks better); NaN where a run has no figure."""
+    x, y = ic['xte_rms_m'], mbdr['xte_rms_m']
+    return x / y if y and not (math.isnan(x) or math.isnan(y)) else math.nan
+
+
+def plot_xte_ratio(rows: Sequence[dict[str, Any]], path: Path) -> dict[int, np.ndarray]:
+    """Per N, the draws over (gain ratio, time-constant ratio) coloured by log2(xte IC / xte MBDR); a cross
+    where either loop is unstable. Returns, per N, the drawn (gain ratio, tau ratio, ratio) rows."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    pairs = paired(rows)
+    Ns = sorted({ic['N'] for ic, _ in pairs})
+    data = {N: np.array([(ic['gain_ratio'], ic['tau_ratio'], _ratio(ic, mb)) for ic, mb in pairs
+                         if ic['N'] == N], dtype=float).reshape(-1, 3) for N in Ns}
+    cols = min(5, max(len(Ns), 1))
+    fig, axes = plt.subplots(math.ceil(len(Ns) / cols) or 1, cols, figsize=(3.2 * cols, 3.0 * math.ceil(
+        len(Ns) / cols) + 0.6), squeeze=False, sharex=True, sharey=True)
+    sc = None
+    for ax, N in zip(axes.flat, Ns, strict=False):
+        d = data[N]
+        unstable = np.array([not (ic['stable'] is True and mb['stable'] is True)
+                             for ic, mb in pairs if ic['N'] == N], dtype=bool)
+        sc = ax.scatter(d[~unstable, 0], d[~unstable, 1], c=np.log2(d[~unstable, 2]), cmap='RdBu',
+                        vmin=-3, vmax=3, s=28, edgecolors='k', linewidths=0.3)
+        ax.scatter(d[unstable, 0], d[unstable, 1], marker='x', c='k', s=22)
+        ax.plot([1], [1], marker='*', c='gold', ms=10, mec='k')
+        ax.set(xscale='log', yscale='log', title=f'N = {N}')
+    for ax in axes.flat[len(Ns):]:
+        ax.axis('off')
+    for ax in axes[-1]:
+        ax.set_xlabel('model gain / real')
+    for ax in axes[:, 0]:
+        ax.set_ylabel('model τ / real')
+    if sc is not None:
+        fig.colorbar(sc, ax=axes, label='log2(xte IC / xte MBDR): > 0 MBDR better', shrink=0.8)
+    fig.suptitle('Cross-track error, IC over MBDR (× : a loop unstable; ★: no model error)')
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return data
+
+
+def _by_N(rows, strategy: str, key: str, fn) -> tuple[np.ndarray, np.ndarray]:
+    sel = [r for r in rows if not r['question'] and r['strategy'] == strategy]
+    Ns = np.array(sorted({r['N'] for r in sel}))
+    return Ns, np.array([fn([r[key] for r in sel if r['N'] == N]) for N in Ns], dtype=float)
+
+
+def plot_stability(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The share of draws whose loop is stable (spectral radius < 1), over N, per strategy."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    data = {}
+    for s in sorted({r['strategy'] for r in rows if not r['question']}):
+        data[s] = _by_N(rows, s, 'stable', lambda v: np.mean([x is True for x in v]))
+        ax.plot(*data[s], marker='o', label=s.upper())
+    ax.set(xlabel='N', ylabel='share of stable loops', ylim=(-0.05, 1.05),
+           title='Stability over the model errors drawn')
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return data
+
+
+def plot_energy(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, dict[str, tuple]]:
+    """Over N, per strategy: the median sensor energy and the median cross-track error of the draws."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.6))
+    data: dict[str, dict[str, tuple]] = {}
+    for s in sorted({r['strategy'] for r in rows if not r['question']}):
+        data[s] = {k: _by_N(rows, s, k, np.nanmedian) for k in ('sensor_energy_J', 'xte_rms_m')}
+        a1.plot(*data[s]['sensor_energy_J'], marker='o', label=s.upper())
+        a2.plot(*data[s]['xte_rms_m'], marker='o', label=s.upper())
+    a1.set(xlabel='N', ylabel='J', title='Position-sensor energy (median)')
+    a2.set(xlabel='N', ylabel='m', yscale='log', title='Cross-track error RMS (median): the cost')
+    for a in (a1, a2):
+        a.legend()
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return data
+
+
+def _share(pairs, cond) -> tuple[int, float]:
+    sel = [p for p in pairs if cond(p[0])]
+    wins = [_ratio(*p) > 1 for p in sel if not math.isnan(_ratio(*p))]
+    return len(sel), (float(np.mean(wins)) if wins else math.nan)
+
+
+def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
+    """report.md: where MBDR beats IC, where not and why, and the two questions, with numbers."""
+    pairs = paired(rows)
+    model_error = lambda r: abs(math.log(r['gain_ratio'])) > math.log(1.2) \
+        or abs(math.log(r['tau_ratio'])) > math.log(1.2)                              # noqa: E731
+    losses = lambda r: r['loss'] > 0.05                                               # noqa: E731
+    disturbed = lambda r: r['disturbance'] > 0.1                                      # noqa: E731
+    lines = [f'# Study {name}: where does MBDR beat IC?', '',
+             f'{len(pairs)} draws, each run with IC and MBDR (and the fast loop at N = 1 as the yardstick); '
+             '"MBDR beats IC" below: a smaller cross-track error RMS over the H path. Maps: `xte_ratio.png`, '
+             '`stability.png`, `energy.png`; every figure is in `study.csv` / `study.parquet`.', '',
+             '| draws with | draws | MBDR better |', '|---|---|---|']
+    for label, cond in (('any values', lambda r: True), ('sample losses (> 5 %)', losses),
+                        ('a disturbance (> 0.1 rad/s)', disturbed), ('model error (> 20 %)', model_error),
+                        ('all three (the paper\'s conditions)', lambda r: losses(r) and disturbed(r)
+                         and model_error(r)),
+                        ('none of them', lambda r: not (losses(r) or disturbed(r) or model_error(r)))):
+        n, share = _share(pairs, cond)
+        lines.append(f'| {label} | {n} | {"-" if math.isnan(share) else f"{100 * share:.0f} %"} |')
+    fails = [(ic, mb) for ic, mb in pairs if _ratio(ic, mb) <= 1]
+    if fails:
+        unstable_mb = sum(1 for ic, mb in fails if mb['stable'] is not True)
+        unstable_ic = sum(1 for ic, mb in fails if ic['stable'] is not True)
+        saturated = sum(1 for ic, mb in fails if (mb['time_saturated_s'] or 0) > (ic['time_saturated_s'] or 0)
+                        + 1.0)
+        lines += ['', f'Where IC tracks as well or better ({len(fails)} draws): MBDR\'s loop unstable in '
+                      f'{unstable_mb}, IC\'s in {unstable_ic}; MBDR saturated longer (by > 1 s) in '
+                      f'{saturated}; '
+                      f'median N {np.median([ic["N"] for ic, _ in fails]):.0f} against '
+                      f'{np.median([ic["N"] for ic, _ in pairs]):.0f} over all draws.']
+    lines += ['', '## (1) The paper\'s d(t) = 2 sin(0.2 t), N = 3, with and without saturation', '',
+              '| saturation | strategy | goal | xte RMS (m) | time saturated (s) |', '|---|---|---|---|---|']
+    for r in sorted((r for r in rows if r['question'] == 'q1'), key=lambda r: (not r['saturation'],
+                                                                               r['strategy'])):
+        lines.append(f"| {'kept' if r['saturation'] else 'lifted'} | {r['strategy']} | "
+                     f"{'yes' if r['goal_reached'] else 'no'} | {r['xte_rms_m']:.4g} | "
+                     f"{r['time_saturated_s']:.1f} |")
+    q1 = {(r['saturation'], r['strategy']): r for r in rows if r['question'] == 'q1'}
+    if (False, 'ic') in q1 and (False, 'mbdr') in q1:
+        ic, mb = q1[(False, 'ic')], q1[(False, 'mbdr')]
+        ratio = ic['xte_rms_m'] / mb['xte_rms_m']
+        verdict = 'MBDR rejects the disturbance and IC does not, as the paper says (Fig. 23).' if ratio > 2 \
+            else 'the paper\'s rejection claim does not show on the H path here.'
+        lines += ['', f'In the linear regime IC\'s cross-track error is {ratio:.2g}× MBDR\'s '
+                      f'({ic["xte_rms_m"]:.3g} m against {mb["xte_rms_m"]:.3g} m): {verdict}']
+    lines += ['', '## (2) "27 % less power from N = 1 to 3"', '']
+    q2 = {(r['N'], r['strategy']): r for r in rows if r['question'] == 'q2'}
+    for s in ('mbdr', 'ic'):
+        if (1, s) not in q2 or (3, s) not in q2:
+            continue
+        m1, m3 = q2[(1, s)]['motor_energy_J'], q2[(3, s)]['motor_energy_J']
+        s1, s3 = q2[(1, s)]['sensor_energy_J'], q2[(3, s)]['sensor_energy_J']
+        # the robot's sensor c times ours: 1 - (m3 + c s3) / (m1 + c s1) = cut
+        cut = PAPER_POWER_CUT
+        denominator = (1 - cut) * s1 - s3
+        c = (m3 - (1 - cut) * m1) / denominator if denominator > 0 else math.nan
+        if c > 0:
+            share = c * s1 / (m1 + c * s1)
+            lines.append(f'- {s.upper()}: motor {m1:.0f} J at N = 1, {m3:.0f} J at N = 3; our sensor '
+                         f'{s1:.3g} J → {s3:.3g} J. A 27 % cut needs the position sensor to draw '
+                         f'{100 * share:.0f} % of the robot\'s energy at N = 1 ({c:.0f}× the HC-SR04 figures '
+                         'assumed).')
+        else:
+            lines.append(f'- {s.upper()}: motor {m1:.0f} J at N = 1, {m3:.0f} J at N = 3: the motors alone '
+                         'grow by more than any sensor share can save; no share gives a 27 % cut.')
+    path = out / 'report.md'
+    path.write_text('\n'.join(lines) + '\n')
+    return path

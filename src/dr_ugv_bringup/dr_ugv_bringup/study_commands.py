@@ -1,0 +1,57 @@
+"""``dr-ugv study [STUDY]``: the robustness study (dr_ugv_bringup.study): points on Dask, table, maps,
+report."""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+__all__ = ['add_subcommands', 'DEFAULT_STUDY']
+
+DEFAULT_STUDY = 'package://dr_ugv_bringup/studies/paper_claim.yaml'
+
+
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        'study', help='where does MBDR beat IC? a study over model error, N, losses and disturbance',
+        description='Draw the points of the study file (a base scenario and its axes), analyse each wheel '
+                    'loop (spectral radius, dual-rate sensitivity peak, QFT margins) and run its H path '
+                    'with the offline runner, on a Dask cluster (local by default); write study.parquet, '
+                    'study.csv, the maps (PNG) and report.md. Points already computed (cached by content '
+                    'hash under OUT/cache) are not computed again: an interrupted study resumes.')
+    p.add_argument('study', metavar='STUDY', nargs='?', default=DEFAULT_STUDY,
+                   help=f'study file (YAML; default {DEFAULT_STUDY}, installed)')
+    p.add_argument('--out', metavar='DIR', help='output folder (default: studies/<name>)')
+    p.add_argument('--jobs', type=_jobs, default=len(os.sched_getaffinity(0)), metavar='J',
+                   help='workers of the local cluster (default: one per CPU)')
+    p.add_argument('--scheduler', metavar='ADDRESS',
+                   help='a running Dask scheduler (tcp://host:8786) instead of a local cluster; its workers '
+                        'need dr-ugv installed')
+    p.set_defaults(func=_study)
+
+
+def _jobs(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f'expected a whole number >= 1, got {text!r}')
+    return int(text)
+
+
+def _study(args) -> int:
+    from .study.engine import run_study
+    from .study.outputs import plot_energy, plot_stability, plot_xte_ratio, write_report, write_table
+    from .study.spec import load_study
+    study = load_study(args.study)
+    out = Path(args.out) if args.out else Path('studies') / study.name
+    out.mkdir(parents=True, exist_ok=True)
+    print(f'{study.name}: {len(study.points)} points ({study.source})', file=sys.stderr)
+    rows = run_study(study, out, args.jobs, args.scheduler)
+    write_table(rows, out)
+    plot_xte_ratio(rows, out / 'xte_ratio.png')
+    plot_stability(rows, out / 'stability.png')
+    plot_energy(rows, out / 'energy.png')
+    report = write_report(rows, out, study.name)
+    print(report.read_text())
+    print(f'wrote {out}/: study.parquet, study.csv, xte_ratio.png, stability.png, energy.png, report.md',
+          file=sys.stderr)
+    return 0
