@@ -74,7 +74,7 @@ def test_a_node_killed_mid_run_aborts_it_and_the_bag_keeps_what_was_published(sc
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and not killed:
             mcap = bag / 'bag_0.mcap'
-            if mcap.exists() and mcap.stat().st_size > 150_000:      # a few chunks: well into the run
+            if mcap.exists() and mcap.stat().st_size > 300_000:      # a few chunks: well into the run
                 for pid in graph_processes(domain):
                     if f'__node:={victim}'.encode() in Path(f'/proc/{pid}/cmdline').read_bytes():
                         os.kill(pid, signal.SIGKILL)
