@@ -114,3 +114,11 @@ def test_the_report_solves_the_sensor_share_of_the_papers_power_cut(tmp_path):
     share = 10 * c / (700 + 10 * c)
     assert math.isclose(1 - (700 + 4 * c) / (700 + 10 * c), PAPER_POWER_CUT)
     assert f'draw {100 * share:.0f} % of the robot' in text and np.isfinite(share)
+
+
+def test_the_command_refuses_a_missing_study_file_with_one_line(tmp_path, capsys):
+    from dr_ugv_bringup.cli import main
+    assert main(['study', str(tmp_path / 'absent.yaml'), '--out', str(tmp_path / 'out')]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('dr-ugv study: ') and 'absent.yaml' in err[0]
+    assert not (tmp_path / 'out').exists()

@@ -50,6 +50,7 @@ def plot_xte_ratio(rows: Sequence[dict[str, Any]], path: Path) -> dict[int, np.n
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
     pairs = paired(rows)
     Ns = sorted({ic['N'] for ic, _ in pairs})
     data = {N: np.array([(ic['gain_ratio'], ic['tau_ratio'], _ratio(ic, mb)) for ic, mb in pairs
@@ -67,6 +68,10 @@ def plot_xte_ratio(rows: Sequence[dict[str, Any]], path: Path) -> dict[int, np.n
         ax.scatter(d[unstable, 0], d[unstable, 1], marker='x', c='k', s=22)
         ax.plot([1], [1], marker='*', c='gold', ms=10, mec='k')
         ax.set(xscale='log', yscale='log', title=f'N = {N}')
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_locator(matplotlib.ticker.FixedLocator([0.5, 1, 2]))
+            axis.set_major_formatter(matplotlib.ticker.FormatStrFormatter('%g'))
+            axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     for ax in axes.flat[len(Ns):]:
         ax.axis('off')
     for ax in axes[-1]:
@@ -87,19 +92,23 @@ def _by_N(rows, strategy: str, key: str, fn) -> tuple[np.ndarray, np.ndarray]:
     return Ns, np.array([fn([r[key] for r in sel if r['N'] == N]) for N in Ns], dtype=float)
 
 
-def plot_stability(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """The share of draws whose loop is stable (spectral radius < 1), over N, per strategy."""
+def plot_stability(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, np.ndarray]:
+    """Each draw's spectral radius (lifted loop, real plant) over N, per strategy, with the stability
+    boundary rho = 1. Returns, per strategy, the drawn (N, rho) rows."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(6, 3.6))
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
     data = {}
-    for s in sorted({r['strategy'] for r in rows if not r['question']}):
-        data[s] = _by_N(rows, s, 'stable', lambda v: np.mean([x is True for x in v]))
-        ax.plot(*data[s], marker='o', label=s.upper())
-    ax.set(xlabel='N', ylabel='share of stable loops', ylim=(-0.05, 1.05),
-           title='Stability over the model errors drawn')
-    ax.legend()
+    strategies = sorted({r['strategy'] for r in rows if not r['question']})
+    for j, s in enumerate(strategies):
+        data[s] = np.array([(r['N'], r['spectral_radius']) for r in rows
+                            if not r['question'] and r['strategy'] == s], dtype=float).reshape(-1, 2)
+        offset = (j - (len(strategies) - 1) / 2) * 0.15            # side by side at each N
+        ax.scatter(data[s][:, 0] + offset, data[s][:, 1], s=14, alpha=0.7, label=s.upper())
+    ax.axhline(1.0, color='k', lw=1.2, ls='--', label='stability boundary')
+    ax.set(xlabel='N', ylabel='spectral radius', title='Spectral radius of each draw\'s loop (< 1: stable)')
+    ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
