@@ -1,12 +1,14 @@
-"""The points of a study on Dask distributed, each computed once: a point's figures are cached under the
-hash of its scenario (every value that makes the run) and the code's version, so an interrupted study
-resumes with the points it lacks. A local cluster by default; ``scheduler``: the address of a running
-one (its workers need dr-ugv installed). Progress with the ETA on a tqdm bar. No ROS."""
+"""The points of a study on Dask distributed, in chunks whose runs advance together (dr_ugv_bringup.batch),
+each point computed once: its figures are cached under the hash of its scenario (every value that makes
+the run) and the code's version, so an interrupted study resumes with the points it lacks. A local cluster
+by default; ``scheduler``: the address of a running one (its workers need dr-ugv installed). Progress
+with the ETA on a tqdm bar. No ROS."""
 from __future__ import annotations
 
 import hashlib
 import json
 import logging
+import math
 import os
 import sys
 from collections.abc import Callable
@@ -15,13 +17,16 @@ from pathlib import Path
 from typing import Any
 
 from ..scenario import Scenario
-from .evaluate import evaluate
+from .evaluate import evaluate_batch
 from .spec import Point, Study
 
 __all__ = ['point_key', 'run_study', 'CACHE_VERSION']
 
 # Bump when what a point computes changes (the figures, their definitions): old cache entries then miss.
 CACHE_VERSION = 1
+# At most this many points per task: their runs advance together (dr_ugv_bringup.batch) in one worker
+# (13x the runs per second of one run after the other at 150, benchmarks/bench_study.py).
+CHUNK = 150
 
 
 def point_key(scenario: Scenario) -> str:
@@ -68,20 +73,24 @@ def _compute(todo: dict[str, list[int]], scenarios: list[Scenario], study: Study
         cluster = LocalCluster(n_workers=min(jobs or os.cpu_count() or 1, len(todo)), threads_per_worker=1,
                                processes=True, dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
+    keys = list(todo)
+    workers = max(1, len(client.scheduler_info()['workers']))
+    size = min(CHUNK, math.ceil(len(keys) / workers))          # every worker busy
+    chunks = [keys[i:i + size] for i in range(0, len(keys), size)]
     try:
-        futures = {client.submit(evaluate, scenarios[ids[0]], key=f'point-{key}', pure=False): key
-                   for key, ids in todo.items()}
-        with tqdm(total=len(futures), unit='point', file=sys.stderr, desc=study.name, disable=None) as bar:
+        futures = {client.submit(evaluate_batch, [scenarios[todo[key][0]] for key in chunk],
+                                 key=f'points-{chunk[0]}-{len(chunk)}', pure=False): chunk
+                   for chunk in chunks}
+        with tqdm(total=len(keys), unit='point', file=sys.stderr, desc=study.name, disable=None) as bar:
             for future in as_completed(futures):
-                key = futures[future]
-                figures = future.result()
-                tmp = cache / f'{key}.json.tmp'
-                tmp.write_text(json.dumps(figures))
-                tmp.replace(cache / f'{key}.json')        # whole or absent: safe to interrupt
-                for i in todo[key]:
-                    rows[i] = _row(study.points[i], key, figures)
-                    on_row(rows[i])
-                bar.update(1)
+                for key, figures in zip(futures[future], future.result(), strict=True):
+                    tmp = cache / f'{key}.json.tmp'
+                    tmp.write_text(json.dumps(figures))
+                    tmp.replace(cache / f'{key}.json')        # whole or absent: safe to interrupt
+                    for i in todo[key]:
+                        rows[i] = _row(study.points[i], key, figures)
+                        on_row(rows[i])
+                    bar.update(1)
     finally:
         client.close()
         if cluster is not None:

@@ -92,7 +92,7 @@ def scenario_at(base: Scenario, point: Point) -> Scenario:
                         'den': [float(v['tau_ratio']) * real.tau, 1.0]}
     sensor = dict(data.get('sensor', {}))
     if v['burst_stay'] > 0:
-        sensor.update(kind='burst', p_loss=float(v['loss']), burst_stay=float(v['burst_stay']))
+        sensor.update(kind='bursts', p_loss=float(v['loss']), burst_stay=float(v['burst_stay']))
     elif v['loss'] > 0:
         sensor.update(kind='random', p_loss=float(v['loss']), burst_stay=0.0)
     changes['sensor'] = sensor

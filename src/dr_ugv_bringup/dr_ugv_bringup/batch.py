@@ -1,0 +1,351 @@
+"""Many offline runs advanced together: the scenario runs of :mod:`.offline`, period by period, with the
+wheel servos, the kinematics, the sensor gate and the wheel loops of every run as numpy arrays.
+
+Per fast period k, in the order of :func:`.offline.run_offline`: the state at t_k, the gate's decision on
+sample k, pure pursuit on the runs sampled at k, each wheel loop's u(k) (strategy under the stale-sample
+rule), then the servos over [t_k, t_k+1) and the pose along their exact speeds. Each part is the core's
+rule written on arrays (dr_ugv_sim.servo, .kinematics, .gate; dr_ugv_control.strategies, .supervisor;
+dr_ugv_pursuit.pursuit), and says which. A run stops recording at its goal; its result is the
+:class:`.offline.OfflineRun` of the single run, equal to it to rounding (a test holds them to 1e-9). The runs
+share the period, path, geometry, pursuit settings and duration limit; everything else (strategy, N,
+controllers, servos, disturbance, sensor) is per run.
+No ROS import.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from dr_ugv_control.blocks import DiscreteTF
+from dr_ugv_control.supervisor import MAX_SAMPLE_AGE
+from dr_ugv_control.synthesis import design
+from dr_ugv_pursuit.path import _TIE
+from dr_ugv_pursuit.pursuit import PurePursuit
+from dr_ugv_ros.interfaces import WHEELS
+from dr_ugv_sim.kinematics import _GL_W, _GL_X
+
+from .offline import OfflineRun
+from .scenario import Scenario
+
+__all__ = ['run_batch']
+
+SUBSTEPS = 4        # as dr_ugv_sim.kinematics.integrate_wheels
+
+
+class _Blocks:
+    """One discrete transfer function per run (None: unused there), stepped together in the controllable
+    canonical form of dr_ugv_control.blocks.DiscreteBlock. Runs are grouped by order and stepped with
+    stacked matmuls, which round as the single block's ``C @ x`` and ``A @ x`` do (an einsum or a padded
+    order would not: the products are summed in another order)."""
+
+    def __init__(self, tfs: Sequence[DiscreteTF | None]):
+        self.B = len(tfs)
+        orders = [len(tf.den) - 1 if tf is not None else -1 for tf in tfs]
+        self.groups = []                 # (runs, A, C, D, x) per order
+        for n in sorted(set(orders) - {-1}):
+            idx = np.array([b for b, o in enumerate(orders) if o == n])
+            A, C, D = np.zeros((len(idx), n, n)), np.zeros((len(idx), 1, n)), np.zeros(len(idx))
+            for g, b in enumerate(idx):
+                tf = tfs[b]
+                den, num = np.asarray(tf.den), np.r_[np.zeros(len(tf.den) - len(tf.num)), tf.num]
+                A[g] = np.eye(n, k=-1)
+                if n:
+                    A[g, 0, :] = -den[1:]
+                D[g] = num[0]
+                C[g, 0] = num[1:] - num[0] * den[1:]
+            self.groups.append((idx, A, C, D, np.zeros((len(idx), n, 1))))
+
+    def free_output(self) -> np.ndarray:
+        out = np.zeros(self.B)
+        for idx, _, C, _, x in self.groups:
+            if x.shape[1]:
+                out[idx] = np.matmul(C, x)[:, 0, 0]
+        return out
+
+    def step(self, u: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """y(k) for u(k) (every run), advancing x only where ``mask``."""
+        y = self.free_output()
+        for idx, A, _, D, x in self.groups:
+            y[idx] += D * u[idx]
+            if x.shape[1]:
+                nxt = np.matmul(A, x)
+                nxt[:, 0, 0] += u[idx]
+                on = mask[idx]
+                x[on] = nxt[on]
+        return y
+
+    def reset(self, mask: np.ndarray) -> None:
+        for idx, _, _, _, x in self.groups:
+            x[mask[idx]] = 0.0
+
+
+class _Loops:
+    """One wheel's loop in every run: the strategies of dr_ugv_control.strategies under the
+    stale-sample rule of dr_ugv_control.supervisor.LoopSupervisor, with masks for the strategies."""
+
+    def __init__(self, scenarios: Sequence[Scenario], wheel: str):
+        c = [design(s.loops[wheel]).controllers for s in scenarios]
+        strategy = np.array([s.strategy for s in scenarios])
+        self.fast, self.mbdr = strategy == 'fast', strategy == 'mbdr'
+        self.realign = strategy == 'ic-realign'
+        self.ic = (strategy == 'ic') | self.realign
+        if any(m and (x.G1 is None or x.G2 is None) for x, m in zip(c, self.mbdr, strict=True)):
+            raise ValueError("a run's controllers have no usable MBDR pair (see the design's mbdr_problem)")
+        self.GR = _Blocks([x.GR if not m else None for x, m in zip(c, self.mbdr, strict=True)])
+        self.model = _Blocks([x.model_T if i else None for x, i in zip(c, self.ic, strict=True)])
+        self.G1 = _Blocks([x.G1 if m else None for x, m in zip(c, self.mbdr, strict=True)])
+        self.G2 = _Blocks([x.G2 if m else None for x, m in zip(c, self.mbdr, strict=True)])
+        B = len(scenarios)
+        self.N = np.array([s.N for s in scenarios])
+        self.period_ns = np.array([round(s.T * 1e9) for s in scenarios])
+        self.running = np.zeros(B, bool)
+        self.start = np.full(B, -1)
+        self.last_sample = np.full(B, -1)
+        self.y_held, self.offset, self.v = np.zeros(B), np.zeros(B), np.zeros(B)
+        self.kk = np.zeros(B, dtype=np.int64)          # MBDR's own period count since its reset
+
+    def step(self, k: int, r: np.ndarray, y: np.ndarray, has_y: np.ndarray) -> np.ndarray:
+        self.start = np.where(self.start < 0, k, self.start)
+        self.last_sample = np.where(has_y, k, self.last_sample)
+        since = np.where(self.last_sample >= 0, self.last_sample, self.start)
+        age = (k - since) * self.period_ns * 1e-9
+        stale = age > MAX_SAMPLE_AGE
+        self.running &= ~stale
+        restart = ~self.running & ~stale & (k % self.N == 0)
+        if restart.any():
+            for block in (self.GR, self.model, self.G1, self.G2):
+                block.reset(restart)
+            for a in (self.y_held, self.offset, self.v):
+                a[restart] = 0.0
+            self.kk[restart] = 0
+            self.running |= restart
+        run = self.running
+        y0 = np.where(has_y, y, 0.0)
+        # fast: the last measured sample; ic: the model's output where none (ic-realign: shifted)
+        self.y_held = np.where(run & self.fast & has_y, y0, self.y_held)
+        y_model = self.model.free_output()
+        y_used = np.where(self.fast, self.y_held, np.where(has_y, y0, y_model + self.offset))
+        self.offset = np.where(run & self.realign & has_y, y0 - y_model, self.offset)
+        u_pi = self.GR.step(r - y_used, run & ~self.mbdr)
+        self.model.step(u_pi, run & self.ic)
+        # mbdr: G1 on the slow grid when the sample is there, v held, G2 every period
+        slow = run & self.mbdr & (self.kk % self.N == 0) & has_y
+        v1 = self.G1.step(r - y0, slow)
+        self.v = np.where(slow, v1, self.v)
+        self.kk += run & self.mbdr
+        u_mb = self.G2.step(self.v, run & self.mbdr)
+        return np.where(run, np.where(self.mbdr, u_mb, u_pi), 0.0)
+
+
+class _Pursuit:
+    """dr_ugv_pursuit.pursuit.PurePursuit of every run on one path with one set of settings: its state
+    (progress s, next cusp, mode, turn) as arrays, :meth:`update` on the runs sampled now."""
+
+    TRACK, ROTATE, GOAL = 0, 1, 2
+
+    def __init__(self, scenario: Scenario, B: int):
+        self.path, self.p = scenario.path, scenario.pursuit
+        self.stops = np.r_[PurePursuit(self.path, self.p)._cusps, self.path.length]
+        self.n_cusps = len(self.stops) - 1
+        self.s = np.full(B, np.nan)                  # NaN: before the first sample
+        self.next_cusp = np.zeros(B, dtype=np.int64)
+        self.mode = np.zeros(B, dtype=np.int64)
+        self.turn = np.ones(B)
+        pts = self.path.points
+        self.a, self.seg = pts[:-1], np.diff(pts, axis=0)
+        self.cum, self.len = self.path.cumulative_length, np.hypot(self.seg[:, 0], self.seg[:, 1])
+
+    def _point_at(self, s: np.ndarray) -> np.ndarray:
+        """Polyline.point_at, on arrays."""
+        s = np.clip(s, 0.0, self.path.length)
+        i = np.clip(np.searchsorted(self.cum, s, side='right') - 1, 0, len(self.len) - 1)
+        t = (s - self.cum[i]) / self.len[i]
+        return self.a[i] + t[:, None] * self.seg[i]
+
+    def _project_s(self, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """The arc length of Polyline.project(q, lo, hi), on arrays (q: (m, 2))."""
+        L = self.path.length
+        lo = np.clip(lo, 0.0, L)
+        hi = np.minimum(np.maximum(hi, lo), L)
+        t_lo = np.clip((lo[:, None] - self.cum[:-1]) / self.len, 0.0, 1.0)
+        t_hi = np.clip((hi[:, None] - self.cum[:-1]) / self.len, 0.0, 1.0)
+        inside = (self.cum[1:] >= lo[:, None]) & (self.cum[:-1] <= hi[:, None])
+        rel = q[:, None, :] - self.a[None]
+        t = (rel[..., 0] * self.seg[:, 0] + rel[..., 1] * self.seg[:, 1]) / self.len ** 2
+        t = np.clip(t, t_lo, t_hi)
+        feet = self.a[None] + t[..., None] * self.seg[None]
+        diff = q[:, None, :] - feet
+        dist = np.where(inside, np.hypot(diff[..., 0], diff[..., 1]), np.inf)
+        i = np.argmax(dist <= dist.min(axis=1, keepdims=True) + _TIE, axis=1)
+        rows = np.arange(len(q))
+        return self.cum[i] + t[rows, i] * self.len[i]
+
+    def _stop(self, idx: np.ndarray) -> np.ndarray:
+        return self.stops[np.minimum(self.next_cusp[idx], self.n_cusps)]
+
+    def update(self, idx: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Wheel references (m, 2) and goal flags of PurePursuit.update for the runs ``idx`` at ``pose``."""
+        p_, q = self.p, pose[:, :2]
+        todo = np.arange(len(idx))              # _advance: project, and pass each reached cusp
+        while len(todo):
+            j = idx[todo]
+            first = np.isnan(self.s[j])
+            stop = self._stop(j)
+            lo = np.where(first, 0.0, self.s[j])
+            hi = np.where(first, stop, np.minimum(self.s[j] + p_.search_window, stop))
+            self.s[j] = self._project_s(q[todo], lo, hi)
+            at = self._point_at(stop)
+            at_cusp = (self.next_cusp[j] < self.n_cusps) & (
+                np.hypot(q[todo, 0] - at[:, 0], q[todo, 1] - at[:, 1]) <= p_.cusp_tolerance)
+            self.s[j[at_cusp]] = stop[at_cusp]
+            self.next_cusp[j[at_cusp]] += 1
+            todo = todo[at_cusp]
+        s, stop, L = self.s[idx], self._stop(idx), self.path.length
+        carrot = self._point_at(np.minimum(s + p_.lookahead, stop))
+        c, sn = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        dx, dy = carrot[:, 0] - q[:, 0], carrot[:, 1] - q[:, 1]
+        x_c, y_c = c * dx + sn * dy, -sn * dx + c * dy
+        alpha = np.array([math.atan2(a, b) for a, b in zip(y_c, x_c, strict=True)])   # np's rounds otherwise
+        mode, turn = self.mode[idx], self.turn[idx]
+        ex, ey = self.path.points[-1, 0] - q[:, 0], self.path.points[-1, 1] - q[:, 1]
+        near = np.array([math.hypot(a, b) for a, b in zip(ex, ey, strict=True)]) <= p_.goal_tolerance
+        at_end = (L - s <= p_.goal_tolerance) & (stop == L) & (near | (c * ex + sn * ey <= 0.0))
+        mode = np.where(at_end, self.GOAL, mode)
+        enter = (mode == self.TRACK) & (np.abs(alpha) > p_.rotate_enter_angle)
+        leave = (mode == self.ROTATE) & (np.abs(alpha) < p_.rotate_exit_angle)
+        turn = np.where(enter, np.where(alpha >= 0.0, 1.0, -1.0), turn)
+        mode = np.where(enter, self.ROTATE, np.where(leave, self.TRACK, mode))
+        rotate = mode == self.ROTATE
+        turn = np.where(rotate & (np.abs(alpha) <= 0.5 * math.pi), np.where(alpha >= 0.0, 1.0, -1.0),
+                        turn)
+        d2 = x_c * x_c + y_c * y_c
+        kappa = np.where(d2 > 0.0, 2.0 * y_c / np.where(d2 > 0.0, d2, 1.0), 0.0)
+        v_track = np.maximum(p_.min_approach_speed,
+                             p_.speed * np.minimum(1.0, (stop - s) / p_.approach_distance))
+        v = np.where(mode == self.TRACK, v_track, 0.0)
+        spin = turn * np.minimum(p_.rotate_speed, p_.rotate_gain * np.abs(alpha))
+        omega = np.where(mode == self.TRACK, v_track * kappa, np.where(rotate, spin, 0.0))
+        half = 0.5 * omega * p_.wheel_separation
+        w = np.stack([(v - half) / p_.wheel_radius, (v + half) / p_.wheel_radius], axis=1)
+        peak = np.abs(w).max(axis=1)
+        limit = p_.wheel_speed_limit
+        factor = np.where(peak <= limit, 1.0, limit / np.where(peak > 0, peak, 1.0))
+        self.mode[idx], self.turn[idx] = mode, turn
+        return w * factor[:, None], mode == self.GOAL
+
+
+def _params(scenarios: Sequence[Scenario], wheel: str, name: str) -> np.ndarray:
+    return np.array([getattr(s.servos[wheel], name) for s in scenarios], dtype=float)
+
+
+def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
+    """:func:`.offline.run_offline` of each scenario, computed together."""
+    first = scenarios[0]
+    shared = [(s.T, s.duration_limit, s.geometry, s.initial_pose, tuple(map(tuple, s.path.points)),
+               s.pursuit) for s in scenarios]
+    if any(x != shared[0] for x in shared):
+        raise ValueError('a batch shares the period, the duration limit, the geometry, the path and the '
+                         'pursuit settings')
+    B, T = len(scenarios), first.T
+    K = int(round(first.duration_limit / T))
+    r_w, b_w = first.geometry.wheel_radius, first.geometry.wheel_separation
+    gain, tau, sat, dz, res, kemf = (np.stack([_params(scenarios, w, n) for w in WHEELS], axis=1)
+                                     for n in ('gain', 'tau', 'saturation', 'dead_zone', 'resistance',
+                                               'back_emf'))
+    amp = np.array([s.disturbance.amplitude for s in scenarios])[:, None]
+    omega = np.array([s.disturbance.omega for s in scenarios])[:, None]
+    moved = np.array([s.disturbance.acts_on == 'output' for s in scenarios])[:, None]
+    avail = np.stack([s.sensor.pattern().mask(K) for s in scenarios])
+    N = np.array([s.N for s in scenarios])
+    idle = np.array([s.sensor.idle_power for s in scenarios])
+    per_sample = np.array([s.sensor.energy_per_sample for s in scenarios])
+    pursuit = _Pursuit(first, B)
+    loops = [_Loops(scenarios, w) for w in WHEELS]
+
+    pose = np.array([[first.initial_pose.x, first.initial_pose.y, first.initial_pose.yaw]] * B)
+    speed, energy = np.zeros((B, 2)), np.zeros((B, 2))
+    n_sat, n_dead = np.zeros((B, 2)), np.zeros((B, 2))
+    refs = np.zeros((B, 2))
+    taken, lost = np.zeros(B), np.zeros(B)
+    first_t, last_t = np.full(B, np.nan), np.zeros(B)
+    active = np.ones(B, bool)
+    goal = np.zeros(B, bool)
+    length = np.full(B, K)
+    rows = np.zeros((K, B, 17))
+    h = T / SUBSTEPS
+    ts = ((np.arange(SUBSTEPS)[:, None] + (_GL_X[None, :] + 1) / 2) * h).ravel()      # (16,)
+    wq = np.tile(_GL_W * h / 2, SUBSTEPS)
+    for k in range(K):
+        t = k * T
+        d = amp * np.sin(omega * t)                                # (B, 1)
+        true = np.where(moved, speed + d, speed)
+        measured = np.where(moved, true, speed + d)
+        # a run that has reached its goal goes on in the arrays, but counts nothing more
+        finite = active & np.isfinite(pose).all(axis=1) & np.isfinite(measured).all(axis=1)
+        sampled = finite & avail[:, k]
+        scheduled = finite & (k % N == 0)
+        taken += sampled
+        lost += scheduled & ~avail[:, k]
+        first_t = np.where(finite & np.isnan(first_t), t, first_t)
+        last_t = np.where(finite, t, last_t)
+        idx = np.flatnonzero(sampled)
+        if len(idx):
+            refs[idx], goal[idx] = pursuit.update(idx, pose[idx])
+        u = np.stack([loops[j].step(k, refs[:, j], measured[:, j], sampled) for j in range(2)], axis=1)
+        # the servos over [t_k, t_k+1): battery clip, dead zone, exact first-order step (servo.py)
+        v_term = np.clip(u, -sat, sat)
+        effective = np.where(np.abs(v_term) <= dz, 0.0, v_term - np.copysign(dz, v_term))
+        target = gain * effective
+        start = speed
+        speed = target + (start - target) * np.exp(-T / tau)
+        increment = target * T - (start - target) * tau * np.expm1(-T / tau)
+        current = (v_term * T - kemf * increment) / (res * T)
+        counting = active[:, None]
+        energy += np.where(counting, v_term * current * T, 0.0)
+        n_sat += counting & (np.abs(u) > sat)
+        n_dead += counting & (np.abs(u) <= dz) & (dz > 0)
+        # the pose along both wheels' exact speeds (kinematics.integrate_wheels), the disturbance included
+        e = np.exp(-ts[None, None, :] / tau[..., None])
+        s_t = target[..., None] + (start - target)[..., None] * e                     # (B, 2, 16)
+        i_t = target[..., None] * ts - (start - target)[..., None] * tau[..., None] * np.expm1(
+            -ts[None, None, :] / tau[..., None])
+        i_end = increment
+        if (amp != 0).any():
+            on = (moved & (amp != 0))[..., None]
+            dist_speed = amp[..., None] * np.sin(omega[..., None] * (t + ts))
+            safe_omega = np.where(omega == 0, 1.0, omega)[..., None]
+            dist_int = np.where(omega[..., None] == 0, 0.0, amp[..., None] / safe_omega * (
+                np.cos(omega[..., None] * t) - np.cos(omega[..., None] * (t + ts))))
+            s_t = np.where(on, s_t + dist_speed, s_t)
+            i_t = np.where(on, i_t + dist_int, i_t)
+            dist_end = np.where(omega == 0, 0.0, amp / np.where(omega == 0, 1.0, omega) * (
+                np.cos(omega * t) - np.cos(omega * (t + T))))
+            i_end = np.where(moved & (amp != 0), increment + dist_end, increment)
+        yaw_q = pose[:, 2:3] + r_w / b_w * (i_t[:, 1] - i_t[:, 0])
+        v_q = r_w * (s_t[:, 1] + s_t[:, 0]) / 2
+        rows[k, :, 0] = t
+        rows[k, :, 1:4] = pose
+        rows[k, :, 4:6], rows[k, :, 6:8], rows[k, :, 8:10], rows[k, :, 10:12] = true, measured, refs, u
+        rows[k, :, 12:14], rows[k, :, 14:16] = current, v_term
+        rows[k, :, 16] = sampled
+        pose = np.stack([pose[:, 0] + np.sum(wq * v_q * np.cos(yaw_q), axis=1),
+                         pose[:, 1] + np.sum(wq * v_q * np.sin(yaw_q), axis=1),
+                         pose[:, 2] + r_w / b_w * (i_end[:, 1] - i_end[:, 0])], axis=1)
+        done = active & goal
+        length[done] = k + 1
+        active &= ~goal
+        if not active.any():
+            break
+    elapsed = np.where(np.isnan(first_t), 0.0, last_t - np.nan_to_num(first_t))
+    sensor = idle * elapsed + per_sample * (taken + lost)
+    return [_result(rows[:length[b], b], bool(goal[b]), energy[b].sum(), sensor[b],
+                    (n_sat[b] * T).sum(), (n_dead[b] * T).sum()) for b in range(B)]
+
+
+def _result(a: np.ndarray, goal: bool, motor: float, sensor: float, saturated: float,
+            dead: float) -> OfflineRun:
+    return OfflineRun(a[:, 0], a[:, 1:4], a[:, 4:6], a[:, 6:8], a[:, 8:10], a[:, 10:12], a[:, 12:14],
+                      a[:, 14:16], a[:, 16].astype(bool), goal, float(motor), float(sensor), float(saturated),
+                      float(dead))

@@ -1,0 +1,69 @@
+"""The batched runner (dr_ugv_bringup.batch) gives each run of a batch what the single-run offline runner
+gives it, to 1e-9, on random points of every strategy, loss pattern, disturbance and saturation."""
+import numpy as np
+import pytest
+import yaml
+
+from dr_ugv_bringup.batch import run_batch
+from dr_ugv_bringup.offline import run_offline
+from dr_ugv_bringup.scenario import parse_scenario
+
+from conftest import ROOT
+
+FIELDS = ('t', 'pose', 'speed', 'measured', 'reference', 'command', 'current', 'voltage', 'sampled')
+
+
+@pytest.fixture(scope='module')
+def base(tmp_path_factory):
+    folder = tmp_path_factory.mktemp('batch')
+    (folder / 'h.yaml').write_text(yaml.safe_dump({'frame_id': 'odom', 'h_path': {'width': 0.3,
+                                                                                   'height': 0.3}}))
+    data = yaml.safe_load((ROOT / 'src/dr_ugv_bringup/scenarios/h_path.yaml').read_text())
+    data.pop('compare')
+    data.update(path='h.yaml', duration_limit=60.0, name='batch')
+    return lambda **changes: parse_scenario({**data, **changes}, str(folder / 's.yaml'), base=folder)
+
+
+def random_points(base, n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        strategy = ['fast', 'ic', 'ic-realign', 'mbdr'][i % 4]
+        g, tau = np.exp(rng.uniform(np.log(0.5), np.log(2.0), 2))
+        kind = ['periodic', 'random', 'bursts'][rng.integers(3)]
+        sensor = {'kind': kind, 'p_loss': float(rng.uniform(0, 0.5)) if kind != 'periodic' else 0.0,
+                  'burst_stay': float(rng.uniform(0, 0.7)) if kind == 'bursts' else 0.0,
+                  'energy_per_sample': 3.9e-3, 'idle_power': 0.01}
+        out.append(base(strategy=strategy, N=int(rng.integers(1, 8)), seed=int(rng.integers(100)),
+                        model={'num': [float(g * 0.1276)], 'den': [float(tau * 0.1235), 1.0]}, sensor=sensor,
+                        disturbance={'amplitude': float(rng.uniform(0, 2)), 'omega': 0.2,
+                                     'acts_on': ['output', 'measurement'][rng.integers(2)]},
+                        actuator={'saturation': [11.1, 1000.0][rng.integers(2)], 'dead_zone': 0.5}))
+    return out
+
+
+@pytest.mark.parametrize('seed', [1, 2])
+def test_each_run_of_a_batch_is_the_single_run(base, seed):
+    scenarios = random_points(base, 12, seed)
+    batched = run_batch(scenarios)
+    for scn, got in zip(scenarios, batched, strict=True):
+        want = run_offline(scn)
+        assert len(got.t) == len(want.t) and got.goal_reached == want.goal_reached, scn.strategy
+        for field in FIELDS:
+            np.testing.assert_allclose(getattr(got, field), getattr(want, field), rtol=0, atol=1e-9,
+                                       err_msg=f'{field} of {scn.strategy}, N = {scn.N}')
+        for field in ('motor_energy', 'sensor_energy', 'time_saturated', 'time_dead_zone'):
+            assert getattr(got, field) == pytest.approx(getattr(want, field), rel=0, abs=1e-9), field
+
+
+def test_runs_that_reach_the_goal_stop_there_and_the_rest_go_on(base):
+    fast = base(strategy='mbdr', N=3, duration_limit=150.0)
+    slow = base(strategy='mbdr', N=3, duration_limit=150.0, disturbance={'amplitude': 2.0, 'omega': 0.2})
+    a, b = run_batch([fast, slow])
+    assert a.goal_reached and len(a.t) == len(run_offline(fast).t) < 1500
+    assert not b.goal_reached and len(b.t) == len(run_offline(slow).t) == 1500
+
+
+def test_a_batch_refuses_runs_of_different_periods_or_paths(base):
+    with pytest.raises(ValueError, match='shares the period'):
+        run_batch([base(), base(T=0.05, controller={'kind': 'pid', 'Kp': 6, 'Ti': 0.12})])
