@@ -57,3 +57,19 @@ def own_dds_domain(request, monkeypatch):
     if request.node.get_closest_marker('dds'):
         from dr_ugv_bringup.graph import fresh_domain_id
         monkeypatch.setenv('DR_UGV_DOMAIN_ID', str(fresh_domain_id()))
+
+
+def small_h(folder: Path, **defaults):
+    """A factory of scenarios: the default scenario on a small H (0.3 m legs, in ``folder``), without its
+    compare grid, with ``defaults`` and then each call's changes (keys of the scenario file). The defaults'
+    scenario is written to ``folder/small.yaml`` too."""
+    import yaml
+
+    from dr_ugv_bringup.scenario import parse_scenario
+    small = {'frame_id': 'odom', 'h_path': {'width': 0.3, 'height': 0.3}}
+    (folder / 'h.yaml').write_text(yaml.safe_dump(small))
+    data = yaml.safe_load((ROOT / 'src' / 'dr_ugv_bringup' / 'scenarios' / 'h_path.yaml').read_text())
+    data.pop('compare')
+    data.update(path='h.yaml', **defaults)
+    (folder / 'small.yaml').write_text(yaml.safe_dump(data))
+    return lambda **changes: parse_scenario({**data, **changes}, str(folder / 'small.yaml'), base=folder)

@@ -28,17 +28,3 @@ def start(pkg: str, exe: str, env: dict[str, str], *ros_args: str) -> subprocess
         cmd += ['--ros-args', *ros_args]
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=die_with_parent)
-
-
-def small_h(folder: Path, **defaults):
-    """A factory of scenarios: the default scenario on a small H (0.3 m legs, in ``folder``), without its
-    compare grid, with ``defaults`` and then each call's changes (keys of the scenario file)."""
-    import yaml
-
-    from dr_ugv_bringup.scenario import parse_scenario
-    small = {'frame_id': 'odom', 'h_path': {'width': 0.3, 'height': 0.3}}
-    (folder / 'h.yaml').write_text(yaml.safe_dump(small))
-    data = yaml.safe_load((ROOT / 'src' / 'dr_ugv_bringup' / 'scenarios' / 'h_path.yaml').read_text())
-    data.pop('compare')
-    data.update(path='h.yaml', **defaults)
-    return lambda **changes: parse_scenario({**data, **changes}, str(folder / 'small.yaml'), base=folder)

@@ -4,10 +4,11 @@ ran."""
 import os
 
 import pytest
-from rosproc import small_h as make_small_h
 
 from dr_ugv_bringup.analysis import analyze
 from dr_ugv_bringup.parallel import run_all
+
+from conftest import small_h as make_small_h
 
 
 @pytest.fixture(scope='module')

@@ -10,7 +10,6 @@ import time
 from pathlib import Path
 
 import pytest
-from rosproc import small_h
 
 from dr_ugv_bringup import runner
 from dr_ugv_bringup.analysis import analyze
@@ -18,6 +17,8 @@ from dr_ugv_bringup.bag import IncompleteBagError, NotABagError, salvage
 from dr_ugv_bringup.comparison import compare_bags
 from dr_ugv_bringup.graph import NODES
 from dr_ugv_bringup.runner import RunError, run_scenario
+
+from conftest import small_h
 
 
 @pytest.fixture(scope='module')

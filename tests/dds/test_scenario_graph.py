@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
-from rosproc import small_h as make_small_h
 
 from dr_ugv_bringup.analysis import analyze
 from dr_ugv_bringup.bag import open_bag
@@ -15,6 +14,8 @@ from dr_ugv_bringup.comparison import compare_bags
 from dr_ugv_bringup.offline import run_offline
 from dr_ugv_bringup.runner import RunError, run_scenario, scenario_overrides
 from dr_ugv_bringup.scenario import ScenarioError
+
+from conftest import small_h as make_small_h
 
 PER_PERIOD = ['/clock', '/odom', '/joint_states', '/wheel_currents', '/wheel_encoders', '/sensor/schedule',
               '/sensor/energy', '/left/voltage_cmd', '/right/voltage_cmd', '/left/controller_state',

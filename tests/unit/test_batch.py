@@ -2,26 +2,18 @@
 gives it, to 1e-9, on random points of every strategy, loss pattern, disturbance and saturation."""
 import numpy as np
 import pytest
-import yaml
 
 from dr_ugv_bringup.batch import run_batch
 from dr_ugv_bringup.offline import run_offline
-from dr_ugv_bringup.scenario import parse_scenario
 
-from conftest import ROOT
+from conftest import small_h
 
 FIELDS = ('t', 'pose', 'speed', 'measured', 'reference', 'command', 'current', 'voltage', 'sampled')
 
 
 @pytest.fixture(scope='module')
 def base(tmp_path_factory):
-    folder = tmp_path_factory.mktemp('batch')
-    (folder / 'h.yaml').write_text(yaml.safe_dump({'frame_id': 'odom', 'h_path': {'width': 0.3,
-                                                                                   'height': 0.3}}))
-    data = yaml.safe_load((ROOT / 'src/dr_ugv_bringup/scenarios/h_path.yaml').read_text())
-    data.pop('compare')
-    data.update(path='h.yaml', duration_limit=60.0, name='batch')
-    return lambda **changes: parse_scenario({**data, **changes}, str(folder / 's.yaml'), base=folder)
+    return small_h(tmp_path_factory.mktemp('batch'), duration_limit=60.0, name='batch')
 
 
 def random_points(base, n: int, seed: int):

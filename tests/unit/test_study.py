@@ -6,25 +6,20 @@ import math
 
 import numpy as np
 import pytest
-import yaml
 
 from dr_ugv_bringup.study.engine import run_study
 from dr_ugv_bringup.study.evaluate import evaluate
 from dr_ugv_bringup.study.outputs import PAPER_POWER_CUT, plot_xte_ratio, write_report, write_table
 from dr_ugv_bringup.study.spec import LIFTED_SATURATION_V, StudyError, parse_study
 
-from conftest import ROOT
+from conftest import small_h
 
 
 @pytest.fixture(scope='module')
 def small(tmp_path_factory):
-    """The default scenario on a small H (0.3 m legs), 30 simulated seconds at most: a run is ~0.1 s."""
+    """A folder with small.yaml: the default scenario on a small H, 30 simulated seconds at most."""
     folder = tmp_path_factory.mktemp('small')
-    (folder / 'h.yaml').write_text(yaml.safe_dump({'frame_id': 'odom', 'h_path': {'width': 0.3,
-                                                                                   'height': 0.3}}))
-    data = yaml.safe_load((ROOT / 'src/dr_ugv_bringup/scenarios/h_path.yaml').read_text())
-    data.update(path='h.yaml', duration_limit=30.0, name='small')
-    (folder / 'small.yaml').write_text(yaml.safe_dump(data))
+    small_h(folder, duration_limit=30.0, name='small')
     return folder
 
 

@@ -24,7 +24,7 @@ from dr_ugv_control.loopfile import LoopFileError, LoopSpec, parse_loop
 from dr_ugv_control.share import resolve
 from dr_ugv_control.strategies import STRATEGIES
 from dr_ugv_control.synthesis import SynthesisError, design
-from dr_ugv_control.yamlio import read_file
+from dr_ugv_control.yamlio import read_named
 from dr_ugv_pursuit.path import PathFileError, Polyline, load_path
 from dr_ugv_pursuit.pursuit import PursuitParams
 from dr_ugv_ros.interfaces import WHEELS
@@ -80,11 +80,8 @@ class Scenario:
 
 def load_scenario(name: str | Path) -> Scenario:
     """The scenario file ``name``: a path, or ``package://<pkg>/<file>`` (an installed one)."""
-    try:
-        path = resolve(name, Path.cwd())
-    except ValueError as exc:
-        raise ScenarioError(name, '', str(exc)) from None
-    return parse_scenario(read_file(path, ScenarioError, 'scenario'), str(path), base=path.parent)
+    data, path = read_named(name, ScenarioError, 'scenario')
+    return parse_scenario(data, str(path), base=path.parent)
 
 
 def parse_scenario(data: Any, source: str = '<scenario>', base: Path = Path('.')) -> Scenario:

@@ -9,7 +9,7 @@ from typing import Any
 
 import yaml
 
-__all__ = ['Loader', 'load', 'read_file', 'MAX_FILE_BYTES']
+__all__ = ['Loader', 'load', 'read_file', 'read_named', 'MAX_FILE_BYTES']
 
 # An input file (loop, scenario, path, controllers) larger than this is refused unread.
 MAX_FILE_BYTES = 10 * 2**20
@@ -51,3 +51,15 @@ def read_file(path: str | Path, error: Callable[[Path, str, str], Exception], wh
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         raise error(path, '', f'not valid YAML{f" (line {mark.line + 1})" if mark else ""}') from None
+
+
+def read_named(name: str | Path, error: Callable[[object, str, str], Exception],
+               what: str) -> tuple[Any, Path]:
+    """(the document, its path) of the input file ``name``: a path from the working directory, or
+    ``package://<pkg>/<file>`` (an installed one); ``error`` as for :func:`read_file`."""
+    from .share import resolve
+    try:
+        path = resolve(name, Path.cwd())
+    except ValueError as exc:
+        raise error(name, '', str(exc)) from None
+    return read_file(path, error, what), path

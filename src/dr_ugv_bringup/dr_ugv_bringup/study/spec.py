@@ -35,7 +35,7 @@ from dr_ugv_control.errors import InputError
 from dr_ugv_control.limits import LOSS_P, QFT_MAX_N, SEED, within
 from dr_ugv_control.share import resolve
 from dr_ugv_control.strategies import STRATEGIES
-from dr_ugv_control.yamlio import read_file
+from dr_ugv_control.yamlio import read_named
 
 from ..scenario import Scenario, ScenarioError, load_scenario
 
@@ -108,11 +108,8 @@ def scenario_at(base: Scenario, point: Point) -> Scenario:
 
 def load_study(name: str | Path) -> Study:
     """The study file ``name``: a path, or ``package://<pkg>/<file>`` (an installed one)."""
-    try:
-        path = resolve(name, Path.cwd())
-    except ValueError as exc:
-        raise StudyError(name, '', str(exc)) from None
-    return parse_study(read_file(path, StudyError, 'study'), str(path), base=path.parent)
+    data, path = read_named(name, StudyError, 'study')
+    return parse_study(data, str(path), base=path.parent)
 
 
 def parse_study(data: Any, source: str = '<study>', base: Path = Path('.')) -> Study:
