@@ -74,12 +74,15 @@ def test_a_small_study_on_a_local_cluster_resumes_and_its_maps_are_its_table(sma
     for i in (0, 7, len(rows) - 1):
         direct = evaluate(s.scenario(s.points[i]))
         assert {k: rows[i][k] for k in direct} == pytest.approx(direct, nan_ok=True)
-    # an interrupted study: three points' results lost; the rerun computes those three only
+    # an interrupted study: three points' results lost; the rerun, on a cluster given by its scheduler's
+    # address, computes those three only
     lost = [rows[i]['key'] for i in (1, 4, 9)]
     for key in lost:
         (tmp_path / 'cache' / f'{key}.json').unlink()
     again = []
-    rerun = run_study(s, tmp_path, jobs=2, on_row=again.append)
+    from distributed import LocalCluster
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        rerun = run_study(s, tmp_path, scheduler=cluster.scheduler_address, on_row=again.append)
     assert sorted(r['key'] for r in again) == sorted(lost)
     assert json.dumps(rerun, sort_keys=True) == json.dumps(rows, sort_keys=True)
     # the table as written, read back, against the values the map drew
