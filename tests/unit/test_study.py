@@ -9,7 +9,13 @@ import pytest
 
 from dr_ugv_bringup.study.engine import run_study
 from dr_ugv_bringup.study.evaluate import evaluate
-from dr_ugv_bringup.study.outputs import PAPER_POWER_CUT, plot_xte_ratio, write_report, write_table
+from dr_ugv_bringup.study.outputs import (
+    PAPER_POWER_CUT,
+    plot_energy,
+    plot_xte_ratio,
+    write_report,
+    write_table,
+)
 from dr_ugv_bringup.study.spec import LIFTED_SATURATION_V, StudyError, parse_study
 
 from conftest import small_h
@@ -97,6 +103,15 @@ def test_a_small_study_on_a_local_cluster_resumes_and_its_maps_are_its_table(sma
                            float(ic['xte_rms_m']) / float(by[(i, 'mbdr')]['xte_rms_m']))
                           for (i, s_), ic in by.items() if s_ == 'ic' and int(ic['N']) == N)
         np.testing.assert_allclose(sorted(map(tuple, points)), expected, rtol=1e-12)
+    # and the energy map: the median share of the total energy saved against the same draw's fast loop
+    fast = {int(r['point']): float(r['total_energy_J']) for r in table
+            if not r['question'] and r['strategy'] == 'fast'}
+    drawn = plot_energy(rows, tmp_path / 'energy.png')
+    for strategy in ('ic', 'mbdr'):
+        for N, value in zip(*drawn[strategy]['total_saved'], strict=True):
+            saved = [1 - float(r['total_energy_J']) / fast[int(r['point'])] for r in table
+                     if not r['question'] and r['strategy'] == strategy and int(r['N']) == N]
+            assert value == pytest.approx(np.median(saved), rel=1e-12)
     import pyarrow.parquet as pq
     assert json.dumps(pq.read_table(tmp_path / 'study.parquet').to_pylist()) == json.dumps(rows)   # NaN too
 

@@ -17,7 +17,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         'study', help='where does MBDR beat IC? a study over model error, N, losses and disturbance',
         description='Draw the points of the study file (a base scenario and its axes), analyse each wheel '
                     'loop (spectral radius, dual-rate sensitivity peak, QFT margins) and run its H path '
-                    'with the offline runner, on a Dask cluster (local by default); write study.parquet, '
+                    'with the batched offline runner, on a Dask cluster (local by default); write '
+                    'study.parquet, '
                     'study.csv, the maps (PNG) and report.md. Points already computed (cached by content '
                     'hash under OUT/cache) are not computed again: an interrupted study resumes.')
     p.add_argument('study', metavar='STUDY', nargs='?', default=DEFAULT_STUDY,

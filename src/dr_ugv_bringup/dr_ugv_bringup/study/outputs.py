@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ['write_table', 'paired', 'plot_xte_ratio', 'plot_stability', 'plot_energy', 'write_report',
+__all__ = ['write_table', 'paired', 'plot_xte_ratio', 'plot_stability', 'energy_saved', 'plot_energy',
+           'write_report',
            'PAPER_POWER_CUT']
 
 PAPER_POWER_CUT = 0.27      # "27 % less power from N = 1 to 3" (the paper's conclusion)
@@ -116,21 +117,46 @@ def plot_stability(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, np.n
     return data
 
 
+def energy_saved(rows: Sequence[dict[str, Any]], reference: str = 'fast') -> list[dict[str, Any]]:
+    """Per draw and strategy: the share of the total (and of the sensor's) energy saved against the
+    reference loop of the same draw (its N = 1 run), and the cross-track error of both."""
+    ref = {r['point']: r for r in rows if not r['question'] and r['strategy'] == reference}
+    out = []
+    for r in rows:
+        base = ref.get(r['point'])
+        if r['question'] or r['strategy'] == reference or base is None:
+            continue
+        out.append({'strategy': r['strategy'], 'N': r['N'],
+                    'total_saved': 1 - r['total_energy_J'] / base['total_energy_J'],
+                    'sensor_saved': 1 - r['sensor_energy_J'] / base['sensor_energy_J'],
+                    'xte_ratio': r['xte_rms_m'] / base['xte_rms_m']})
+    return out
+
+
 def plot_energy(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, dict[str, tuple]]:
-    """Over N, per strategy: the median sensor energy and the median cross-track error of the draws."""
+    """Over N, per strategy, the medians over the draws of the sensor and the total energy saved against
+    the fast loop at N = 1 of the same draw, and of the cross-track error over its: the saving's cost."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.6))
+    saved = energy_saved(rows)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
     data: dict[str, dict[str, tuple]] = {}
-    for s in sorted({r['strategy'] for r in rows if not r['question']}):
-        data[s] = {k: _by_N(rows, s, k, np.nanmedian) for k in ('sensor_energy_J', 'xte_rms_m')}
-        a1.plot(*data[s]['sensor_energy_J'], marker='o', label=s.upper())
-        a2.plot(*data[s]['xte_rms_m'], marker='o', label=s.upper())
-    a1.set(xlabel='N', ylabel='J', title='Position-sensor energy (median)')
-    a2.set(xlabel='N', ylabel='m', yscale='log', title='Cross-track error RMS (median): the cost')
+    for s in sorted({r['strategy'] for r in saved}):
+        sel = [r for r in saved if r['strategy'] == s]
+        Ns = np.array(sorted({r['N'] for r in sel}))
+        med = {k: np.array([np.nanmedian([r[k] for r in sel if r['N'] == N]) for N in Ns])
+               for k in ('sensor_saved', 'total_saved', 'xte_ratio')}
+        data[s] = {k: (Ns, v) for k, v in med.items()}
+        line, = a1.plot(Ns, 100 * med['sensor_saved'], marker='o', label=f'{s.upper()} sensor')
+        a1.plot(Ns, 100 * med['total_saved'], marker='s', ls='--', color=line.get_color(),
+                label=f'{s.upper()} total')
+        a2.plot(Ns, med['xte_ratio'], marker='o', label=s.upper())
+    a1.set(xlabel='N', ylabel='% saved', title='Energy saved against the fast loop at N = 1 (median)')
+    a2.set(xlabel='N', ylabel='× the fast loop\'s', yscale='log', title='Cross-track error RMS: the cost')
+    a2.axhline(1.0, color='k', lw=0.8)
     for a in (a1, a2):
-        a.legend()
+        a.legend(fontsize=8)
         a.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
