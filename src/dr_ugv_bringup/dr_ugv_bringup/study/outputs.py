@@ -200,6 +200,16 @@ def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
                       f'{saturated}; '
                       f'median N {np.median([ic["N"] for ic, _ in fails]):.0f} against '
                       f'{np.median([ic["N"] for ic, _ in pairs]):.0f} over all draws.']
+    saved = energy_saved(rows)
+    if saved:
+        lines += ['', '## Energy against tracking (vs the same draw\'s fast loop at N = 1, medians)', '',
+                  '| strategy | sensor energy saved | total energy saved | cross-track error |',
+                  '|---|---|---|---|']
+        for s in sorted({r['strategy'] for r in saved}):
+            sel = [r for r in saved if r['strategy'] == s]
+            lines.append(f"| {s} | {100 * np.nanmedian([r['sensor_saved'] for r in sel]):.0f} % | "
+                         f"{100 * np.nanmedian([r['total_saved'] for r in sel]):.0f} % | "
+                         f"{np.nanmedian([r['xte_ratio'] for r in sel]):.2f}× |")
     lines += ['', '## (1) The paper\'s d(t) = 2 sin(0.2 t), N = 3, with and without saturation', '',
               '| saturation | strategy | goal | xte RMS (m) | time saturated (s) |', '|---|---|---|---|---|']
     for r in sorted((r for r in rows if r['question'] == 'q1'), key=lambda r: (not r['saturation'],
