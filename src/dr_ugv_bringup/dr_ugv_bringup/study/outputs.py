@@ -39,6 +39,20 @@ def paired(rows: Sequence[dict[str, Any]], a: str = 'ic', b: str = 'mbdr') -> li
     return [(by[(i, a)], by[(i, b)]) for (i, s) in sorted(by) if s == a and (i, b) in by]
 
 
+def _pyplot():
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _save(fig, path: Path, tight: bool = True) -> None:
+    if tight:
+        fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _pyplot().close(fig)
+
+
 def _ratio(ic: dict, mbdr: dict) -> float:
     """xte RMS of IC over MBDR's (> 1: MBDR tracks better); NaN where a run has no figure."""
     x, y = ic['xte_rms_m'], mbdr['xte_rms_m']
@@ -48,10 +62,8 @@ def _ratio(ic: dict, mbdr: dict) -> float:
 def plot_xte_ratio(rows: Sequence[dict[str, Any]], path: Path) -> dict[int, np.ndarray]:
     """Per N, the draws over (gain ratio, time-constant ratio) coloured by log2(xte IC / xte MBDR); a cross
     where either loop is unstable. Returns, per N, the drawn (gain ratio, tau ratio, ratio) rows."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
     import matplotlib.ticker
+    plt = _pyplot()
     pairs = paired(rows)
     Ns = sorted({ic['N'] for ic, _ in pairs})
     data = {N: np.array([(ic['gain_ratio'], ic['tau_ratio'], _ratio(ic, mb)) for ic, mb in pairs
@@ -82,8 +94,7 @@ def plot_xte_ratio(rows: Sequence[dict[str, Any]], path: Path) -> dict[int, np.n
     if sc is not None:
         fig.colorbar(sc, ax=axes, label='log2(xte IC / xte MBDR): > 0 MBDR better', shrink=0.8)
     fig.suptitle('Cross-track error, IC over MBDR (× : a loop unstable; ★: no model error)')
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, tight=False)
     return data
 
 
@@ -96,10 +107,7 @@ def _by_N(rows, strategy: str, key: str, fn) -> tuple[np.ndarray, np.ndarray]:
 def plot_stability(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, np.ndarray]:
     """Each draw's spectral radius (lifted loop, real plant) over N, per strategy, with the stability
     boundary rho = 1. Returns, per strategy, the drawn (N, rho) rows."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    fig, ax = _pyplot().subplots(figsize=(6.5, 3.8))
     data = {}
     strategies = sorted({r['strategy'] for r in rows if not r['question']})
     for j, s in enumerate(strategies):
@@ -111,9 +119,7 @@ def plot_stability(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, np.n
     ax.set(xlabel='N', ylabel='spectral radius', title='Spectral radius of each draw\'s loop (< 1: stable)')
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return data
 
 
@@ -136,11 +142,8 @@ def energy_saved(rows: Sequence[dict[str, Any]], reference: str = 'fast') -> lis
 def plot_energy(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, dict[str, tuple]]:
     """Over N, per strategy, the medians over the draws of the sensor and the total energy saved against
     the fast loop at N = 1 of the same draw, and of the cross-track error over its: the saving's cost."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
     saved = energy_saved(rows)
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig, (a1, a2) = _pyplot().subplots(1, 2, figsize=(10, 3.8))
     data: dict[str, dict[str, tuple]] = {}
     for s in sorted({r['strategy'] for r in saved}):
         sel = [r for r in saved if r['strategy'] == s]
@@ -158,9 +161,7 @@ def plot_energy(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, dict[st
     for a in (a1, a2):
         a.legend(fontsize=8)
         a.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return data
 
 
