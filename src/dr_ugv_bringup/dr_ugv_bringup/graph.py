@@ -350,6 +350,16 @@ class Probe:
         with self.lock:
             return [m for _, m in self.messages[topic]]
 
+    def since(self, topic: str, start: int) -> list[Any]:
+        """The messages of ``topic`` from the ``start``-th on (a poll reads only what is new)."""
+        with self.lock:
+            return [m for _, m in self.messages[topic][start:]]
+
+    def latest(self, topic: str) -> Any | None:
+        with self.lock:
+            received = self.messages[topic]
+            return received[-1][1] if received else None
+
     def by_period(self, topic: str, period: float = 0.1) -> dict[int, Any]:
         """The messages of ``topic`` keyed by the period k of their header stamp (ValueError on a repeat)."""
         clock = PeriodClock(period)

@@ -234,15 +234,17 @@ def _wait_for_end(graph: Graph, probe: Probe, scn: Scenario, duration: float | N
                   realtime: bool, progress: Callable[[float], None]) -> Outcome:
     limit = duration if duration is not None else scn.duration_limit
     last_k, last_change = -1, time.monotonic()
-    told = last_change
+    told, seen = last_change, 0          # seen: the tracking messages checked (each poll reads the new ones)
     while True:
         for name, code in graph.poll().items():
             if code is not None:
                 return Outcome('aborted', max(last_k, 0), name, code,
                                f'{name} exited with {code}: {error_line(graph.stderr(name), code)}')
-        clocks = probe.get('/clock')
-        k = round((clocks[-1].clock.sec * 1e9 + clocks[-1].clock.nanosec) / (scn.T * 1e9)) if clocks else -1
-        if duration is None and any(_goal(m) for m in probe.get('/pursuit/tracking')):
+        clock = probe.latest('/clock')
+        k = round((clock.clock.sec * 1e9 + clock.clock.nanosec) / (scn.T * 1e9)) if clock else -1
+        tracking = probe.since('/pursuit/tracking', seen)
+        seen += len(tracking)
+        if duration is None and any(_goal(m) for m in tracking):
             return Outcome('goal', max(k, 0))
         if k >= round(limit / scn.T):
             return Outcome('duration_limit', k)
