@@ -48,6 +48,8 @@ RECORDER_WINDOW = 100
 PROGRESS_TIMEOUT = 60.0
 # Wall seconds the recorder may take, at its stop, for the nodes' publish counts and their messages.
 CLOSE_TIMEOUT = 10.0
+# Wall seconds this process's reader may lag behind the recorder in taking the simulator's publish counts.
+REPORT_GRACE = 5.0
 # Wall seconds between two progress reports of a run.
 PROGRESS_EVERY = 0.5
 
@@ -276,6 +278,10 @@ def _ordered_stop(graph: Graph, probe: Probe, outcome: Outcome, period: float) -
         try:
             probe.wait_for(lambda: _last_period(probe, period) is not None
                            or not graph.alive('diff_drive_sim'), PROGRESS_TIMEOUT,
+                           what="the simulator's publish counts")
+            # it exits once the recorder holds its counts; this process's reader may take them a moment
+            # later (its executor thread is behind)
+            probe.wait_for(lambda: _last_period(probe, period) is not None, REPORT_GRACE,
                            what="the simulator's publish counts")
         except TimeoutError:
             pass            # it said nothing: the run is aborted below
