@@ -22,7 +22,6 @@ from dr_ugv_control.blocks import DiscreteTF
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.path import _TIE
-from dr_ugv_pursuit.pursuit import PurePursuit
 from dr_ugv_ros.interfaces import WHEELS
 from dr_ugv_sim.kinematics import _GL_W, _GL_X
 
@@ -147,7 +146,7 @@ class _Pursuit:
 
     def __init__(self, scenario: Scenario, B: int):
         self.path, self.p = scenario.path, scenario.pursuit
-        self.stops = np.r_[PurePursuit(self.path, self.p)._cusps, self.path.length]
+        self.stops = np.r_[self.path.cusps(), self.path.length]   # PurePursuit's stops: the cusps, the end
         self.n_cusps = len(self.stops) - 1
         self.s = np.full(B, np.nan)                  # NaN: before the first sample
         self.next_cusp = np.zeros(B, dtype=np.int64)
@@ -277,6 +276,11 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
     h = T / SUBSTEPS
     ts = ((np.arange(SUBSTEPS)[:, None] + (_GL_X[None, :] + 1) / 2) * h).ravel()      # (16,)
     wq = np.tile(_GL_W * h / 2, SUBSTEPS)
+    # the servos' per-period constants: exp(-t/tau) and expm1(-t/tau) at T and at the quadrature nodes
+    decay_T, em1_T = np.exp(-T / tau), np.expm1(-T / tau)
+    decay_q = np.exp(-ts[None, None, :] / tau[..., None])                              # (B, 2, 16)
+    em1_q = np.expm1(-ts[None, None, :] / tau[..., None])
+    safe_omega = np.where(omega == 0, 1.0, omega)
     for k in range(K):
         t = k * T
         d = amp * np.sin(omega * t)                                # (B, 1)
@@ -299,28 +303,25 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
         effective = np.where(np.abs(v_term) <= dz, 0.0, v_term - np.copysign(dz, v_term))
         target = gain * effective
         start = speed
-        speed = target + (start - target) * np.exp(-T / tau)
-        increment = target * T - (start - target) * tau * np.expm1(-T / tau)
+        speed = target + (start - target) * decay_T
+        increment = target * T - (start - target) * tau * em1_T
         current = (v_term * T - kemf * increment) / (res * T)
         counting = active[:, None]
         energy += np.where(counting, v_term * current * T, 0.0)
         n_sat += counting & (np.abs(u) > sat)
         n_dead += counting & (np.abs(u) <= dz) & (dz > 0)
         # the pose along both wheels' exact speeds (kinematics.integrate_wheels), the disturbance included
-        e = np.exp(-ts[None, None, :] / tau[..., None])
-        s_t = target[..., None] + (start - target)[..., None] * e                     # (B, 2, 16)
-        i_t = target[..., None] * ts - (start - target)[..., None] * tau[..., None] * np.expm1(
-            -ts[None, None, :] / tau[..., None])
+        s_t = target[..., None] + (start - target)[..., None] * decay_q                # (B, 2, 16)
+        i_t = target[..., None] * ts - (start - target)[..., None] * tau[..., None] * em1_q
         i_end = increment
         if (amp != 0).any():
             on = (moved & (amp != 0))[..., None]
             dist_speed = amp[..., None] * np.sin(omega[..., None] * (t + ts))
-            safe_omega = np.where(omega == 0, 1.0, omega)[..., None]
-            dist_int = np.where(omega[..., None] == 0, 0.0, amp[..., None] / safe_omega * (
+            dist_int = np.where(omega[..., None] == 0, 0.0, amp[..., None] / safe_omega[..., None] * (
                 np.cos(omega[..., None] * t) - np.cos(omega[..., None] * (t + ts))))
             s_t = np.where(on, s_t + dist_speed, s_t)
             i_t = np.where(on, i_t + dist_int, i_t)
-            dist_end = np.where(omega == 0, 0.0, amp / np.where(omega == 0, 1.0, omega) * (
+            dist_end = np.where(omega == 0, 0.0, amp / safe_omega * (
                 np.cos(omega * t) - np.cos(omega * (t + T))))
             i_end = np.where(moved & (amp != 0), increment + dist_end, increment)
         yaw_q = pose[:, 2:3] + r_w / b_w * (i_t[:, 1] - i_t[:, 0])

@@ -13,7 +13,7 @@ import yaml
 
 from .stack import DEFAULT_SCENARIO
 
-__all__ = ['add_subcommands']
+__all__ = ['add_subcommands', 'add_jobs']
 # The handlers import the runner (rclpy), the scenarios (python-control) and the analysis when they run:
 # `dr-ugv --help` and an argument error answer without them.
 
@@ -45,9 +45,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                    help=f'scenario file (YAML; default {DEFAULT_SCENARIO}, installed)')
     p.add_argument('--out', metavar='DIR', help='bags and report folder (default bags/<scenario>)')
     p.add_argument('--realtime', action='store_true', help='wall-clock pace instead of lockstep')
-    p.add_argument('--jobs', type=_jobs, default=len(os.sched_getaffinity(0)), metavar='J',
-                   help='runs at once, on a local Dask cluster (default: one per CPU; 1: one after the '
-                        'other, without Dask); the figures do not depend on it')
+    add_jobs(p, 'runs at once, on a local Dask cluster (default: one per CPU; 1: one after the other, '
+                'without Dask); the figures do not depend on it')
     p.set_defaults(func=_compare)
 
     p = verbs.add_parser(
@@ -91,6 +90,11 @@ def _run(args) -> int:
               f'{result.wall_time:.1f} s (lockstep at {result.speed:.0f}x real time), goal {goal}')
         return _report(*analyze_bags([bag]), None)
     return _guard('run', go)
+
+
+def add_jobs(parser: argparse.ArgumentParser, help: str) -> None:
+    """The ``--jobs J`` option (a whole number >= 1, default one per CPU) of the commands that run on Dask."""
+    parser.add_argument('--jobs', type=_jobs, default=len(os.sched_getaffinity(0)), metavar='J', help=help)
 
 
 def _jobs(text: str) -> int:

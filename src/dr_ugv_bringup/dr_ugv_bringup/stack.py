@@ -84,8 +84,8 @@ def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dic
     """The standard graph with ``strategy`` on both wheels. N defaults to 1 for ``fast`` (the paper's
     single-rate loop measures every period) and 3 otherwise; it is set on every node. ``overrides`` maps
     a node name to extra -p values; ``nodes`` selects which to start (the wheel controllers follow
-cmd_vel_bridge's references when it runs instead of the planner). The simulator waits
-    before t_0 for the other nodes and for the ``probe`` node (None: no probe)."""
+    cmd_vel_bridge's references when it runs instead of the planner). The simulator waits before t_0 for
+    the other nodes and for the ``probe`` node (None: no probe)."""
     N = N if N is not None else (1 if strategy == 'fast' else 3)
     table = {name: NodeSpec(package, exe, name, params_files(name)) for name, package, exe, _ in NODE_TABLE}
     for wheel in ('left', 'right'):

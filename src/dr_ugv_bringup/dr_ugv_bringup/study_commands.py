@@ -3,9 +3,10 @@ report."""
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
+
+from .scenario_commands import add_jobs
 
 __all__ = ['add_subcommands', 'DEFAULT_STUDY']
 
@@ -24,18 +25,11 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument('study', metavar='STUDY', nargs='?', default=DEFAULT_STUDY,
                    help=f'study file (YAML; default {DEFAULT_STUDY}, installed)')
     p.add_argument('--out', metavar='DIR', help='output folder (default: studies/<name>)')
-    p.add_argument('--jobs', type=_jobs, default=len(os.sched_getaffinity(0)), metavar='J',
-                   help='workers of the local cluster (default: one per CPU)')
+    add_jobs(p, 'workers of the local cluster (default: one per CPU)')
     p.add_argument('--scheduler', metavar='ADDRESS',
                    help='a running Dask scheduler (tcp://host:8786) instead of a local cluster; its workers '
                         'need dr-ugv installed')
     p.set_defaults(func=_study)
-
-
-def _jobs(text: str) -> int:
-    if not text.isdigit() or int(text) < 1:
-        raise argparse.ArgumentTypeError(f'expected a whole number >= 1, got {text!r}')
-    return int(text)
 
 
 def _study(args) -> int:

@@ -5,6 +5,7 @@ by default; ``scheduler``: the address of a running one (its workers need dr-ugv
 with the ETA on a tqdm bar. No ROS."""
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
@@ -31,9 +32,14 @@ CHUNK = 150
 
 def point_key(scenario: Scenario) -> str:
     """The content hash of a point: its whole scenario and the code's version."""
-    text = json.dumps({'scenario': scenario.data, 'cache': CACHE_VERSION,
-                       'dr_ugv': version('dr_ugv_bringup')}, sort_keys=True, default=str)
+    text = json.dumps({'scenario': scenario.data, 'cache': CACHE_VERSION, 'dr_ugv': _code_version()},
+                      sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+@functools.cache
+def _code_version() -> str:
+    return version('dr_ugv_bringup')
 
 
 def _row(point: Point, key: str, figures: dict[str, Any]) -> dict[str, Any]:
@@ -73,11 +79,11 @@ def _compute(todo: dict[str, list[int]], scenarios: list[Scenario], study: Study
         cluster = LocalCluster(n_workers=min(jobs or os.cpu_count() or 1, len(todo)), threads_per_worker=1,
                                processes=True, dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
-    keys = list(todo)
-    workers = max(1, len(client.scheduler_info()['workers']))
-    size = min(CHUNK, math.ceil(len(keys) / workers))          # every worker busy
-    chunks = [keys[i:i + size] for i in range(0, len(keys), size)]
     try:
+        keys = list(todo)
+        workers = max(1, len(client.scheduler_info()['workers']))
+        size = min(CHUNK, math.ceil(len(keys) / workers))          # every worker busy
+        chunks = [keys[i:i + size] for i in range(0, len(keys), size)]
         futures = {client.submit(evaluate_batch, [scenarios[todo[key][0]] for key in chunk],
                                  key=f'points-{chunk[0]}-{len(chunk)}', pure=False): chunk
                    for chunk in chunks}
