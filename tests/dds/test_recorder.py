@@ -99,3 +99,25 @@ def test_salvage_after_sigkill_recovers_the_complete_chunks(tmp_path):
     data, _, _ = read(bag)
     assert result.messages_saved == len(data['/chatter']) + len(data['/js']) == 800
     assert [int(m.data) for m in data['/chatter']] == list(range(400))
+
+
+@pytest.mark.parametrize('log_time, clock_readers', [('stamp', 1), ('receive', 2)])
+def test_a_recorder_that_logs_stamps_follows_no_clock(tmp_path, log_time, clock_readers):
+    """With sim time, rclpy subscribes a node to /clock to move its clock: a lockstep recorder logs each
+    message at its stamp and reads no clock, so /clock reaches it once (to be recorded), not twice."""
+    from dr_ugv_bringup.graph import Probe, domain_id
+    rec = start('dr_ugv_bringup', 'recorder', ros_env(), '-p', f'output:={tmp_path / "bag"}', '-p',
+                "topics:=['/clock:rosgraph_msgs/msg/Clock']", '-p', f'log_time:={log_time}',
+                '-p', 'use_sim_time:=true')
+    try:
+        with Probe(domain=domain_id()) as probe:
+            def readers():
+                return [i for i in probe.node.get_subscriptions_info_by_topic('/clock')
+                        if i.node_name == 'recorder']
+            probe.wait_for(lambda: len(readers()) >= clock_readers, 20, what='the recorder on /clock')
+            time.sleep(1.0)                   # nothing more comes
+            assert len(readers()) == clock_readers
+    finally:
+        rec.send_signal(signal.SIGINT)
+        rec.communicate(timeout=30)
+    assert rec.returncode == 0

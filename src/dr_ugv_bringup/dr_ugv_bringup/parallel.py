@@ -18,9 +18,22 @@ from .graph import BLOCK, domain_id
 from .runner import RunResult, run_scenario
 from .scenario import Scenario
 
-__all__ = ['run_all']
+__all__ = ['run_all', 'local_cluster']
 
 PROGRESS_TOPIC = 'dr-ugv-progress'
+# Dask's statistical profiler walks every thread's stack every 10 ms in each worker: a tenth of a core
+# per worker here (py-spy), taken from the node graphs beside it. Nobody reads its profiles here.
+WORKER_CONFIG = {'distributed.worker.profile.enabled': False}
+
+
+def local_cluster(workers: int):
+    """A Dask LocalCluster of ``workers`` single-thread worker processes, quiet, without dashboard or
+    profiler."""
+    import dask
+    from distributed import LocalCluster
+    with dask.config.set(WORKER_CONFIG):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                            silence_logs=logging.ERROR)
 
 
 def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: bool = False,
@@ -42,11 +55,9 @@ def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: boo
                                              progress=lambda t, i=i: progress(i, t))))
             done(i, name, results[-1])
         return results
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, as_completed
     first_block = (domain_id() - 1) // BLOCK
-    cluster = LocalCluster(n_workers=min(jobs, len(runs)), threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
-    with cluster, Client(cluster) as client:
+    with local_cluster(min(jobs, len(runs))) as cluster, Client(cluster) as client:
         # the workers' progress comes as Dask events, handled on the client's event loop
         client.subscribe_topic(PROGRESS_TOPIC, lambda event: progress(*event[1]))
         futures = {client.submit(_run_on_worker, i, scn, bag, realtime, first_block, then, pure=False): i

@@ -66,7 +66,7 @@ class RunResult:
     wall_time: float         # s, start-up and shutdown included
     periods: int
     outcome: str             # goal | duration_limit
-    speed: float             # simulated s per wall s from the first to the last /clock the runner received
+    speed: float             # simulated s per wall s between the first and last /recorder/progress received
 
 
 def scenario_overrides(scn: Scenario, duration: float | None = None,
@@ -178,7 +178,8 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
     if graph.lockstep:    # this process's participant (the probe) announces itself as the graph's do
         os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', graph.env()['FASTRTPS_DEFAULT_PROFILES_FILE'])
     started = time.monotonic()
-    with Probe(['/pursuit/tracking', '/clock', PROGRESS, PUBLISH_COUNTS], domain=graph.domain,
+    # The runner follows the recorder's progress, not /clock: one reader less on the period's busiest topic.
+    with Probe(['/pursuit/tracking', PROGRESS, PUBLISH_COUNTS], domain=graph.domain,
                name='scenario_runner') as probe:
         probe.publisher(RUN_OUTCOME)
         graph.start()
@@ -187,9 +188,7 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
             outcome = _ordered_stop(graph, probe, outcome, scn.T)
         finally:
             results = graph.stop()
-        clocks = probe.messages['/clock']
-        speed = (len(clocks) - 1) * scn.T / max((clocks[-1][0] - clocks[0][0]) * 1e-9, 1e-9) \
-            if len(clocks) > 1 else math.nan
+        speed = _speed(probe.messages[PROGRESS], scn.T)
     # A node whose DDS teardown fails after its work is done (rare, in rcl_node_fini) lost nothing: warned.
     for r in results.values():
         if r.name != outcome.node and r.returncode not in (0, -signal.SIGINT):
@@ -234,31 +233,48 @@ class Outcome:
 
 def _wait_for_end(graph: Graph, probe: Probe, scn: Scenario, duration: float | None,
                   realtime: bool, progress: Callable[[float], None]) -> Outcome:
-    limit = duration if duration is not None else scn.duration_limit
+    limit = round((duration if duration is not None else scn.duration_limit) / scn.T)
     last_k, last_change = -1, time.monotonic()
     told, seen = last_change, 0          # seen: the tracking messages checked (each poll reads the new ones)
+    start = None if realtime else 0      # the first period (in real time: about the first one held)
     while True:
         for name, code in graph.poll().items():
             if code is not None:
                 return Outcome('aborted', max(last_k, 0), name, code,
                                f'{name} exited with {code}: {error_line(graph.stderr(name), code)}')
-        clock = probe.latest('/clock')
-        k = round((clock.clock.sec * 1e9 + clock.clock.nanosec) / (scn.T * 1e9)) if clock else -1
+        k = _held_period(probe, scn.T)
+        if start is None and k >= 0:
+            start = k
         tracking = probe.since('/pursuit/tracking', seen)
         seen += len(tracking)
         if duration is None and any(_goal(m) for m in tracking):
             return Outcome('goal', max(k, 0))
-        if k >= round(limit / scn.T):
+        if start is not None and k - start >= limit:     # the simulator stopped there by itself
             return Outcome('duration_limit', k)
         if k != last_k:
             last_k, last_change = k, time.monotonic()
-            if last_change - told >= PROGRESS_EVERY:
+            if last_change - told >= PROGRESS_EVERY and start is not None:
                 told = last_change
-                progress(k * scn.T)
+                progress((k - start) * scn.T)
         elif time.monotonic() - last_change > STALL_TIMEOUT and not realtime:
             return Outcome('aborted', max(k, 0), error=f'the lockstep graph stalled at period {k} for '
                                                        f'{STALL_TIMEOUT:.0f} s')
         time.sleep(0.05)
+
+
+def _held_period(probe: Probe, period: float) -> int:
+    """The newest period the recorder holds (-1: none yet): the run's progress, stamps only."""
+    progress = probe.latest(PROGRESS)
+    return PeriodClock(period).index(progress.time_ref) if progress else -1
+
+
+def _speed(progress: list, period: float) -> float:
+    """Simulated s per wall s between the first and the last progress message received."""
+    if len(progress) < 2:
+        return math.nan
+    clock = PeriodClock(period)
+    periods = clock.index(progress[-1][1].time_ref) - clock.index(progress[0][1].time_ref)
+    return periods * period / max((progress[-1][0] - progress[0][0]) * 1e-9, 1e-9)
 
 
 def _goal(msg) -> bool:

@@ -52,7 +52,7 @@ from dr_ugv_bringup.stamps import stamp_ns
 from dr_ugv_bringup.verify import count_mismatches, published_totals
 from dr_ugv_control.limits import PERIOD_S
 from dr_ugv_ros.interfaces import HELD_REPORTS, PUBLISH_COUNTS
-from dr_ugv_ros.node import run_node
+from dr_ugv_ros.node import follow_no_clock, run_node
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock
 from dr_ugv_ros.qos import LATEST_QOS
@@ -149,6 +149,8 @@ class Recorder(Node):
                                 'reaches the file', 0.0, 3600.0, low_open=True)
         self.log_time = p.string('log_time', 'receive', "a message's log time: the recorder's clock, or its "
                                  'own stamp (lockstep runs)', ('receive', 'stamp'))
+        if self.log_time == 'stamp':
+            follow_no_clock(self, 'log times are the stamps: the recorder reads no clock')
         period = p.double('period', 0.1, 'fast period T, s (the grid of period_topics)', *PERIOD_S)
         period_topics = p.strings('period_topics', 'topics with one message per period')
         first = p.integer('first_period', -1, "the first period of period_topics (-1: each topic's first)",

@@ -8,7 +8,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import logging
 import math
 import os
 import sys
@@ -70,14 +69,15 @@ def run_study(study: Study, out: Path, jobs: int | None = None, scheduler: str |
 
 def _compute(todo: dict[str, list[int]], scenarios: list[Scenario], study: Study, cache: Path,
              rows: dict[int, dict], jobs: int | None, scheduler: str | None, on_row) -> None:
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, as_completed
     from tqdm import tqdm
+
+    from ..parallel import local_cluster
     if scheduler:
         cluster = None
         client = Client(scheduler)
     else:
-        cluster = LocalCluster(n_workers=min(jobs or os.cpu_count() or 1, len(todo)), threads_per_worker=1,
-                               processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+        cluster = local_cluster(min(jobs or os.cpu_count() or 1, len(todo)))
         client = Client(cluster)
     try:
         keys = list(todo)
