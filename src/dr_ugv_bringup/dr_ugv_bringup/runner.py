@@ -159,7 +159,8 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
     topics, durable = recorded_topics()
     names = {spec.name for spec in specs}
     recorded = [t.split(':')[0] for t in topics]
-    period_topics = [t for t in PERIOD_TOPICS if t in recorded]
+    # at wall-clock pace the simulator publishes no /clock: the recorder's progress must not wait for it
+    period_topics = [t for t in PERIOD_TOPICS if t in recorded and not (realtime and t == '/clock')]
     expect = [f'{name}={publisher_count(name, names)}' for name in recorded]
     reporters = [f'/{spec.name}' for spec in specs]
     recorder = NodeSpec('dr_ugv_bringup', 'recorder', 'recorder', [], {
