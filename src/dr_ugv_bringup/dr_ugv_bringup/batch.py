@@ -19,6 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from dr_ugv_control.blocks import DiscreteTF
+from dr_ugv_control.cmd_vel import wheel_speeds
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.path import _TIE
@@ -226,8 +227,7 @@ class _Pursuit:
         v = np.where(mode == self.TRACK, v_track, 0.0)
         spin = turn * np.minimum(p_.rotate_speed, p_.rotate_gain * np.abs(alpha))
         omega = np.where(mode == self.TRACK, v_track * kappa, np.where(rotate, spin, 0.0))
-        half = 0.5 * omega * p_.wheel_separation
-        w = np.stack([(v - half) / p_.wheel_radius, (v + half) / p_.wheel_radius], axis=1)
+        w = np.stack(wheel_speeds(v, omega, p_.wheel_radius, p_.wheel_separation), axis=1)
         peak = np.abs(w).max(axis=1)
         limit = p_.wheel_speed_limit
         factor = np.where(peak <= limit, 1.0, limit / np.where(peak > 0, peak, 1.0))
