@@ -13,8 +13,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ['write_table', 'paired', 'plot_xte_ratio', 'plot_stability', 'energy_saved', 'plot_energy',
-           'write_report',
-           'PAPER_POWER_CUT']
+           'write_report', 'PAPER_POWER_CUT']
 
 PAPER_POWER_CUT = 0.27      # "27 % less power from N = 1 to 3" (the paper's conclusion)
 
