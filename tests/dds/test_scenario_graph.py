@@ -119,3 +119,15 @@ def test_the_recorded_feedback_decodes_into_numbers_and_tf_is_the_odometry(small
         assert (tr.transform.translation.x, tr.transform.translation.y, tr.transform.rotation.z,
                 tr.transform.rotation.w) == (p.position.x, p.position.y, p.orientation.z, p.orientation.w)
     assert o.pose.covariance[0] == o.pose.covariance[35] == 1e-9 and o.pose.covariance[1] == 0.0
+
+
+def test_a_real_time_run_ends_at_its_duration_limit_counted_from_the_simulators_first_period(small_h,
+                                                                                             tmp_path):
+    # at wall-clock pace the simulator starts without waiting for the others: the recorder's first complete
+    # period can come after the simulator's first, and the limit must not be counted from there
+    result = run_scenario(small_h(duration_limit=1.5), tmp_path / 'bag', realtime=True)
+    assert (result.outcome, result.periods) == ('duration_limit', 15)
+    assert result.wall_time >= 1.5                  # at the wall clock's pace
+    report = analyze(tmp_path / 'bag').report
+    assert report.complete and report.duration_s == pytest.approx(1.5, abs=1e-9)
+    assert report.outcome == 'duration_limit'

@@ -39,8 +39,13 @@ from .stamps import STAMP_KEY
 
 __all__ = ['RunError', 'RunResult', 'run_scenario', 'scenario_overrides']
 
-# Wall seconds without /clock progress before a run is declared stalled.
+# Wall seconds without recorder progress before a run is declared stalled (real time: beyond its cadence).
 STALL_TIMEOUT = 30.0
+# The recorder's progress cadence (its `progress_every`): periods.
+PROGRESS_EVERY_PERIODS = 10
+# The simulator's first message of a period, whose stamp is its first period (transient local: a reader
+# matched late gets it too).
+FIRST_PERIOD_TOPIC = '/wheel_encoders'
 # Lockstep: the simulator never publishes a period more than this many periods ahead of the newest one the
 # recorder holds completely (below every writer's history depth, so no sample can be overwritten unread).
 RECORDER_WINDOW = 100
@@ -168,7 +173,7 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
         'custom_data': custom_data(scn, period_topics, reporters), 'expect_publishers': expect,
         'ready_node': 'recorder_ready', 'log_time': 'receive' if realtime else 'stamp', 'period': scn.T,
         'period_topics': period_topics, 'first_period': -1 if realtime else 0, 'expect_reports': reporters,
-        'close_timeout': CLOSE_TIMEOUT})
+        'close_timeout': CLOSE_TIMEOUT, 'progress_every': PROGRESS_EVERY_PERIODS})
     sim = specs[0]
     # The simulator starts period 0 only once the recorder listens to every publisher of the graph, and in
     # lockstep never runs more than RECORDER_WINDOW periods ahead of what the recorder holds.
@@ -180,8 +185,10 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
         os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', graph.env()['FASTRTPS_DEFAULT_PROFILES_FILE'])
     started = time.monotonic()
     # The runner follows the recorder's progress, not /clock: one reader less on the period's busiest topic.
-    with Probe(['/pursuit/tracking', PROGRESS, PUBLISH_COUNTS], domain=graph.domain,
-               name='scenario_runner') as probe:
+    # In real time it reads the simulator's first period too (FIRST_PERIOD_TOPIC): the duration limit counts
+    # from there.
+    followed = ['/pursuit/tracking', PROGRESS, PUBLISH_COUNTS] + ([FIRST_PERIOD_TOPIC] if realtime else [])
+    with Probe(followed, domain=graph.domain, name='scenario_runner') as probe:
         probe.publisher(RUN_OUTCOME)
         graph.start()
         try:
@@ -207,8 +214,9 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
         raise RunError(f'recorder: the bag {bag} was not closed '
                        f'({error_line(results["recorder"].stderr, results["recorder"].returncode)}); '
                        'try dr-ugv bag salvage')
-    return RunResult(bag, outcome.kind == 'goal', outcome.last_period * scn.T, time.monotonic() - started,
-                     outcome.last_period, outcome.kind, speed)
+    periods = outcome.last_period - outcome.first_period
+    return RunResult(bag, outcome.kind == 'goal', periods * scn.T, time.monotonic() - started, periods,
+                     outcome.kind, speed)
 
 
 @dataclass
@@ -220,6 +228,7 @@ class Outcome:
     node: str = ''
     code: int | None = None
     error: str = ''
+    first_period: int = 0       # the simulator's (real time: of the wall clock); not in the message
 
     def message(self, period: float):
         from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -237,29 +246,31 @@ def _wait_for_end(graph: Graph, probe: Probe, scn: Scenario, duration: float | N
     limit = round((duration if duration is not None else scn.duration_limit) / scn.T)
     last_k, last_change = -1, time.monotonic()
     told, seen = last_change, 0          # seen: the tracking messages checked (each poll reads the new ones)
-    start = None if realtime else 0      # the first period (in real time: about the first one held)
+    # at wall-clock pace the recorder's progress moves every PROGRESS_EVERY_PERIODS periods of real time
+    stall = STALL_TIMEOUT + (PROGRESS_EVERY_PERIODS * scn.T if realtime else 0.0)
+    start = None if realtime else 0      # the simulator's first period (in real time: its first stamp)
     while True:
         for name, code in graph.poll().items():
             if code is not None:
                 return Outcome('aborted', max(last_k, 0), name, code,
                                f'{name} exited with {code}: {error_line(graph.stderr(name), code)}')
         k = _held_period(probe, scn.T)
-        if start is None and k >= 0:
-            start = k
+        if start is None and (first := probe.since(FIRST_PERIOD_TOPIC, 0)[:1]):
+            start = PeriodClock(scn.T).index(first[0].header.stamp)
         tracking = probe.since('/pursuit/tracking', seen)
         seen += len(tracking)
         if duration is None and any(_goal(m) for m in tracking):
-            return Outcome('goal', max(k, 0))
+            return Outcome('goal', max(k, 0), first_period=start or 0)
         if start is not None and k - start >= limit:     # the simulator stopped there by itself
-            return Outcome('duration_limit', k)
+            return Outcome('duration_limit', k, first_period=start)
         if k != last_k:
             last_k, last_change = k, time.monotonic()
             if last_change - told >= PROGRESS_EVERY and start is not None:
                 told = last_change
                 progress((k - start) * scn.T)
-        elif time.monotonic() - last_change > STALL_TIMEOUT and not realtime:
-            return Outcome('aborted', max(k, 0), error=f'the lockstep graph stalled at period {k} for '
-                                                       f'{STALL_TIMEOUT:.0f} s')
+        elif time.monotonic() - last_change > stall:
+            return Outcome('aborted', max(k, 0), error=f'the {"" if realtime else "lockstep "}graph stalled '
+                                                       f'at period {k} for {stall:.0f} s')
         time.sleep(0.05)
 
 
