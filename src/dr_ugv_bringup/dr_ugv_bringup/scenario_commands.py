@@ -87,7 +87,7 @@ def _run(args) -> int:
         result = run_scenario(scn, bag, realtime=args.realtime)
         goal = 'reached' if result.goal_reached else 'not reached'
         print(f'{bag}: {result.periods} periods, {result.sim_time:.1f} s simulated in '
-              f'{result.wall_time:.1f} s (lockstep at {result.speed:.0f}x real time), goal {goal}')
+              f'{result.wall_time:.1f} s ({"" if args.realtime else "lockstep "}at {result.speed:.0f}x real time), goal {goal}')
         return _report(*analyze_bags([bag]), None)
     return _guard('run', go)
 
