@@ -6,17 +6,17 @@ import threading
 import time
 
 import pytest
-from rosproc import ROOT, ros_env, start
+from rosproc import ros_env, start
 
 from dr_ugv_bringup.bag import open_bag
 from dr_ugv_bringup.graph import recorded_topics
-from dr_ugv_bringup.stack import NODE_TABLE
+from dr_ugv_bringup.stack import DEFAULT_PATH, NODE_TABLE
+from dr_ugv_control.share import resolve
 from dr_ugv_pursuit.path import load_path
 
 # The start-up line each node logs once it is built and spinning.
 UP = {'diff_drive_sim': 'lockstep simulation, T = 0.1 s', 'sensor_gate': 'gate: T = 0.1 s, N = 3',
-      'pure_pursuit': 'following package://dr_ugv_pursuit/paths/h_path.yaml '
-                      f'({load_path(ROOT / "src/dr_ugv_pursuit/paths/h_path.yaml").length:.2f} m)',
+      'pure_pursuit': f'following {DEFAULT_PATH} ({load_path(resolve(DEFAULT_PATH)).length:.2f} m)',
       'wheel_controller': 'controller for', 'cmd_vel_bridge': '/cmd_vel (TwistStamped) -> /wheel_speed_ref',
       'recorder': 'recording'}
 EXECUTABLES = sorted({(pkg, exe) for _, pkg, exe, _ in NODE_TABLE} | {('dr_ugv_bringup', 'recorder')})
