@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
+from dr_ugv_control.cmd_vel import CmdVelParams, limit_wheel_speeds, wheel_speeds
 from dr_ugv_pursuit.path import Polyline, h_path
 from dr_ugv_pursuit.pursuit import Mode, PurePursuit, PursuitParams, approach_speed, curvature
+from dr_ugv_sim.kinematics import DiffDriveGeometry
 
 P = PursuitParams()
 LINE = Polyline([(0.0, 0.0), (2.0, 0.0)])
@@ -29,6 +30,21 @@ def test_defaults_are_consistent_with_the_paper_servo():
 def test_each_invalid_parameter_is_named(name, bad):
     with pytest.raises(ValueError, match=f'^{name} must be'):
         PursuitParams(**{name: bad})
+
+
+@pytest.mark.parametrize('value', [0.035, 10.0, 10.5, 20.0])
+@pytest.mark.parametrize('name', ['wheel_radius', 'wheel_separation'])
+def test_the_planner_the_simulator_and_the_front_end_accept_the_same_geometry(name, value):
+    # a robot the planner steers must be one the simulator can drive and the front end can command
+    verdicts = []
+    for params in (PursuitParams, DiffDriveGeometry, CmdVelParams):
+        try:
+            params(**{name: value})
+            verdicts.append('accepted')
+        except ValueError as err:
+            verdicts.append(str(err))
+    assert len(set(verdicts)) == 1, verdicts
+    assert (verdicts[0] == 'accepted') == (value <= 10.0)
 
 
 @pytest.mark.parametrize('kwargs, name', [

@@ -86,8 +86,9 @@ def _run(args) -> int:
         bag = Path(args.out) if args.out else Path('bags') / scn.name / run_name(scn, scn.name)
         result = run_scenario(scn, bag, realtime=args.realtime)
         goal = 'reached' if result.goal_reached else 'not reached'
+        pace = '' if args.realtime else 'lockstep '
         print(f'{bag}: {result.periods} periods, {result.sim_time:.1f} s simulated in '
-              f'{result.wall_time:.1f} s ({"" if args.realtime else "lockstep "}at {result.speed:.0f}x real time), goal {goal}')
+              f'{result.wall_time:.1f} s ({pace}at {result.speed:.0f}x real time), goal {goal}')
         return _report(*analyze_bags([bag]), None)
     return _guard('run', go)
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .limits import PHYSICAL, WHEEL_M, check_fields, setting
+from .limits import PHYSICAL, check_fields, setting, wheel_radius_setting, wheel_separation_setting
 
 __all__ = ['CmdVelParams', 'CmdVelFrontEnd', 'WheelReference', 'wheel_speeds', 'limit_wheel_speeds']
 
@@ -39,8 +39,8 @@ def limit_wheel_speeds(w_left: float, w_right: float, limit: float) -> tuple[flo
 class CmdVelParams:
     """The front end's settings (SI units); the timeout and the limit may change while it runs."""
 
-    wheel_radius: float = setting(0.035, 'wheel radius r', WHEEL_M, 'm', low_open=True)
-    wheel_separation: float = setting(0.15, 'wheel separation b', WHEEL_M, 'm', low_open=True)
+    wheel_radius: float = wheel_radius_setting()
+    wheel_separation: float = wheel_separation_setting()
     cmd_vel_timeout: float = setting(0.5, 'no command for this long stops the wheels (0: never)', PHYSICAL,
                                      's', runtime=True)
     wheel_speed_limit: float = setting(1.2, 'largest wheel speed reference (both wheels scaled by one '

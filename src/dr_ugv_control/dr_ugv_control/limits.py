@@ -57,6 +57,19 @@ def setting(default: Any, doc: str, bounds: tuple[float, float] | None = None, u
         'choices': choices, 'runtime': runtime, 'deprecated': deprecated})
 
 
+# The robot's geometry, one definition for the simulator, the planner and the velocity front end. The
+# defaults are assumptions (the paper gives none): a 70 mm wheel on the Pololu 37D shaft, the 0.15 m track
+# of the small 3D-printed housing.
+def wheel_radius_setting() -> Any:
+    """The wheel radius r (m) as a dataclass field."""
+    return setting(0.035, 'wheel radius r', WHEEL_M, 'm', low_open=True)
+
+
+def wheel_separation_setting() -> Any:
+    """The wheel separation b (m, between the wheel contact points) as a dataclass field."""
+    return setting(0.15, 'wheel separation b', WHEEL_M, 'm', low_open=True)
+
+
 def check_fields(obj: Any) -> None:
     """:func:`check` every field of the dataclass ``obj`` that has a range (:func:`setting`)."""
     for f in dataclasses.fields(obj):

@@ -19,7 +19,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
-from dr_ugv_control.limits import PHYSICAL, check_fields, setting
+from dr_ugv_control.limits import (
+    PHYSICAL,
+    check_fields,
+    setting,
+    wheel_radius_setting,
+    wheel_separation_setting,
+)
 
 from .path import Polyline, Projection
 
@@ -53,8 +59,8 @@ class PursuitParams:
     lookahead: float = _positive(0.15, 'arc length from the progress point to the carrot', 'm',
                                  rpp=('lookahead_dist', 'lookahead'))
     speed: float = _positive(0.03, 'nominal linear speed v', 'm/s', rpp=('desired_linear_vel', 'speed'))
-    wheel_radius: float = _positive(0.035, 'wheel radius r', 'm', runtime=False)
-    wheel_separation: float = _positive(0.15, 'wheel separation b', 'm', runtime=False)
+    wheel_radius: float = wheel_radius_setting()
+    wheel_separation: float = wheel_separation_setting()
     wheel_speed_limit: float = _positive(
         1.2, 'largest wheel speed reference (both wheels scaled by one factor)', 'rad/s')
     search_window: float = _positive(0.3, 'arc length ahead searched for the closest point', 'm')

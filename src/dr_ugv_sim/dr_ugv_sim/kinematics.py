@@ -25,7 +25,7 @@ from typing import Protocol
 
 import numpy as np
 
-from dr_ugv_control.limits import WHEEL_M, check_fields, setting
+from dr_ugv_control.limits import check_fields, wheel_radius_setting, wheel_separation_setting
 
 __all__ = ['Pose2D', 'DiffDriveGeometry', 'WheelTrajectory', 'integrate_twist', 'integrate_wheels',
            'yaw_to_quaternion']
@@ -50,15 +50,11 @@ class Pose2D:
 
 @dataclass(frozen=True)
 class DiffDriveGeometry:
-    """wheel_radius r (m) and wheel_separation b (m, between the wheel contact points).
+    """wheel_radius r (m) and wheel_separation b (m, between the wheel contact points); the settings and
+    their assumed defaults are the planner's and the velocity front end's (``dr_ugv_control.limits``)."""
 
-    Defaults are assumptions (the paper gives none), shared with the planner's ``PursuitParams``:
-    35 mm radius (a 70 mm wheel on the Pololu 37D shaft) and 0.15 m track for the small 3D-printed
-    housing.
-    """
-
-    wheel_radius: float = setting(0.035, 'wheel radius r', WHEEL_M, 'm', low_open=True)
-    wheel_separation: float = setting(0.15, 'wheel separation b', WHEEL_M, 'm', low_open=True)
+    wheel_radius: float = wheel_radius_setting()
+    wheel_separation: float = wheel_separation_setting()
 
     def __post_init__(self):
         check_fields(self)
