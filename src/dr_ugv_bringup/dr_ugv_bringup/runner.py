@@ -37,7 +37,7 @@ from .scenario import Scenario, ScenarioError
 from .stack import NodeSpec, publisher_count, stack
 from .stamps import STAMP_KEY
 
-__all__ = ['RunError', 'RunResult', 'run_scenario', 'scenario_overrides']
+__all__ = ['RunError', 'RunResult', 'run_scenario', 'run_specs', 'scenario_overrides']
 
 # Wall seconds without recorder progress before a run is declared stalled (real time: beyond its cadence).
 STALL_TIMEOUT = 30.0
@@ -157,10 +157,13 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: flo
                     progress or (lambda t: None))
 
 
-def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recorder_window: int,
-         controllers_dir: Path, progress: Callable[[float], None]) -> RunResult:
+def run_specs(scn: Scenario, bag: Path, realtime: bool = False, duration: float | None = None,
+              recorder_window: int = RECORDER_WINDOW, controllers_dir: Path | None = None,
+              probe: str | None = 'scenario_runner') -> list[NodeSpec]:
+    """The run's nodes, the recorder first: the stack with the scenario's overrides, the recorder of every
+    topic into ``bag``, and the simulator waiting for the recorder (and for the node ``probe``) before t_0."""
     overrides = scenario_overrides(scn, duration, controllers_dir)
-    specs = stack(scn.strategy, scn.N, overrides, probe='scenario_runner')
+    specs = stack(scn.strategy, scn.N, overrides, probe=probe)
     topics, durable = recorded_topics()
     names = {spec.name for spec in specs}
     recorded = [t.split(':')[0] for t in topics]
@@ -180,7 +183,13 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
     sim.overrides['wait_for_nodes'] = [*sim.overrides.get('wait_for_nodes', []), 'recorder_ready']
     sim.overrides['lockstep'] = not realtime
     sim.overrides['recorder_window'] = 0 if realtime else recorder_window
-    graph = Graph([recorder, *specs], domain=fresh_domain_id(), use_sim_time=not realtime)
+    return [recorder, *specs]
+
+
+def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recorder_window: int,
+         controllers_dir: Path, progress: Callable[[float], None]) -> RunResult:
+    specs = run_specs(scn, bag, realtime, duration, recorder_window, controllers_dir)
+    graph = Graph(specs, domain=fresh_domain_id(), use_sim_time=not realtime)
     if graph.lockstep:    # this process's participant (the probe) announces itself as the graph's do
         os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', graph.env()['FASTRTPS_DEFAULT_PROFILES_FILE'])
     started = time.monotonic()

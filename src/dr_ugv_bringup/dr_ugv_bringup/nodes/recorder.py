@@ -132,8 +132,8 @@ class PeriodProgress:
 
 
 class Recorder(Node):
-    def __init__(self):
-        super().__init__('recorder')
+    def __init__(self, **kwargs):
+        super().__init__('recorder', **kwargs)
 
         p = Params(self)
         output = p.string('output', '', 'bag folder to create (must not exist; default bags/dr_ugv_<time>)')
@@ -226,7 +226,7 @@ class Recorder(Node):
         if not missing:
             self._poll.cancel()
             # not remapped by the command line's __node:= (that names the recorder itself)
-            self.marker = rclpy.create_node(self.ready_node, use_global_arguments=False)
+            self.marker = rclpy.create_node(self.ready_node, context=self.context, use_global_arguments=False)
             self.get_logger().info(f'every expected publisher matched: {self.ready_node} is up')
         elif self._polls % 250 == 0:
             self.get_logger().warn(f'still waiting for publishers: {", ".join(missing)}')

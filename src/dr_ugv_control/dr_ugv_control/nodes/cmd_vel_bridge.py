@@ -30,8 +30,8 @@ __all__ = ['CmdVelBridgeNode', 'main']
 class CmdVelBridgeNode(Node):
     """The cmd_vel_bridge node (see the module doc)."""
 
-    def __init__(self):
-        super().__init__('cmd_vel_bridge')
+    def __init__(self, **kwargs):
+        super().__init__('cmd_vel_bridge', **kwargs)
         self.params = p = Params(self)
         T = p.double('period', 0.1, 'fast period T of the wheel loops, s (the references are stamped on its '
                                     'grid)', *PERIOD_S)

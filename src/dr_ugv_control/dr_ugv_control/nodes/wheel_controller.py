@@ -65,8 +65,8 @@ def _parameter(key: str) -> str:
 class WheelControllerNode(Node):
     """The wheel_controller node (see the module doc)."""
 
-    def __init__(self):
-        super().__init__('wheel_controller')
+    def __init__(self, **kwargs):
+        super().__init__('wheel_controller', **kwargs)
         follow_no_clock(self, 'the controller reads no clock: its time is the stamps of its inputs')
         p = Params(self)
         wheel = p.string('wheel', 'left', 'which wheel this controller drives', ('left', 'right'))

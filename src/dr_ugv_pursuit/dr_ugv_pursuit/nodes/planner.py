@@ -54,8 +54,8 @@ __all__ = ['PurePursuitNode', 'main']
 class PurePursuitNode(Node):
     """The pure_pursuit node (see the module doc)."""
 
-    def __init__(self):
-        super().__init__('pure_pursuit')
+    def __init__(self, **kwargs):
+        super().__init__('pure_pursuit', **kwargs)
         p = Params(self)
         T = p.double('period', 0.1, 'fast period T, s (stamps are on its grid)', *PERIOD_S)
         path_file = p.string('path_file', 'package://dr_ugv_pursuit/paths/h_path.yaml',

@@ -65,8 +65,8 @@ SETTLE_POLLS = 10     # x 20 ms
 class DiffDriveSimNode(Node):
     """The diff_drive_sim node (see the module doc)."""
 
-    def __init__(self):
-        super().__init__('diff_drive_sim')
+    def __init__(self, **kwargs):
+        super().__init__('diff_drive_sim', **kwargs)
         p = Params(self)
         T = p.double('period', 0.1, 'fast period T, s', *PERIOD_S)
         self.lockstep = p.boolean('lockstep', True, 'step when both commands of the period are in (true) '

@@ -37,8 +37,8 @@ __all__ = ['SensorGateNode', 'main']
 class SensorGateNode(Node):
     """The sensor_gate node (see the module doc)."""
 
-    def __init__(self):
-        super().__init__('sensor_gate')
+    def __init__(self, **kwargs):
+        super().__init__('sensor_gate', **kwargs)
         follow_no_clock(self, 'the gate reads no clock: its time is the stamps of /odom and /wheel_encoders')
         p = Params(self)
         self.params = p.dataclass(GateParams)

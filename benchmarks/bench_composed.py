@@ -1,0 +1,156 @@
+"""Lockstep speed of a run's graph as separate processes (as `dr-ugv scenario run` starts it) against the
+same nodes in one process: each on its own thread (its own context and executor, as its process would have
+them), or all on one executor (composed). Each alone, then two of a kind side by side.
+
+A measurement for the design of issue 11's last target (the main job runs two graphs at once), not a mode of
+the stack: the composed graph here has no runner, no ordered stop and no closed bag. Both have the recorder
+in the loop with its window. Speed: simulated s per wall s, for the process graph between the first and the
+last /recorder/progress the runner received (RunResult.speed), for the composed one between the simulator's
+first and last period. Each node class is built with its command line's arguments (its context's, or
+rclpy's ``cli_args`` on the one executor), so each gets the parameters its process would.
+
+Run: .venv/bin/python benchmarks/bench_composed.py [--duration 200] [--strategy ic]
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from dr_ugv_bringup.scenario import load_scenario
+from dr_ugv_bringup.stack import DEFAULT_SCENARIO, LOCKSTEP_PROFILE
+from dr_ugv_control.share import resolve
+
+# the node class behind each executable (its console script calls run_node on it)
+CLASSES = {'diff_drive_sim': 'dr_ugv_sim.nodes.diff_drive_sim:DiffDriveSimNode',
+           'sensor_gate': 'dr_ugv_sim.nodes.sensor_gate:SensorGateNode',
+           'pure_pursuit': 'dr_ugv_pursuit.nodes.planner:PurePursuitNode',
+           'wheel_controller': 'dr_ugv_control.nodes.wheel_controller:WheelControllerNode',
+           'recorder': 'dr_ugv_bringup.nodes.recorder:Recorder'}
+
+
+class _Nodes:
+    """Several nodes' entities, read by LeanExecutor as one node's."""
+
+    def __init__(self, nodes):
+        self.nodes, self.context = nodes, nodes[0].context
+
+    def _all(self, kind: str) -> list:
+        return [entity for node in self.nodes for entity in getattr(node, kind)]
+
+    subscriptions = property(lambda self: self._all('subscriptions'))
+    timers = property(lambda self: self._all('timers'))
+    guards = property(lambda self: self._all('guards'))
+    services = property(lambda self: self._all('services'))
+
+
+def in_one_process(scn, bag: Path, duration: float, threads: bool) -> float:
+    """The run's nodes in this process: on one executor (one context), or each on its own context, executor
+    and thread (``threads``)."""
+    import threading
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+
+    from dr_ugv_bringup.runner import run_specs
+    from dr_ugv_ros.node import LeanExecutor, PublishCounts
+    os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(resolve(LOCKSTEP_PROFILE)))
+    with tempfile.TemporaryDirectory() as tmp:
+        specs = run_specs(scn, bag, duration=duration, controllers_dir=Path(tmp), probe=None)
+        nodes = []
+        if not threads:
+            rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+        for spec in specs:
+            module, cls = CLASSES[spec.executable].split(':')
+            command = spec.command(use_sim_time=True, overrides_file=spec.write_overrides(tmp))
+            node_class = getattr(importlib.import_module(module), cls)
+            if threads:     # the node's own context, with its command line as the context's arguments
+                context = rclpy.Context()
+                rclpy.init(args=command, context=context, signal_handler_options=SignalHandlerOptions.NO)
+                nodes.append(node_class(context=context))
+            else:
+                nodes.append(node_class(cli_args=command[1:]))
+            if spec.executable != 'recorder':     # the recorder waits for each node's report publisher
+                PublishCounts().attach(nodes[-1])
+        sim = nodes[1]
+
+        def spin(node) -> None:
+            try:
+                LeanExecutor(node).spin(until=lambda: len(sim.wall) > 1)   # its first and last period
+            except ExternalShutdownException:
+                pass
+        workers = [threading.Thread(target=spin, args=(node,)) for node in nodes] if threads else \
+            [threading.Thread(target=spin, args=(_Nodes(nodes),))]
+        for worker in workers:
+            worker.start()
+        for worker in workers:
+            worker.join()
+        speed = sim.sim.k * scn.T / (sim.wall[1] - sim.wall[0])
+        for node in nodes:
+            context = node.context
+            node.destroy_node()
+            rclpy.try_shutdown(context=context)
+    return speed
+
+
+def processes(scn, bag: Path, duration: float) -> float:
+    from dr_ugv_bringup.runner import run_scenario
+    return run_scenario(scn, bag, duration=duration).speed
+
+
+def child(kind: str, strategy: str, duration: float, bag: Path) -> None:
+    scn = load_scenario(DEFAULT_SCENARIO).with_overrides(strategy=strategy)
+    speed = processes(scn, bag, duration) if kind == 'processes' else \
+        in_one_process(scn, bag, duration, threads=kind == 'threads')
+    print(json.dumps({'speed': speed}))
+
+
+def run(kinds: list[str], strategy: str, duration: float, out: Path) -> list[float]:
+    """One child per kind, all at once, each on a domain block of its own; their speeds."""
+    procs = []
+    for i, kind in enumerate(kinds):
+        domain = str(1 + 10 * ((os.getpid() + 1 + i) % 10))
+        env = {**os.environ, 'DR_UGV_DOMAIN_ID': domain, 'ROS_DOMAIN_ID': domain,
+               'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+        bag = out / f'{kind}-{len(list(out.iterdir()))}-{i}'
+        procs.append(subprocess.Popen([sys.executable, __file__, '--child', kind, '--strategy', strategy,
+                                       '--duration', str(duration), '--bag', str(bag)], env=env,
+                                      stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True))
+    return [json.loads(p.communicate()[0].strip().splitlines()[-1])['speed'] for p in procs]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--duration', type=float, default=200.0, help='simulated s of each run')
+    parser.add_argument('--strategy', default='ic')
+    parser.add_argument('--child', choices=('composed', 'threads', 'processes'), help=argparse.SUPPRESS)
+    parser.add_argument('--bag', type=Path, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        return child(args.child, args.strategy, args.duration, args.bag)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        rows = {}
+        for kind in ('processes', 'threads', 'composed'):
+            rows[kind] = (run([kind], args.strategy, args.duration, out)[0],
+                          run([kind, kind], args.strategy, args.duration, out))
+    print(f'{args.duration:.0f} simulated s of the default scenario, {args.strategy}; speed in simulated s '
+          'per wall s')
+    for kind, (alone, pair) in rows.items():
+        print(f'  {kind:10s} alone {alone:5.1f}x   two side by side {pair[0]:5.1f}x and {pair[1]:5.1f}x '
+              f'(together {sum(pair):5.1f}x)')
+    p = rows['processes']
+    for kind in ('threads', 'composed'):
+        k = rows[kind]
+        print(f'{kind} / processes: alone {k[0] / p[0]:.2f}x, two side by side together '
+              f'{sum(k[1]) / sum(p[1]):.2f}x')
+
+
+if __name__ == '__main__':
+    main()
