@@ -14,7 +14,6 @@ Run: .venv/bin/python benchmarks/bench_composed.py [--duration 200] [--strategy 
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import os
 import subprocess
@@ -22,16 +21,10 @@ import sys
 import tempfile
 from pathlib import Path
 
+from dr_ugv_bringup.nodes.graph_host import node_class as hosted_class
 from dr_ugv_bringup.scenario import load_scenario
 from dr_ugv_bringup.stack import DEFAULT_SCENARIO, LOCKSTEP_PROFILE
 from dr_ugv_control.share import resolve
-
-# the node class behind each executable (its console script calls run_node on it)
-CLASSES = {'diff_drive_sim': 'dr_ugv_sim.nodes.diff_drive_sim:DiffDriveSimNode',
-           'sensor_gate': 'dr_ugv_sim.nodes.sensor_gate:SensorGateNode',
-           'pure_pursuit': 'dr_ugv_pursuit.nodes.planner:PurePursuitNode',
-           'wheel_controller': 'dr_ugv_control.nodes.wheel_controller:WheelControllerNode',
-           'recorder': 'dr_ugv_bringup.nodes.recorder:Recorder'}
 
 
 class _Nodes:
@@ -67,9 +60,8 @@ def in_one_process(scn, bag: Path, duration: float, threads: bool) -> float:
         if not threads:
             rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
         for spec in specs:
-            module, cls = CLASSES[spec.executable].split(':')
             command = spec.command(use_sim_time=True, overrides_file=spec.write_overrides(tmp))
-            node_class = getattr(importlib.import_module(module), cls)
+            node_class = hosted_class(spec.executable)[0]
             if threads:     # the node's own context, with its command line as the context's arguments
                 context = rclpy.Context()
                 rclpy.init(args=command, context=context, signal_handler_options=SignalHandlerOptions.NO)

@@ -25,6 +25,7 @@ setup(
         'console_scripts': [
             'dr-ugv = dr_ugv_bringup.cli:main',
             'recorder = dr_ugv_bringup.nodes.recorder:main',
+            'graph_host = dr_ugv_bringup.nodes.graph_host:main',
         ],
     },
 )

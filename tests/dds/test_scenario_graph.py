@@ -74,12 +74,13 @@ def test_every_period_is_recorded_once_and_a_rerun_reproduces_every_message(smal
     assert compare_bags(tmp_path / 'a', tmp_path / 'b') == []
 
 
-def test_a_node_that_fails_stops_the_run_with_its_message(small_h, tmp_path, capsys):
+@pytest.mark.parametrize('hosted', [False, True], ids=['processes', 'hosted'])
+def test_a_node_that_fails_stops_the_run_with_its_message(small_h, tmp_path, hosted):
     scn = small_h(strategy='mbdr')
     scn.path_file.rename(scn.path_file.with_suffix('.gone'))     # the planner cannot read its path
     try:
         with pytest.raises(RunError, match="pure_pursuit exited with 2: .*parameter 'path_file'"):
-            run_scenario(scn, tmp_path / 'bag')
+            run_scenario(scn, tmp_path / 'bag', hosted=hosted)
     finally:
         scn.path_file.with_suffix('.gone').rename(scn.path_file)
 
@@ -131,3 +132,15 @@ def test_a_real_time_run_ends_at_its_duration_limit_counted_from_the_simulators_
     report = analyze(tmp_path / 'bag').report
     assert report.complete and report.duration_s == pytest.approx(1.5, abs=1e-9)
     assert report.outcome == 'duration_limit'
+
+
+def test_a_hosted_run_records_the_very_messages_of_a_run_with_a_process_per_node(small_h, tmp_path):
+    scn = small_h(strategy='mbdr', N=3, disturbance={'amplitude': 0.3, 'omega': 0.2},
+                  sensor={'kind': 'random', 'p_loss': 0.2})
+    # both stopped by the simulator itself at one period (a stop at the goal comes when the runner sees it)
+    hosted = run_scenario(scn, tmp_path / 'hosted', duration=40.0, hosted=True)
+    processes = run_scenario(scn, tmp_path / 'processes', duration=40.0)
+    outcomes = {(r.outcome, r.periods) for r in (hosted, processes)}
+    assert outcomes == {('duration_limit', 400)}
+    assert compare_bags(tmp_path / 'processes', tmp_path / 'hosted') == []
+    assert analyze(tmp_path / 'hosted').report.complete

@@ -24,6 +24,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import rclpy
@@ -42,6 +43,7 @@ from dr_ugv_ros.node import LeanExecutor
 from dr_ugv_ros.periods import PeriodClock
 from dr_ugv_ros.qos import PROFILES
 
+from .hosted import Host, HostedNode
 from .rosio import message_class
 from .stack import LOCKSTEP_PROFILE, NODES, NodeSpec, publisher_count
 
@@ -148,14 +150,18 @@ class Graph:
     ``use_sim_time`` is passed to every node. A ``lockstep`` graph (default: ``use_sim_time``) is tuned for
     throughput: its processes run under SCHED_BATCH, the stack's nodes pinned to CPUs
     (:func:`lockstep_child`), with the Fast DDS profile :data:`LOCKSTEP_PROFILE` (unless
-    FASTRTPS_DEFAULT_PROFILES_FILE is set already)."""
+    FASTRTPS_DEFAULT_PROFILES_FILE is set already). A ``hosted`` graph runs its nodes in one ``graph_host``
+    process (:mod:`.hosted`), each with the command line, stop and exit code its own process would have;
+    its stderr is the host's lines that name it."""
 
     def __init__(self, specs: list[NodeSpec], domain: int | None = None, use_sim_time: bool = True,
-                 lockstep: bool | None = None):
+                 lockstep: bool | None = None, hosted: bool = False):
         self.specs = specs
         self.domain = domain_id() if domain is None else domain
         self.use_sim_time = use_sim_time
         self.lockstep = use_sim_time if lockstep is None else lockstep
+        self.host: Host | None = None
+        self.hosted = hosted
         self.procs: dict[str, tuple[subprocess.Popen, Any]] = {}
         self.results: dict[str, NodeResult] = {}
         self.tmp = tempfile.TemporaryDirectory(prefix='dr-ugv-graph-')
@@ -178,6 +184,16 @@ class Graph:
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
         self.procs[spec.name] = (proc, err)
 
+    def _spawn_host(self) -> None:
+        err = tempfile.TemporaryFile(mode='w+')
+        commands = {spec.name: (spec.executable, spec.command(self.use_sim_time,
+                                                             spec.write_overrides(self.tmp.name)))
+                    for spec in self.specs}
+        setup = functools.partial(lockstep_child, None) if self.lockstep else die_with_parent
+        self.host = Host(commands, Path(self.tmp.name), self.env(), setup, err)
+        for spec in self.specs:
+            self.procs[spec.name] = (HostedNode(self.host, spec.name), err)
+
     def start(self, probe: Probe | None = None, timeout: float = 60.0) -> Graph:
         """Start every node at once; the simulator waits for the others (and the probe) before t_0.
 
@@ -185,8 +201,11 @@ class Graph:
         only once every probe subscription has matched the publisher of each graph node that publishes
         its topic: then no subscription of the probe misses a period, even a volatile one.
         """
-        for spec in self.specs:
-            self._spawn(spec)
+        if self.hosted:
+            self._spawn_host()
+        else:
+            for spec in self.specs:
+                self._spawn(spec)
         if probe is not None and not probe.announced:
             names = {spec.name for spec in self.specs}
             want = {topic: publisher_count(topic, names) for topic in probe.subscriptions}
@@ -217,7 +236,9 @@ class Graph:
         err = self.procs[name][1]
         err.flush()
         err.seek(0)
-        return err.read()
+        if self.host is None:
+            return err.read()
+        return ''.join(line for line in err if f'[{name}]' in line)
 
     def poll(self) -> dict[str, int | None]:
         return {name: proc.poll() for name, (proc, _) in self.procs.items()}
@@ -249,7 +270,7 @@ class Graph:
             if proc.poll() is None:
                 proc.send_signal(sig)
         deadline = time.monotonic() + timeout
-        for name, (proc, err) in self.procs.items():
+        for name, (proc, _) in self.procs.items():
             try:
                 proc.wait(max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
@@ -260,6 +281,9 @@ class Graph:
                     proc.kill()
                     proc.wait()
             self.results[name] = NodeResult(name, proc.returncode, self.stderr(name))
+        if self.host is not None:
+            self.host.wait()
+        for err in {err for _, err in self.procs.values()}:
             err.close()
         self.procs.clear()
         self.tmp.cleanup()

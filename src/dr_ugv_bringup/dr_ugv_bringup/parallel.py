@@ -39,11 +39,12 @@ def local_cluster(workers: int):
 def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: bool = False,
             done: Callable[[int, str, Any], None] | None = None,
             then: Callable[[RunResult], Any] | None = None,
-            progress: Callable[[int, float | None], None] | None = None) -> list[Any]:
+            progress: Callable[[int, float | None], None] | None = None, hosted: bool = False) -> list[Any]:
     """Run each (name, scenario, bag) and return the results in the order given; ``done(i, name, result)``
     is called as each one finishes, ``progress(i, t)`` as run i starts (t None) and as it goes (t: the
     simulated time reached, s). With ``then``, a run's result is ``then(its RunResult)``, computed where
-    the run ran. A failed run raises its RunError once the runs in progress ended."""
+    the run ran; ``hosted``: each run's nodes in one process (run_scenario). A failed run raises its RunError
+    once the runs in progress ended."""
     done = done or (lambda i, name, result: None)
     then = then or _same
     progress = progress or (lambda i, t: None)
@@ -51,7 +52,7 @@ def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: boo
         results = []
         for i, (name, scn, bag) in enumerate(runs):
             progress(i, None)
-            results.append(then(run_scenario(scn, bag, realtime=realtime,
+            results.append(then(run_scenario(scn, bag, realtime=realtime, hosted=hosted,
                                              progress=lambda t, i=i: progress(i, t))))
             done(i, name, results[-1])
         return results
@@ -60,8 +61,8 @@ def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: boo
     with local_cluster(min(jobs, len(runs))) as cluster, Client(cluster) as client:
         # the workers' progress comes as Dask events, handled on the client's event loop
         client.subscribe_topic(PROGRESS_TOPIC, lambda event: progress(*event[1]))
-        futures = {client.submit(_run_on_worker, i, scn, bag, realtime, first_block, then, pure=False): i
-                   for i, (_, scn, bag) in enumerate(runs)}
+        futures = {client.submit(_run_on_worker, i, scn, bag, realtime, hosted, first_block, then,
+                                 pure=False): i for i, (_, scn, bag) in enumerate(runs)}
         results: dict[int, Any] = {}
         for future in as_completed(futures):
             i = futures[future]
@@ -74,7 +75,7 @@ def _same(result: RunResult) -> RunResult:
     return result
 
 
-def _run_on_worker(i: int, scn: Scenario, bag: Path, realtime: bool, first_block: int,
+def _run_on_worker(i: int, scn: Scenario, bag: Path, realtime: bool, hosted: bool, first_block: int,
                    then: Callable[[RunResult], Any]) -> Any:
     """Run i in a Dask worker, on the worker's own domain block (the one after the client's, and so on)."""
     from distributed import get_worker
@@ -82,5 +83,5 @@ def _run_on_worker(i: int, scn: Scenario, bag: Path, realtime: bool, first_block
     block = (first_block + 1 + int(worker.name)) % (100 // BLOCK)
     os.environ['DR_UGV_DOMAIN_ID'] = str(1 + BLOCK * block)
     worker.log_event(PROGRESS_TOPIC, (i, None))
-    return then(run_scenario(scn, bag, realtime=realtime,
+    return then(run_scenario(scn, bag, realtime=realtime, hosted=hosted,
                              progress=lambda t: worker.log_event(PROGRESS_TOPIC, (i, t))))

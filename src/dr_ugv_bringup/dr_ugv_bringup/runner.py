@@ -140,12 +140,13 @@ def custom_data(scn: Scenario, period_topics: list[str], reporters: list[str]) -
 
 def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: float | None = None,
                  recorder_window: int = RECORDER_WINDOW,
-                 progress: Callable[[float], None] | None = None) -> RunResult:
+                 progress: Callable[[float], None] | None = None, hosted: bool = False) -> RunResult:
     """Run ``scn`` through the node graph, recording every topic into the bag folder ``bag``.
 
     In lockstep the simulator stays within ``recorder_window`` periods of the recorder (0: not at all,
     which only a benchmark of what the guarantee costs should choose). ``progress(t)`` is told the
-    simulated time reached (s) about every :data:`PROGRESS_EVERY` s of wall time.
+    simulated time reached (s) about every :data:`PROGRESS_EVERY` s of wall time. ``hosted``: the nodes in
+    one graph_host process (``Graph(hosted=True)``), not a process each.
 
     Raises :class:`RunError` when a node fails; the bag is then closed all the same, holds what was
     published up to the fault and says, on /run_outcome, that the run was aborted and why."""
@@ -154,7 +155,7 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: flo
         raise RunError(f'{bag}: the bag folder exists already (choose another --out)')
     with tempfile.TemporaryDirectory(prefix='dr-ugv-controllers-') as controllers:
         return _run(scn, bag, realtime, duration, recorder_window, Path(controllers),
-                    progress or (lambda t: None))
+                    progress or (lambda t: None), hosted)
 
 
 def run_specs(scn: Scenario, bag: Path, realtime: bool = False, duration: float | None = None,
@@ -187,9 +188,9 @@ def run_specs(scn: Scenario, bag: Path, realtime: bool = False, duration: float 
 
 
 def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recorder_window: int,
-         controllers_dir: Path, progress: Callable[[float], None]) -> RunResult:
+         controllers_dir: Path, progress: Callable[[float], None], hosted: bool) -> RunResult:
     specs = run_specs(scn, bag, realtime, duration, recorder_window, controllers_dir)
-    graph = Graph(specs, domain=fresh_domain_id(), use_sim_time=not realtime)
+    graph = Graph(specs, domain=fresh_domain_id(), use_sim_time=not realtime, hosted=hosted)
     if graph.lockstep:    # this process's participant (the probe) announces itself as the graph's do
         os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', graph.env()['FASTRTPS_DEFAULT_PROFILES_FILE'])
     started = time.monotonic()

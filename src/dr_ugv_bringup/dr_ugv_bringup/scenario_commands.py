@@ -35,6 +35,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--out', metavar='BAG', help='bag folder (default bags/<scenario>/<run>, from the working '
                                                 'directory)')
     p.add_argument('--realtime', action='store_true', help='wall-clock pace instead of lockstep')
+    add_processes(p)
     p.set_defaults(func=_run)
 
     p = verbs.add_parser(
@@ -47,6 +48,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--realtime', action='store_true', help='wall-clock pace instead of lockstep')
     add_jobs(p, 'runs at once, on a local Dask cluster (default: one per CPU; 1: one after the other, '
                 'without Dask); the figures do not depend on it')
+    add_processes(p)
     p.set_defaults(func=_compare)
 
     p = verbs.add_parser(
@@ -84,7 +86,7 @@ def _run(args) -> int:
     def go() -> int:
         scn = _overridden(args)
         bag = Path(args.out) if args.out else Path('bags') / scn.name / run_name(scn, scn.name)
-        result = run_scenario(scn, bag, realtime=args.realtime)
+        result = run_scenario(scn, bag, realtime=args.realtime, hosted=_hosted(args))
         goal = 'reached' if result.goal_reached else 'not reached'
         pace = '' if args.realtime else 'lockstep '
         print(f'{bag}: {result.periods} periods, {result.sim_time:.1f} s simulated in '
@@ -96,6 +98,18 @@ def _run(args) -> int:
 def add_jobs(parser: argparse.ArgumentParser, help: str) -> None:
     """The ``--jobs J`` option (a whole number >= 1, default one per CPU) of the commands that run on Dask."""
     parser.add_argument('--jobs', type=_jobs, default=len(os.sched_getaffinity(0)), metavar='J', help=help)
+
+
+def add_processes(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--processes', action='store_true',
+                        help='a lockstep run with a process per node, as on a robot, instead of its nodes in '
+                             'one graph_host process (each with its own context, command line and thread: '
+                             'the same messages, and two runs side by side advance about 3x faster); '
+                             'a real-time run always has a process per node')
+
+
+def _hosted(args) -> bool:
+    return not (args.processes or args.realtime)
 
 
 def _jobs(text: str) -> int:
@@ -114,7 +128,7 @@ def _compare(args) -> int:
         runs = [(name, run, out / name) for name, run in grid(scn)]
         with _Progress([name for name, _, _ in runs]) as shown:
             analysed = run_all(runs, args.jobs, args.realtime, shown.done, then=_analysed,
-                               progress=shown.progress)
+                               progress=shown.progress, hosted=_hosted(args))
         return _report([a for _, a in analysed if not isinstance(a, Exception)],
                        [a for _, a in analysed if isinstance(a, Exception)], out)
     return _guard('compare', go)

@@ -31,8 +31,8 @@ from .interfaces import HELD_REPORTS, PUBLISH_COUNTS
 from .params import ConfigError
 from .qos import qos_of
 
-__all__ = ['LeanExecutor', 'PublishCounts', 'StopSignal', 'follow_no_clock', 'run_node', 'REPORT_WAIT_S',
-           'TEARDOWN_S']
+__all__ = ['LeanExecutor', 'PublishCounts', 'StopSignal', 'build_node', 'follow_no_clock', 'run_node',
+           'serve_node', 'REPORT_WAIT_S', 'TEARDOWN_S']
 
 TEARDOWN_S = 5.0
 # At most this long (s) for the recorder to confirm it holds what a stopping node published.
@@ -238,43 +238,56 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, report_
 
     A :class:`ConfigError` at start-up is logged as one FATAL line naming the parameter (exit code 2).
     SIGINT and SIGTERM are a :class:`StopSignal`: the spin ends between callbacks, a clean exit (code 0).
-    Then, in order: a node with ``until_drained()`` keeps spinning until the predicate it returns is true
-    (the recorder takes what is still coming); the node's :class:`PublishCounts` are reported (and, with a
-    recorder, confirmed held) unless ``report_counts`` is false; then, under the teardown watchdog, its
-    ``on_shutdown()`` runs and it is torn down.
+    Then :func:`serve_node`'s stop sequence: drain, report, tear down.
     """
     faulthandler.enable()    # a crash in the DDS layer leaves a Python stack on stderr
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopSignal()
-    node = None
-    counts = PublishCounts()
     try:
-        with counts.counting():
-            node = factory()
-        counts.attach(node)
-        # Move everything made at start-up (numpy, scipy, python-control, the node) out of the collector's
-        # generations: a full collection would otherwise scan it, a pause of tens of ms in a lockstep hop.
-        gc.collect()
-        gc.freeze()
-        LeanExecutor(node, stop).spin()
+        node, counts = build_node(factory)
     except ConfigError as err:
         rclpy.logging.get_logger(err.node).fatal(str(err))
+        rclpy.try_shutdown()
         return 2
+    # Move everything made at start-up (numpy, scipy, python-control, the node) out of the collector's
+    # generations: a full collection would otherwise scan it, a pause of tens of ms in a lockstep hop.
+    gc.collect()
+    gc.freeze()
+    serve_node(node, counts, stop, report_counts)
+    return 0
+
+
+def build_node(factory: Callable[[], Node]) -> tuple[Node, PublishCounts]:
+    """The node, and the counts of every publisher it made (ConfigError: a bad parameter). One at a time in
+    a process: the counting patches rclpy's Node while the node is built."""
+    counts = PublishCounts()
+    with counts.counting():
+        node = factory()
+    counts.attach(node)
+    return node, counts
+
+
+def serve_node(node: Node, counts: PublishCounts, stop, report_counts: bool = True) -> None:
+    """Spin ``node`` until ``stop.requested`` (a :class:`StopSignal`, or any object with that flag), then, in
+    order: a node with ``until_drained()`` keeps spinning until the predicate it returns is true (the
+    recorder takes what is still coming); its counts are reported (and, with a recorder, confirmed held)
+    unless ``report_counts`` is false; then, under the teardown watchdog, its ``on_shutdown()`` runs, it is
+    torn down and its context shut down. An exception of a callback propagates, after the same sequence."""
+    try:
+        LeanExecutor(node, stop).spin()
     except ExternalShutdownException:
         pass
     finally:
-        if node is not None:
-            _finish(node, counts if report_counts else None)
+        _finish(node, counts if report_counts else None)
         watchdog = _teardown_watchdog()
-        if node is not None:
-            closing = getattr(node, 'on_shutdown', None)
-            if closing:
-                closing()
-            node.destroy_node()
-        rclpy.try_shutdown()
+        closing = getattr(node, 'on_shutdown', None)
+        if closing:
+            closing()
+        context = node.context
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
         watchdog.cancel()
         faulthandler.cancel_dump_traceback_later()
-    return 0
 
 
 def _finish(node: Node, counts: PublishCounts | None) -> None:

@@ -1,0 +1,125 @@
+"""graph_host: a lockstep graph's nodes in one process, each as its own process would run it.
+
+Each node gets its own rclpy context, initialised with the node's command line (so its parameters, remaps
+and name are those of ``ros2 run`` with the same arguments), and its own thread serving it with
+:func:`dr_ugv_ros.node.serve_node`: the same executor, stop sequence (drain, report, teardown) and exit
+codes as :func:`~dr_ugv_ros.node.run_node`. Why: two lockstep graphs of six processes each, side by side
+on two cores, advance at about a third of the speed of two such hosts (benchmarks/bench_composed.py); a
+period is a chain of hand-offs, and between processes each one is a wake-up on another CPU.
+
+Usage: ``graph_host NODES.json``, a list of ``{"name", "executable", "command"}`` (the command line the
+node's own process would get). Standard input takes ``stop NAME`` lines: that node's stop, as SIGINT is to
+its process; SIGINT and SIGTERM stop every node. Standard output gets ``exit NAME CODE`` as each node ends
+(0; 1: an exception, its traceback on stderr; 2: a bad parameter, at start-up). The host exits once every
+node has ended.
+"""
+from __future__ import annotations
+
+import faulthandler
+import functools
+import gc
+import importlib
+import json
+import signal
+import sys
+import threading
+import traceback
+from pathlib import Path
+
+import rclpy
+from rclpy.signals import SignalHandlerOptions
+
+from dr_ugv_ros.node import build_node, serve_node
+from dr_ugv_ros.params import ConfigError
+
+__all__ = ['NODE_CLASSES', 'main', 'node_class']
+
+# The node class behind each executable (its console script's run_node), and whether it reports its counts.
+NODE_CLASSES = {'diff_drive_sim': ('dr_ugv_sim.nodes.diff_drive_sim:DiffDriveSimNode', True),
+                'sensor_gate': ('dr_ugv_sim.nodes.sensor_gate:SensorGateNode', True),
+                'pure_pursuit': ('dr_ugv_pursuit.nodes.planner:PurePursuitNode', True),
+                'wheel_controller': ('dr_ugv_control.nodes.wheel_controller:WheelControllerNode', True),
+                'cmd_vel_bridge': ('dr_ugv_control.nodes.cmd_vel_bridge:CmdVelBridgeNode', True),
+                'recorder': ('dr_ugv_bringup.nodes.recorder:Recorder', False)}
+
+
+def node_class(executable: str):
+    path, report = NODE_CLASSES[executable]
+    module, name = path.split(':')
+    return getattr(importlib.import_module(module), name), report
+
+
+class _Stop:
+    requested = False
+
+
+class Host:
+    def __init__(self):
+        self.stops: dict[str, _Stop] = {}
+        self.lock = threading.Lock()
+
+    def said(self, line: str) -> None:
+        with self.lock:
+            print(line, flush=True)
+
+    def build(self, entry: dict) -> threading.Thread | None:
+        """The node's context and node, and the thread that will serve it (None: it failed to start)."""
+        name = entry['name']
+        context = rclpy.Context()
+        rclpy.init(args=entry['command'], context=context, signal_handler_options=SignalHandlerOptions.NO)
+        cls, report = node_class(entry['executable'])
+        try:
+            node, counts = build_node(functools.partial(cls, context=context))
+        except ConfigError as err:
+            rclpy.logging.get_logger(err.node).fatal(str(err))
+            rclpy.try_shutdown(context=context)
+            self.said(f'exit {name} 2')
+            return None
+        self.stops[name] = stop = _Stop()
+        return threading.Thread(target=self.serve, args=(name, node, counts, stop, report), name=name)
+
+    def serve(self, name: str, node, counts, stop: _Stop, report: bool) -> None:
+        code = 0
+        try:
+            serve_node(node, counts, stop, report)
+        except Exception:       # what would end the node's process: its traceback, exit code 1
+            sys.stderr.write(f'[ERROR] [{name}]: {traceback.format_exc().strip().splitlines()[-1]}\n'
+                             f'{traceback.format_exc()}')
+            code = 1
+        self.said(f'exit {name} {code}')
+
+    def read_commands(self) -> None:
+        for line in sys.stdin:
+            verb, _, name = line.strip().partition(' ')
+            if verb == 'stop' and name in self.stops:
+                self.stops[name].requested = True
+
+    def stop_all(self, *_) -> None:
+        for stop in self.stops.values():
+            stop.requested = True
+
+
+def main(args: list[str] | None = None) -> int:
+    args = sys.argv[1:] if args is None else args
+    if len(args) != 1:
+        print('usage: graph_host NODES.json', file=sys.stderr)
+        return 2
+    faulthandler.enable()
+    host = Host()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, host.stop_all)
+    # one at a time: a node's publish counting patches rclpy's Node while it is built
+    threads = [t for t in map(host.build, json.loads(Path(args[0]).read_text())) if t is not None]
+    gc.collect()
+    gc.freeze()        # as run_node does: no full collection scans the start-up's objects mid-period
+    threading.Thread(target=host.read_commands, daemon=True).start()
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        while thread.is_alive():        # joined in slices: the signal handlers run in this thread
+            thread.join(0.2)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
