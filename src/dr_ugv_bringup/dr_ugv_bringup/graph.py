@@ -8,7 +8,8 @@ Each node runs from its install, found through the ament index exactly as ``ros2
 
 with its own ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. :class:`Graph` starts the nodes
 (all at once: the simulator waits for the others and the probe before t_0, so nothing misses period 0),
-stops them with SIGINT and collects their exit codes and stderr. :class:`Probe` is an in-process rclpy
+stops them with SIGINT and collects their exit codes and stderr; hosted, the same command lines run in one
+``graph_host`` process (:mod:`.hosted`). :class:`Probe` is an in-process rclpy
 node on the same domain that records topics and can publish, for tests and the benchmark.
 """
 from __future__ import annotations
