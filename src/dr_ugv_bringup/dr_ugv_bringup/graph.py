@@ -282,8 +282,12 @@ class Graph:
                     proc.kill()
                     proc.wait()
             self.results[name] = NodeResult(name, proc.returncode, self.stderr(name))
-        if self.host is not None:
-            self.host.wait()
+        if self.host is not None:          # its nodes have ended; the process follows (or is killed)
+            try:
+                self.host.wait(ABORT_WAIT_S)
+            except subprocess.TimeoutExpired:
+                self.host.proc.kill()
+                self.host.wait()
         for err in {err for _, err in self.procs.values()}:
             err.close()
         self.procs.clear()
