@@ -31,8 +31,8 @@ from .interfaces import HELD_REPORTS, PUBLISH_COUNTS
 from .params import ConfigError
 from .qos import qos_of
 
-__all__ = ['LeanExecutor', 'PublishCounts', 'StopSignal', 'build_node', 'follow_no_clock', 'run_node',
-           'serve_node', 'REPORT_WAIT_S', 'TEARDOWN_S']
+__all__ = ['LeanExecutor', 'PublishCounts', 'StopSignal', 'build_node', 'follow_no_clock', 'freeze_start_up',
+           'run_node', 'serve_node', 'REPORT_WAIT_S', 'TEARDOWN_S']
 
 TEARDOWN_S = 5.0
 # At most this long (s) for the recorder to confirm it holds what a stopping node published.
@@ -243,28 +243,36 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, report_
     faulthandler.enable()    # a crash in the DDS layer leaves a Python stack on stderr
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopSignal()
-    try:
-        node, counts = build_node(factory)
-    except ConfigError as err:
-        rclpy.logging.get_logger(err.node).fatal(str(err))
-        rclpy.try_shutdown()
+    built = build_node(factory)
+    if built is None:
         return 2
-    # Move everything made at start-up (numpy, scipy, python-control, the node) out of the collector's
-    # generations: a full collection would otherwise scan it, a pause of tens of ms in a lockstep hop.
-    gc.collect()
-    gc.freeze()
-    serve_node(node, counts, stop, report_counts)
+    freeze_start_up()
+    serve_node(*built, stop, report_counts)
     return 0
 
 
-def build_node(factory: Callable[[], Node]) -> tuple[Node, PublishCounts]:
-    """The node, and the counts of every publisher it made (ConfigError: a bad parameter). One at a time in
-    a process: the counting patches rclpy's Node while the node is built."""
+def build_node(factory: Callable[[], Node], context: rclpy.Context | None = None) \
+        -> tuple[Node, PublishCounts] | None:
+    """The node, and the counts of every publisher it made; None on a :class:`ConfigError`, logged as one
+    FATAL line naming the parameter, with the node's ``context`` (default: rclpy's) shut down. One at a time
+    in a process: the counting patches rclpy's Node while the node is built."""
     counts = PublishCounts()
-    with counts.counting():
-        node = factory()
+    try:
+        with counts.counting():
+            node = factory()
+    except ConfigError as err:
+        rclpy.logging.get_logger(err.node).fatal(str(err))
+        rclpy.try_shutdown(context=context)
+        return None
     counts.attach(node)
     return node, counts
+
+
+def freeze_start_up() -> None:
+    """Move everything made at start-up (numpy, scipy, python-control, the nodes) out of the collector's
+    generations: a full collection would otherwise scan it, a pause of tens of ms in a lockstep hop."""
+    gc.collect()
+    gc.freeze()
 
 
 def serve_node(node: Node, counts: PublishCounts, stop, report_counts: bool = True) -> None:

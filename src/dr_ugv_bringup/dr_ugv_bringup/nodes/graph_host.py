@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import faulthandler
 import functools
-import gc
 import importlib
 import json
 import signal
@@ -29,8 +28,7 @@ from pathlib import Path
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 
-from dr_ugv_ros.node import build_node, serve_node
-from dr_ugv_ros.params import ConfigError
+from dr_ugv_ros.node import build_node, freeze_start_up, serve_node
 
 __all__ = ['NODE_CLASSES', 'main', 'node_class']
 
@@ -68,23 +66,20 @@ class Host:
         context = rclpy.Context()
         rclpy.init(args=entry['command'], context=context, signal_handler_options=SignalHandlerOptions.NO)
         cls, report = node_class(entry['executable'])
-        try:
-            node, counts = build_node(functools.partial(cls, context=context))
-        except ConfigError as err:
-            rclpy.logging.get_logger(err.node).fatal(str(err))
-            rclpy.try_shutdown(context=context)
+        built = build_node(functools.partial(cls, context=context), context)
+        if built is None:       # a bad parameter, said on stderr
             self.said(f'exit {name} 2')
             return None
         self.stops[name] = stop = _Stop()
-        return threading.Thread(target=self.serve, args=(name, node, counts, stop, report), name=name)
+        return threading.Thread(target=self.serve, args=(name, *built, stop, report), name=name)
 
     def serve(self, name: str, node, counts, stop: _Stop, report: bool) -> None:
         code = 0
         try:
             serve_node(node, counts, stop, report)
         except Exception:       # what would end the node's process: its traceback, exit code 1
-            sys.stderr.write(f'[ERROR] [{name}]: {traceback.format_exc().strip().splitlines()[-1]}\n'
-                             f'{traceback.format_exc()}')
+            trace = traceback.format_exc()
+            sys.stderr.write(f'[ERROR] [{name}]: {trace.strip().splitlines()[-1]}\n{trace}')
             code = 1
         self.said(f'exit {name} {code}')
 
@@ -110,8 +105,7 @@ def main(args: list[str] | None = None) -> int:
         signal.signal(sig, host.stop_all)
     # one at a time: a node's publish counting patches rclpy's Node while it is built
     threads = [t for t in map(host.build, json.loads(Path(args[0]).read_text())) if t is not None]
-    gc.collect()
-    gc.freeze()        # as run_node does: no full collection scans the start-up's objects mid-period
+    freeze_start_up()
     threading.Thread(target=host.read_commands, daemon=True).start()
     for thread in threads:
         thread.start()
