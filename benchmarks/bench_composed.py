@@ -1,13 +1,13 @@
-"""Lockstep speed of a run's graph as separate processes (as `dr-ugv scenario run` starts it) against the
-same nodes in one process: each on its own thread (its own context and executor, as its process would have
-them), or all on one executor (composed). Each alone, then two of a kind side by side.
+"""Lockstep speed of a run's graph with a process per node (`--processes`), hosted in one graph_host process
+(each node on its own thread, context and executor: what `dr-ugv scenario run` does), and composed on one
+executor in one process. Each alone, then two of a kind side by side.
 
-A measurement for the design of issue 11's last target (the main job runs two graphs at once), not a mode of
-the stack: the composed graph here has no runner, no ordered stop and no closed bag. Both have the recorder
-in the loop with its window. Speed: simulated s per wall s, for the process graph between the first and the
-last /recorder/progress the runner received (RunResult.speed), for the composed one between the simulator's
-first and last period. Each node class is built with its command line's arguments (its context's, or
-rclpy's ``cli_args`` on the one executor), so each gets the parameters its process would.
+The measurement behind graph_host (the main job runs two graphs at once). The first two are real runs
+(`run_scenario`); the composed one is a prototype, not a mode of the stack: no runner, no ordered stop, no
+closed bag, its nodes built with rclpy's ``cli_args`` from their command lines (so each gets the parameters
+its process would). All have the recorder in the loop with its window. Speed: simulated s per wall s, for a
+run between the first and the last /recorder/progress the runner received (RunResult.speed), for the
+composed graph between the simulator's first and last period.
 
 Run: .venv/bin/python benchmarks/bench_composed.py [--duration 200] [--strategy ic]
 """
@@ -26,6 +26,8 @@ from dr_ugv_bringup.scenario import load_scenario
 from dr_ugv_bringup.stack import DEFAULT_SCENARIO, LOCKSTEP_PROFILE
 from dr_ugv_control.share import resolve
 
+KINDS = ('processes', 'hosted', 'composed')
+
 
 class _Nodes:
     """Several nodes' entities, read by LeanExecutor as one node's."""
@@ -42,11 +44,8 @@ class _Nodes:
     services = property(lambda self: self._all('services'))
 
 
-def in_one_process(scn, bag: Path, duration: float, threads: bool) -> float:
-    """The run's nodes in this process: on one executor (one context), or each on its own context, executor
-    and thread (``threads``)."""
-    import threading
-
+def composed(scn, bag: Path, duration: float) -> float:
+    """The run's nodes in this process, on one context and one executor."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
@@ -56,50 +55,34 @@ def in_one_process(scn, bag: Path, duration: float, threads: bool) -> float:
     os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(resolve(LOCKSTEP_PROFILE)))
     with tempfile.TemporaryDirectory() as tmp:
         specs = run_specs(scn, bag, duration=duration, controllers_dir=Path(tmp), probe=None)
+        rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
         nodes = []
-        if not threads:
-            rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
         for spec in specs:
             command = spec.command(use_sim_time=True, overrides_file=spec.write_overrides(tmp))
-            node_class = hosted_class(spec.executable)[0]
-            if threads:     # the node's own context, with its command line as the context's arguments
-                context = rclpy.Context()
-                rclpy.init(args=command, context=context, signal_handler_options=SignalHandlerOptions.NO)
-                nodes.append(node_class(context=context))
-            else:
-                nodes.append(node_class(cli_args=command[1:]))
+            nodes.append(hosted_class(spec.executable)[0](cli_args=command[1:]))
             if spec.executable != 'recorder':     # the recorder waits for each node's report publisher
                 PublishCounts().attach(nodes[-1])
         sim = nodes[1]
-
-        def spin(node) -> None:
-            try:
-                LeanExecutor(node).spin(until=lambda: len(sim.wall) > 1)   # its first and last period
-            except ExternalShutdownException:
-                pass
-        workers = [threading.Thread(target=spin, args=(node,)) for node in nodes] if threads else \
-            [threading.Thread(target=spin, args=(_Nodes(nodes),))]
-        for worker in workers:
-            worker.start()
-        for worker in workers:
-            worker.join()
+        try:
+            LeanExecutor(_Nodes(nodes)).spin(until=lambda: len(sim.wall) > 1)    # its first and last period
+        except ExternalShutdownException:
+            pass
         speed = sim.sim.k * scn.T / (sim.wall[1] - sim.wall[0])
         for node in nodes:
-            context = node.context
             node.destroy_node()
-            rclpy.try_shutdown(context=context)
+        rclpy.try_shutdown()
     return speed
 
 
-def processes(scn, bag: Path, duration: float) -> float:
-    from dr_ugv_bringup.runner import run_scenario
-    return run_scenario(scn, bag, duration=duration).speed
 
 
 def child(kind: str, strategy: str, duration: float, bag: Path) -> None:
     scn = load_scenario(DEFAULT_SCENARIO).with_overrides(strategy=strategy)
-    speed = processes(scn, bag, duration) if kind == 'processes' else \
-        in_one_process(scn, bag, duration, threads=kind == 'threads')
+    if kind == 'composed':
+        speed = composed(scn, bag, duration)
+    else:
+        from dr_ugv_bringup.runner import run_scenario
+        speed = run_scenario(scn, bag, duration=duration, hosted=kind == 'hosted').speed
     print(json.dumps({'speed': speed}))
 
 
@@ -121,7 +104,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--duration', type=float, default=200.0, help='simulated s of each run')
     parser.add_argument('--strategy', default='ic')
-    parser.add_argument('--child', choices=('composed', 'threads', 'processes'), help=argparse.SUPPRESS)
+    parser.add_argument('--child', choices=KINDS, help=argparse.SUPPRESS)
     parser.add_argument('--bag', type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -129,7 +112,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         rows = {}
-        for kind in ('processes', 'threads', 'composed'):
+        for kind in KINDS:
             rows[kind] = (run([kind], args.strategy, args.duration, out)[0],
                           run([kind, kind], args.strategy, args.duration, out))
     print(f'{args.duration:.0f} simulated s of the default scenario, {args.strategy}; speed in simulated s '
@@ -138,7 +121,7 @@ def main() -> None:
         print(f'  {kind:10s} alone {alone:5.1f}x   two side by side {pair[0]:5.1f}x and {pair[1]:5.1f}x '
               f'(together {sum(pair):5.1f}x)')
     p = rows['processes']
-    for kind in ('threads', 'composed'):
+    for kind in KINDS[1:]:
         k = rows[kind]
         print(f'{kind} / processes: alone {k[0] / p[0]:.2f}x, two side by side together '
               f'{sum(k[1]) / sum(p[1]):.2f}x')

@@ -18,13 +18,14 @@ def small_h(tmp_path_factory):
 
 
 def test_two_runs_at_once_give_the_figures_of_one_after_the_other(small_h, tmp_path):
+    # as `scenario compare` runs them: side by side hosted, one after the other a process per node
     scenarios = [('mbdr', small_h(strategy='mbdr', N=3)), ('ic', small_h(strategy='ic', N=2))]
     figures = {}
     for jobs in (1, 2):
         runs = [(name, scn, tmp_path / f'j{jobs}' / name) for name, scn in scenarios]
         seen: list[str] = []
         told: dict[int, list] = {}
-        results = run_all(runs, jobs, done=lambda i, name, result, seen=seen: seen.append(name),
+        results = run_all(runs, jobs, hosted=True, done=lambda i, name, result, seen=seen: seen.append(name),
                           then=lambda result: (result, analyze(result.bag).report, os.getpid()),
                           progress=lambda i, t, told=told: told.setdefault(i, []).append(t))
         # each run said it started, then how far it got, in order, never beyond its end

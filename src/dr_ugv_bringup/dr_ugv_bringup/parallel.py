@@ -43,8 +43,10 @@ def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: boo
     """Run each (name, scenario, bag) and return the results in the order given; ``done(i, name, result)``
     is called as each one finishes, ``progress(i, t)`` as run i starts (t None) and as it goes (t: the
     simulated time reached, s). With ``then``, a run's result is ``then(its RunResult)``, computed where
-    the run ran; ``hosted``: each run's nodes in one process (run_scenario). A failed run raises its RunError
-    once the runs in progress ended."""
+    the run ran. ``hosted``: runs that go side by side host their nodes in one process each (run_scenario;
+    two hosts advance about 1.7x faster than two graphs of a process per node, but a host alone is slower,
+    so runs one after the other keep a process per node). A failed run raises its RunError once the runs in
+    progress ended."""
     done = done or (lambda i, name, result: None)
     then = then or _same
     progress = progress or (lambda i, t: None)
@@ -52,7 +54,7 @@ def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: boo
         results = []
         for i, (name, scn, bag) in enumerate(runs):
             progress(i, None)
-            results.append(then(run_scenario(scn, bag, realtime=realtime, hosted=hosted,
+            results.append(then(run_scenario(scn, bag, realtime=realtime,
                                              progress=lambda t, i=i: progress(i, t))))
             done(i, name, results[-1])
         return results

@@ -35,7 +35,6 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--out', metavar='BAG', help='bag folder (default bags/<scenario>/<run>, from the working '
                                                 'directory)')
     p.add_argument('--realtime', action='store_true', help='wall-clock pace instead of lockstep')
-    add_processes(p)
     p.set_defaults(func=_run)
 
     p = verbs.add_parser(
@@ -86,7 +85,7 @@ def _run(args) -> int:
     def go() -> int:
         scn = _overridden(args)
         bag = Path(args.out) if args.out else Path('bags') / scn.name / run_name(scn, scn.name)
-        result = run_scenario(scn, bag, realtime=args.realtime, hosted=_hosted(args))
+        result = run_scenario(scn, bag, realtime=args.realtime)
         goal = 'reached' if result.goal_reached else 'not reached'
         pace = '' if args.realtime else 'lockstep '
         print(f'{bag}: {result.periods} periods, {result.sim_time:.1f} s simulated in '
@@ -102,14 +101,11 @@ def add_jobs(parser: argparse.ArgumentParser, help: str) -> None:
 
 def add_processes(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--processes', action='store_true',
-                        help='a lockstep run with a process per node, as on a robot, instead of its nodes in '
-                             'one graph_host process (each with its own context, command line and thread: '
-                             'the same messages, and two runs side by side advance about 3x faster); '
-                             'a real-time run always has a process per node')
-
-
-def _hosted(args) -> bool:
-    return not (args.processes or args.realtime)
+                        help='lockstep runs that go side by side with a process per node, as on a robot, '
+                             'instead of each run\'s nodes in one graph_host process (each node with its own '
+                             'context, command line and thread: the same messages; side by side about 1.7x '
+                             'faster, alone slower, so a run alone always has a process per node, as has a '
+                             'real-time run)')
 
 
 def _jobs(text: str) -> int:
@@ -128,7 +124,7 @@ def _compare(args) -> int:
         runs = [(name, run, out / name) for name, run in grid(scn)]
         with _Progress([name for name, _, _ in runs]) as shown:
             analysed = run_all(runs, args.jobs, args.realtime, shown.done, then=_analysed,
-                               progress=shown.progress, hosted=_hosted(args))
+                               progress=shown.progress, hosted=not (args.processes or args.realtime))
         return _report([a for _, a in analysed if not isinstance(a, Exception)],
                        [a for _, a in analysed if isinstance(a, Exception)], out)
     return _guard('compare', go)
