@@ -1,5 +1,5 @@
 # diff_drive_sim: two eq. 12 servos (0.1276 / (0.1235 s + 1) rad/s per V) and the unicycle kinematics.
-diff_drive_sim:
+/**:   # not the node's name: rcl lets a named section beat -p, so `-p name:=value` would lose
   ros__parameters:
     lockstep: true            # step when both commands of the period are in; false: wall timer, ZOH
     wait_for_subscribers: 1   # before t_0: subscriptions on /odom and /wheel_encoders

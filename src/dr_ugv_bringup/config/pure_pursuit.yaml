@@ -1,6 +1,6 @@
 # pure_pursuit: pure pursuit on the position samples (dr_ugv_pursuit.pursuit defaults; names as Nav2 RPP's
 # where the meaning is the same; all but path_file may be set while the node runs).
-pure_pursuit:
+/**:   # not the node's name: rcl lets a named section beat -p, so `-p name:=value` would lose
   ros__parameters:
     path_file: package://dr_ugv_pursuit/paths/h_path.yaml   # installed; a plain path: from the working dir
     max_pose_age: 0.5         # s by the node clock; older poses stop the robot (0 disables)

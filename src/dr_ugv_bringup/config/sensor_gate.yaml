@@ -1,5 +1,5 @@
 # sensor_gate: the slow position sensor (every N-th fast period; N comes from common.yaml).
-sensor_gate:
+/**:   # not the node's name: rcl lets a named section beat -p, so `-p name:=value` would lose
   ros__parameters:
     pattern:
       kind: periodic          # periodic | random | bursts

@@ -1,4 +1,5 @@
-# wheel_controller: one per wheel (node names left_wheel_controller, right_wheel_controller).
+# wheel_controller: one per wheel (node names left_wheel_controller, right_wheel_controller, each given its
+# `wheel` by -p or the launch file). /**, not node names: rcl lets a named section beat -p.
 # The loop of sec. 7: plant eq. 12, PI of eq. 13 (Kp = 6, Ti = 0.12 s), N from common.yaml.
 /**:
   ros__parameters:
@@ -7,9 +8,3 @@
     model: {num: [0.1276], den: [0.1235, 1.0]}   # the paper's mismatch: {num: [0.2], den: [0.2, 1.0]}
     pid: {Kp: 6.0, Ti: 0.12, Td: 0.0}
     mbdr: {variant: model-matching, resample: log}
-left_wheel_controller:
-  ros__parameters:
-    wheel: left
-right_wheel_controller:
-  ros__parameters:
-    wheel: right

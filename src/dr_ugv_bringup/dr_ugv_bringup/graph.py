@@ -35,6 +35,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from dr_ugv_control.share import resolve
 from dr_ugv_ros.interfaces import (
     BY_NAME,
+    OUTSIDE,
     PERIOD_TOPICS,
     PROGRESS,
     RUN_OUTCOME,
@@ -132,10 +133,12 @@ def topic_types() -> dict[str, tuple[type, QoSProfile]]:
 
 def recorded_topics() -> tuple[list[str], list[str]]:
     """``/name:pkg/msg/Type`` for every topic of the stack that this installation can carry, and the
-    names of those whose publishers are transient local."""
+    names of those whose publishers are transient local: the stack's own (a node outside it, Nav2 or
+    teleop, publishes volatile, which a transient-local reader would not match)."""
     table = sorted((name, v) for name, v in topic_types().items() if BY_NAME[name].recorded)
     return ([f'{name}:{BY_NAME[name].type}' for name, _ in table],
-            [name for name, (_, qos) in table if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL])
+            [name for name, (_, qos) in table if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+             and OUTSIDE not in BY_NAME[name].publishers])
 
 
 @dataclass

@@ -13,7 +13,7 @@ from typing import Any
 import yaml
 
 from dr_ugv_control.share import executable, resolve
-from dr_ugv_ros.interfaces import publishers
+from dr_ugv_ros.interfaces import WHEELS, graph_qos_overrides, publishers
 
 __all__ = ['CONFIG', 'NODES', 'FRONT_ENDS', 'NODE_TABLE', 'params_files', 'DEFAULT_PATH', 'LOCKSTEP_PROFILE',
            'DEFAULT_SCENARIO', 'NodeSpec', 'stack', 'publisher_count']
@@ -46,19 +46,21 @@ def params_files(name: str) -> list[str]:
 @dataclass
 class NodeSpec:
     """One node process: package, executable, node name, parameter files (paths, or package:// names of
-    installed files), -p overrides."""
+    installed files), -p overrides, namespace (empty: the root)."""
 
     package: str
     executable: str
     name: str
     params_files: list[str] = field(default_factory=list)
     overrides: dict[str, Any] = field(default_factory=dict)
+    namespace: str = ''
 
     def command(self, use_sim_time: bool = True, overrides_file: Path | None = None) -> list[str]:
         """The command line. The overrides go in ``overrides_file`` (written by :meth:`write_overrides`), a
-        node-specific params file given last: rcl lets a node-specific section of a params file win over
-        ``-p``, so ``-p`` would lose against config/<node>.yaml."""
+        params file given after the installed ones, whose sections are all ``/**``, so the later wins."""
         cmd = [str(executable(self.package, self.executable)), '--ros-args', '-r', f'__node:={self.name}']
+        if self.namespace:
+            cmd += ['-r', f'__ns:={self.namespace}']
         for f in self.params_files:
             cmd += ['--params-file', str(resolve(f))]
         if overrides_file is not None:
@@ -70,7 +72,7 @@ class NodeSpec:
         if not self.overrides:
             return None
         path = Path(directory) / f'{self.name}.overrides.yaml'
-        path.write_text(yaml.safe_dump({self.name: {'ros__parameters': dict(self.overrides)}}))
+        path.write_text(yaml.safe_dump({'/**': {'ros__parameters': dict(self.overrides)}}))
         return path
 
 
@@ -80,16 +82,17 @@ def publisher_count(topic: str, names: set[str]) -> int:
 
 
 def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dict[str, Any]] | None = None,
-          nodes: tuple[str, ...] = NODES, probe: str | None = 'probe') -> list[NodeSpec]:
+          nodes: tuple[str, ...] = NODES, probe: str | None = 'probe', namespace: str = '') -> list[NodeSpec]:
     """The standard graph with ``strategy`` on both wheels. N defaults to 1 for ``fast`` (the paper's
     single-rate loop measures every period) and 3 otherwise; it is set on every node. ``overrides`` maps
     a node name to extra -p values; ``nodes`` selects which to start (the wheel controllers follow
     cmd_vel_bridge's references when it runs instead of the planner). The simulator waits before t_0 for
-    the other nodes and for the ``probe`` node (None: no probe)."""
+    the other nodes and for the ``probe`` node (None: no probe). Every node gets the graph's QoS overrides
+    (:func:`dr_ugv_ros.interfaces.graph_qos_overrides`) and ``namespace``."""
     N = N if N is not None else (1 if strategy == 'fast' else 3)
     table = {name: NodeSpec(package, exe, name, params_files(name)) for name, package, exe, _ in NODE_TABLE}
-    for wheel in ('left', 'right'):
-        table[f'{wheel}_wheel_controller'].overrides['strategy'] = strategy
+    for wheel in WHEELS:
+        table[f'{wheel}_wheel_controller'].overrides.update(wheel=wheel, strategy=strategy)
         if 'cmd_vel_bridge' in nodes and 'pure_pursuit' not in nodes:
             table[f'{wheel}_wheel_controller'].overrides['reference_mode'] = 'latest'
     wait = [n for n in nodes if n != 'diff_drive_sim'] + ([probe] if probe else [])
@@ -98,6 +101,8 @@ def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dic
     specs = []
     for name in nodes:
         spec = table[name]
-        spec.overrides = {'N': N, **spec.overrides, **(overrides or {}).get(name, {})}
+        spec.overrides = {'N': N, **graph_qos_overrides(name, namespace), **spec.overrides,
+                          **(overrides or {}).get(name, {})}
+        spec.namespace = namespace
         specs.append(spec)
     return specs

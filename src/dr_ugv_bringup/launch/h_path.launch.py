@@ -12,7 +12,7 @@ dr_ugv_bringup>/share/dr_ugv_bringup/dds/fastdds_lockstep.xml chrt -b 0 ros2 lau
 h_path.launch.py`.
 """
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 from launch_ros.actions import Node
@@ -20,12 +20,34 @@ from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
 from dr_ugv_bringup.stack import DEFAULT_PATH, FRONT_ENDS, NODE_TABLE
+from dr_ugv_ros.interfaces import graph_qos_overrides
 
 RECORDER_WINDOW = 100   # as dr_ugv_bringup.runner: the simulator stays this close to the recorder
 
 
 def generate_launch_description() -> LaunchDescription:
+    return LaunchDescription([
+        DeclareLaunchArgument('strategy', default_value='mbdr', description='fast | ic | ic-realign | mbdr'),
+        DeclareLaunchArgument('N', default_value='3', description='position sensor every N fast periods'),
+        DeclareLaunchArgument('path_file', default_value=DEFAULT_PATH,
+                              description='path YAML: package://<pkg>/<file> or a path'),
+        DeclareLaunchArgument('use_sim_time', default_value='true'),
+        DeclareLaunchArgument('lockstep', default_value='true', description='false: wall-clock pace'),
+        DeclareLaunchArgument('record', default_value='false', description='true: record to bag'),
+        DeclareLaunchArgument('bag', default_value='bags/launch', description='bag folder (must not exist)'),
+        DeclareLaunchArgument('cmd_vel', default_value='false',
+                              description='true: /cmd_vel drives the wheel loops (cmd_vel_bridge), no '
+                                          'planner'),
+        DeclareLaunchArgument('namespace', default_value='',
+                              description='every node and topic (but /clock) under this namespace'),
+        OpaqueFunction(function=_graph),
+    ])
+
+
+def _graph(context) -> list[Node]:
+    """The nodes, once the namespace is known: the QoS override parameters name the resolved topics."""
     arg = LaunchConfiguration
+    namespace = arg('namespace').perform(context)
     config = PathJoinSubstitution([FindPackageShare('dr_ugv_bringup'), 'config'])
     record, cmd_vel = arg('record'), arg('cmd_vel')
     with_planner = [n for n, *_ in NODE_TABLE if n != 'diff_drive_sim' and n not in FRONT_ENDS]
@@ -34,8 +56,9 @@ def generate_launch_description() -> LaunchDescription:
                  'N': ParameterValue(arg('N'), value_type=int)}
     nodes = []
     for name, package, executable, params_file in NODE_TABLE:
-        extra, condition = dict(overrides), None
+        extra, condition = {**graph_qos_overrides(name, namespace), **overrides}, None
         if executable == 'wheel_controller':
+            extra['wheel'] = name.split('_')[0]
             extra['strategy'] = arg('strategy')
             extra['reference_mode'] = PythonExpression(
                 ['"latest" if "', cmd_vel, '" == "true" else "sampled"'])
@@ -51,25 +74,14 @@ def generate_launch_description() -> LaunchDescription:
                 value_type=list[str])
             extra['recorder_window'] = ParameterValue(
                 PythonExpression([f'{RECORDER_WINDOW} if "', record, '" == "true" else 0']), value_type=int)
-        nodes.append(Node(package=package, executable=executable, name=name, output='screen',
+        nodes.append(Node(package=package, executable=executable, name=name, namespace=namespace,
+                          output='screen',
                           condition=condition,
                           parameters=[PathJoinSubstitution([config, 'common.yaml']),
                                       PathJoinSubstitution([config, params_file]), extra]))
-    recorder = Node(package='dr_ugv_bringup', executable='recorder', name='recorder', output='screen',
+    recorder = Node(package='dr_ugv_bringup', executable='recorder', name='recorder', namespace=namespace,
+                    output='screen',
                     condition=IfCondition(record),
                     parameters=[{'output': arg('bag'), 'use_sim_time': ParameterValue(arg('use_sim_time'),
                                                                                        value_type=bool)}])
-    return LaunchDescription([
-        DeclareLaunchArgument('strategy', default_value='mbdr', description='fast | ic | ic-realign | mbdr'),
-        DeclareLaunchArgument('N', default_value='3', description='position sensor every N fast periods'),
-        DeclareLaunchArgument('path_file', default_value=DEFAULT_PATH,
-                              description='path YAML: package://<pkg>/<file> or a path'),
-        DeclareLaunchArgument('use_sim_time', default_value='true'),
-        DeclareLaunchArgument('lockstep', default_value='true', description='false: wall-clock pace'),
-        DeclareLaunchArgument('record', default_value='false', description='true: record to bag'),
-        DeclareLaunchArgument('bag', default_value='bags/launch', description='bag folder (must not exist)'),
-        DeclareLaunchArgument('cmd_vel', default_value='false',
-                              description='true: /cmd_vel drives the wheel loops (cmd_vel_bridge), no '
-                                          'planner'),
-        *nodes, recorder,
-    ])
+    return [*nodes, recorder]

@@ -6,8 +6,8 @@ from collections.abc import Callable, Sequence
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
+from .endpoints import publisher
 from .periods import PeriodClock
-from .qos import qos_of
 
 __all__ = ['Counters']
 
@@ -27,7 +27,7 @@ class Counters:
         self.values: dict[str, float] = {key: 0 for key in keys}
         self.every = max(1, round(every_s / clock.period)) if every_s > 0 else 0
         self._last_slot: int | None = None
-        self._pub = node.create_publisher(DiagnosticArray, '/diagnostics', qos_of('/diagnostics'))
+        self._pub = publisher(node, '/diagnostics', DiagnosticArray)
 
     def inc(self, key: str, n: int = 1) -> None:
         self.values[key] = self.values.get(key, 0) + n

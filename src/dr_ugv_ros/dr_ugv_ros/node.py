@@ -27,9 +27,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from .interfaces import HELD_REPORTS, PUBLISH_COUNTS
+from .endpoints import publisher, subscription
+from .interfaces import BY_NAME, HELD_REPORTS, PUBLISH_COUNTS
 from .params import ConfigError
-from .qos import qos_of
 
 __all__ = ['LeanExecutor', 'PublishCounts', 'StopSignal', 'build_node', 'follow_no_clock', 'freeze_start_up',
            'run_node', 'serve_node', 'REPORT_WAIT_S', 'TEARDOWN_S']
@@ -165,7 +165,7 @@ class PublishCounts:
     def attach(self, node: Node) -> None:
         """The node that reports (its name, its publisher of the report)."""
         self.node = node
-        self._pub = node.create_publisher(DiagnosticArray, PUBLISH_COUNTS, qos_of(PUBLISH_COUNTS))
+        self._pub = publisher(node, PUBLISH_COUNTS, DiagnosticArray)
 
     def _count(self, pub) -> None:
         topic, publish = pub.topic_name, pub.publish
@@ -195,11 +195,11 @@ class PublishCounts:
         from rclpy.duration import Duration
         self._pub.publish(self.message())
         name = self.node.get_fully_qualified_name()
-        if not self.node.count_publishers(HELD_REPORTS):
+        if not self.node.count_publishers(self.node.resolve_topic_name(BY_NAME[HELD_REPORTS].relative)):
             return self._pub.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9)))
         held: set[str] = set()
-        sub = self.node.create_subscription(DiagnosticStatus, HELD_REPORTS, lambda m: held.update(
-            v.key for v in m.values), qos_of(HELD_REPORTS))
+        sub = subscription(self.node, HELD_REPORTS, lambda m: held.update(v.key for v in m.values),
+                           DiagnosticStatus)
         wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.node.context.handle)
         deadline = time.monotonic() + timeout
         while name not in held and time.monotonic() < deadline:

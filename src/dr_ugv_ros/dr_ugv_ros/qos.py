@@ -1,29 +1,32 @@
-"""The stack's two QoS profiles, named for what they carry (the interface table says which topic has which).
+"""The stack's QoS profiles as rclpy objects, made from the interface table's plain-data :data:`POLICIES`.
 
 Every topic is reliable. ``stream``: every message counts; keep last :data:`DEPTH`, which is how far back a
 writer can resend a sample a reader missed on the transport (and what a late transient-local subscriber
-gets). Not rclpy's qos_profile_sensor_data (best effort, keep last 5): no lockstep period may be lost.
-Transient local because a subscriber's side of a match can complete before the publisher's: a volatile
-writer then drops the first samples for a reader that had already matched it; a durable one resends them.
-A best-effort or volatile subscriber still matches. ``latest``: only the newest message matters (the
-path, reports, the run outcome), kept for a subscriber that matches late. docs/architecture.md, QoS.
+gets). ``latest``: only the newest message matters (the path, reports, the run outcome), kept for a
+subscriber that matches late. Either offer matches any subscriber (reliable or best effort, volatile or
+transient local). Subscriptions on inputs from outside the stack request ``sensor`` or ``command``
+(:func:`.interfaces.subscription_profile`); docs/architecture.md, QoS.
 """
 from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .interfaces import BY_NAME
+from .interfaces import BY_NAME, DEPTH, POLICIES
 
-__all__ = ['DEPTH', 'STREAM_QOS', 'LATEST_QOS', 'PROFILES', 'qos_of']
+__all__ = ['DEPTH', 'STREAM_QOS', 'LATEST_QOS', 'PROFILES', 'profile', 'qos_of']
 
-DEPTH = 1000
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
-                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
-PROFILES = {'stream': STREAM_QOS, 'latest': LATEST_QOS}
+
+def profile(policies: dict) -> QoSProfile:
+    """The rclpy profile of one :data:`POLICIES` entry."""
+    return QoSProfile(history=HistoryPolicy[policies['history'].upper()], depth=policies['depth'],
+                      reliability=ReliabilityPolicy[policies['reliability'].upper()],
+                      durability=DurabilityPolicy[policies['durability'].upper()])
+
+
+PROFILES = {name: profile(policies) for name, policies in POLICIES.items()}
+STREAM_QOS, LATEST_QOS = PROFILES['stream'], PROFILES['latest']
 
 
 def qos_of(topic: str) -> QoSProfile:
-    """The profile the interface table gives ``topic`` (absolute name)."""
+    """The profile the interface table gives ``topic``'s publishers (absolute name)."""
     return PROFILES[BY_NAME[topic].qos]

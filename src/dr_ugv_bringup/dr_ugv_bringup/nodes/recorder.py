@@ -51,11 +51,11 @@ from dr_ugv_bringup.rosio import bag_qos, message_class
 from dr_ugv_bringup.stamps import stamp_ns
 from dr_ugv_bringup.verify import count_mismatches, published_totals
 from dr_ugv_control.limits import PERIOD_S
-from dr_ugv_ros.interfaces import HELD_REPORTS, PUBLISH_COUNTS
+from dr_ugv_ros.endpoints import publisher
+from dr_ugv_ros.interfaces import HELD_REPORTS, PUBLISH_COUNTS, resolved
 from dr_ugv_ros.node import follow_no_clock, run_node
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock
-from dr_ugv_ros.qos import LATEST_QOS
 
 RECORD_QOS = {durable: QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                                   durability=durability)
@@ -177,11 +177,19 @@ class Recorder(Node):
             raise p.error('durable_topics' if unknown[0] in durable else 'period_topics',
                           f"{unknown[0]} is not in 'topics'")
         try:
-            self.expected = parse_expected(expect, self.topics)
+            expected = parse_expected(expect, self.topics)
         except ValueError as exc:
             raise p.error('expect_publishers', str(exc)) from None
         if PUBLISH_COUNTS not in self.topics and self.expect_reports:
             raise p.error('expect_reports', f"{PUBLISH_COUNTS} must be in 'topics'")
+        # the names are the stack's; under a namespace the topics are there (and so named in the bag)
+        namespace = self.get_namespace()
+        self.here = lambda name: resolved(name, namespace)
+        self.topics = {self.here(n): t for n, t in self.topics.items()}
+        self.expected = {self.here(n): count for n, count in expected.items()}
+        durable, period_topics = [self.here(n) for n in durable], [self.here(n) for n in period_topics]
+        if namespace != '/':
+            custom.append(f'namespace={namespace}')
         self.grid = PeriodClock(period)
         try:
             custom_data = parse_custom_data(custom)
@@ -191,9 +199,11 @@ class Recorder(Node):
             self.bag = BagWriter(output, custom_data=custom_data)
         except (OSError, ValueError) as exc:
             raise p.error('output', str(exc)) from None
-        self.tf_from_odom = tf_from_odom and '/odom' in self.topics and '/tf' not in self.topics
+        self.tf_topic = self.here('/tf')
+        self.tf_from_odom = (tf_from_odom and self.here('/odom') in self.topics
+                             and self.tf_topic not in self.topics)
         if self.tf_from_odom:
-            self.bag.add_topic('/tf', TF_TYPE)
+            self.bag.add_topic(self.tf_topic, TF_TYPE)
             self.bag.custom_data['tf'] = 'from /odom, by the recorder'
         self.progress = PeriodProgress(period_topics, first if first >= 0 else None)
         self.latest_ns = 0                       # newest stamp seen: the log time of a stamp-less message
@@ -206,8 +216,8 @@ class Recorder(Node):
                       for name, t in self.topics.items()]
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(flush_period, self.bag.flush, clock=steady)
-        self.pub_progress = self.create_publisher(TimeReference, PROGRESS, LATEST_QOS)
-        self.pub_held = self.create_publisher(DiagnosticStatus, HELD_REPORTS, LATEST_QOS)
+        self.pub_progress = publisher(self, PROGRESS, TimeReference)
+        self.pub_held = publisher(self, HELD_REPORTS, DiagnosticStatus)
         self.held: set[str] = set()             # reporting nodes whose reported messages are all here
         self.published_k = -1
         if self.progress.next:
@@ -234,7 +244,8 @@ class Recorder(Node):
     def _callback(self, name: str, msgtype: str):
         by_period = name in self.progress.next
         stamped = self.log_time == 'stamp'
-        tf = self.tf_from_odom and name == '/odom'
+        tf = self.tf_from_odom and name == self.here('/odom')
+        report, outcome = name == self.here(PUBLISH_COUNTS), name == self.here(RUN_OUTCOME)
 
         def record(data: bytes) -> None:
             if name not in self.declared:
@@ -250,15 +261,16 @@ class Recorder(Node):
                 else self.get_clock().now().nanoseconds
             self.bag.write(name, log, data, stamp if stamp is not None else log)
             if tf:
-                self.bag.write('/tf', log, tf_from_odometry(data), stamp if stamp is not None else log)
+                self.bag.write(self.tf_topic, log, tf_from_odometry(data),
+                               stamp if stamp is not None else log)
             self.last_arrival = time.monotonic()
-            if name == PUBLISH_COUNTS:
+            if report:
                 self._take_report(data)
             if len(self.held) < len(self.reports):
                 self._confirm_held()
-            if name == RUN_OUTCOME:
-                outcome = deserialize_message(data, DiagnosticStatus)
-                self.failed_node = next((v.value for v in outcome.values if v.key == 'node'), '')
+            if outcome:
+                said = deserialize_message(data, DiagnosticStatus)
+                self.failed_node = next((v.value for v in said.values if v.key == 'node'), '')
         return record
 
     def _publish_progress(self) -> None:

@@ -18,11 +18,11 @@ from sensor_msgs.msg import JointState
 from dr_ugv_control.cmd_vel import CmdVelFrontEnd, CmdVelParams, WheelReference
 from dr_ugv_control.limits import PERIOD_S
 from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.interfaces import WHEELS
 from dr_ugv_ros.node import run_node
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock
-from dr_ugv_ros.qos import STREAM_QOS, qos_of
 
 __all__ = ['CmdVelBridgeNode', 'main']
 
@@ -43,11 +43,11 @@ class CmdVelBridgeNode(Node):
         p.on_set(self._retune)
         self.clock_ = PeriodClock(T)
         self.counters = Counters(self, self.clock_, diag, ['commands', 'rejected_nonfinite', 'timeouts'])
-        self.pub_ref = self.create_publisher(JointState, '/wheel_speed_ref', qos_of('/wheel_speed_ref'))
+        self.pub_ref = publisher(self, '/wheel_speed_ref', JointState)
         if stamped:
-            self.create_subscription(TwistStamped, '/cmd_vel', self.on_stamped, STREAM_QOS)
+            subscription(self, '/cmd_vel', self.on_stamped, TwistStamped)
         else:
-            self.create_subscription(Twist, '/cmd_vel', self.on_twist, STREAM_QOS)
+            subscription(self, '/cmd_vel', self.on_twist, Twist)
         self.create_timer(T, self.check_timeout)
         self.get_logger().info(f'/cmd_vel ({"TwistStamped" if stamped else "Twist"}) -> /wheel_speed_ref, '
                                f'T = {T} s, timeout {self.front.params.cmd_vel_timeout} s')

@@ -44,11 +44,11 @@ from dr_ugv_control.loopfile import DEFAULT_ND, LoopFileError
 from dr_ugv_control.strategies import STRATEGIES, make_strategy
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, LoopSupervisor
 from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.node import follow_no_clock, run_node
 from dr_ugv_ros.params import ConfigError, Params
 from dr_ugv_ros.periods import PeriodClock
-from dr_ugv_ros.qos import STREAM_QOS
 
 __all__ = ['WheelControllerNode', 'main']
 
@@ -126,11 +126,11 @@ class WheelControllerNode(Node):
         # the schedule starts the sequence of periods (a reference may come before it)
         topics = ('schedule', 'sample', 'ref') if self.sampled_refs else ('schedule', 'sample')
         self.inputs = PeriodInputs(topics, leads=('schedule',), count=self.counters.inc)
-        self.pub_cmd = self.create_publisher(JointState, f'{wheel}/voltage_cmd', STREAM_QOS)
-        self.pub_state = self.create_publisher(JointState, f'{wheel}/controller_state', STREAM_QOS)
-        self.create_subscription(TimeReference, '/sensor/schedule', self.on_schedule, STREAM_QOS)
-        self.create_subscription(JointState, '/sensor/wheel_speeds', self.on_sample, STREAM_QOS)
-        self.create_subscription(JointState, '/wheel_speed_ref', self.on_reference, STREAM_QOS)
+        self.pub_cmd = publisher(self, f'/{wheel}/voltage_cmd', JointState)
+        self.pub_state = publisher(self, f'/{wheel}/controller_state', JointState)
+        subscription(self, '/sensor/schedule', self.on_schedule, TimeReference)
+        subscription(self, '/sensor/wheel_speeds', self.on_sample, JointState)
+        subscription(self, '/wheel_speed_ref', self.on_reference, JointState)
         self.get_logger().info(f'{strategy} controller for {self.joint}: T = {T} s, N = {N}')
 
     @staticmethod

@@ -43,11 +43,11 @@ from dr_ugv_pursuit.path import PathFileError, Polyline, load_path
 from dr_ugv_pursuit.pursuit import PurePursuit, PursuitParams
 from dr_ugv_ros.convert import quaternion_to_yaw
 from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.node import run_node
 from dr_ugv_ros.params import ConfigError, Params
 from dr_ugv_ros.periods import PeriodClock
-from dr_ugv_ros.qos import LATEST_QOS, STREAM_QOS
 
 __all__ = ['PurePursuitNode', 'main']
 
@@ -83,15 +83,15 @@ class PurePursuitNode(Node):
             'stale', 'paths', 'rejected_paths'])
         self.next_path: tuple[int, Polyline] | None = None     # (stamp ns, path) of a path from /plan
         self.inputs = PeriodInputs(('pose',), count=self.counters.inc)
-        self.pub_ref = self.create_publisher(JointState, '/wheel_speed_ref', STREAM_QOS)
-        self.pub_carrot = self.create_publisher(PointStamped, '/pursuit/lookahead_point', STREAM_QOS)
-        self.pub_tracking = self.create_publisher(DiagnosticArray, '/pursuit/tracking', STREAM_QOS)
-        self.pub_cmd_vel = self.create_publisher(TwistStamped, '/cmd_vel', STREAM_QOS)
-        self.pub_path = self.create_publisher(Path, '/path', LATEST_QOS)
+        self.pub_ref = publisher(self, '/wheel_speed_ref', JointState)
+        self.pub_carrot = publisher(self, '/pursuit/lookahead_point', PointStamped)
+        self.pub_tracking = publisher(self, '/pursuit/tracking', DiagnosticArray)
+        self.pub_cmd_vel = publisher(self, '/cmd_vel', TwistStamped)
+        self.pub_path = publisher(self, '/path', Path)
         self.publish_path(path)
         self.frame_id = path.frame_id
-        self.create_subscription(PoseStamped, '/sensor/pose', self.on_pose, STREAM_QOS)
-        self.create_subscription(Path, '/plan', self.on_plan, LATEST_QOS)
+        subscription(self, '/sensor/pose', self.on_pose, PoseStamped)
+        subscription(self, '/plan', self.on_plan, Path)
         self.get_logger().info(f'following {path_file} ({path.length:.2f} m) at {params.speed} m/s')
 
     def _retune(self, changes: dict) -> None:

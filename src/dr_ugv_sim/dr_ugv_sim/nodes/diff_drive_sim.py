@@ -47,12 +47,12 @@ except ImportError:  # pragma: no cover - depends on the installation
 
 from dr_ugv_control.limits import DURATION_S, PERIOD_S, PHYSICAL
 from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
-from dr_ugv_ros.interfaces import PROGRESS, WHEELS
+from dr_ugv_ros.interfaces import DEPTH, PROGRESS, WHEELS
 from dr_ugv_ros.node import follow_no_clock, run_node
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock
-from dr_ugv_ros.qos import DEPTH, LATEST_QOS, STREAM_QOS
 from dr_ugv_sim.diff_drive import DiffDriveParams, DiffDriveSim, OutputDisturbance, held_command
 from dr_ugv_sim.kinematics import DiffDriveGeometry, Pose2D, yaw_to_quaternion
 from dr_ugv_sim.servo import ServoParams
@@ -128,20 +128,19 @@ class DiffDriveSimNode(Node):
             'stale_commands'])
         # the commands of each wheel, by period: in lockstep from period k0 on (see on_timer for real time)
         self.cmds = {w: PeriodInputs(('u',), start=self.k0, count=self.counters.inc) for w in WHEELS}
-        self.pub_clock = self.create_publisher(ClockMsg, '/clock', STREAM_QOS) if self.lockstep else None
-        self.pub_enc = self.create_publisher(JointState, '/wheel_encoders', STREAM_QOS)
-        self.pub_odom = self.create_publisher(Odometry, '/odom', STREAM_QOS)
-        self.pub_tf = self.create_publisher(TFMessage, '/tf', STREAM_QOS) if TFMessage else None
+        self.pub_clock = publisher(self, '/clock', ClockMsg) if self.lockstep else None
+        self.pub_enc = publisher(self, '/wheel_encoders', JointState)
+        self.pub_odom = publisher(self, '/odom', Odometry)
+        self.pub_tf = publisher(self, '/tf', TFMessage) if TFMessage else None
         if TFMessage is None:
             self.get_logger().warn('tf2_msgs is not installed: no /tf (odom -> base_link is still on /odom)')
-        self.pub_joints = self.create_publisher(JointState, '/joint_states', STREAM_QOS)
-        self.pub_currents = self.create_publisher(JointState, '/wheel_currents', STREAM_QOS)
+        self.pub_joints = publisher(self, '/joint_states', JointState)
+        self.pub_currents = publisher(self, '/wheel_currents', JointState)
         for w in WHEELS:
-            self.create_subscription(JointState, f'{w}/voltage_cmd', lambda m, w=w: self.on_command(w, m),
-                                     STREAM_QOS)
+            subscription(self, f'/{w}/voltage_cmd', lambda m, w=w: self.on_command(w, m), JointState)
         self.recorded = -1          # the recorder holds every message of the periods up to this one
         if self.lockstep and self.window:
-            self.create_subscription(TimeReference, PROGRESS, self.on_progress, LATEST_QOS)
+            subscription(self, PROGRESS, self.on_progress, TimeReference)
         self.started = False
         self.ready_polls = 0
         self.wall: list[float] = []
@@ -154,7 +153,7 @@ class DiffDriveSimNode(Node):
     # -- lockstep ----------------------------------------------------------------------------------
     def try_start(self) -> None:
         ready = all(self.count_publishers(self.resolve_topic_name(f'{w}/voltage_cmd')) for w in WHEELS) and \
-            all(self.count_subscribers(t) >= self.wait_subs for t in ('/wheel_encoders', '/odom')) and \
+            all(pub.get_subscription_count() >= self.wait_subs for pub in (self.pub_enc, self.pub_odom)) and \
             set(self.wait_nodes) <= set(self.get_node_names())
         # ready on SETTLE_POLLS polls in a row: endpoints match a little after their nodes are seen
         self.ready_polls = self.ready_polls + 1 if ready else 0

@@ -24,11 +24,11 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState, TimeReference
 
 from dr_ugv_ros.diagnostics import Counters
+from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.node import follow_no_clock, run_node
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock
-from dr_ugv_ros.qos import STREAM_QOS
 from dr_ugv_sim.gate import GateParams, SensorGate
 
 __all__ = ['SensorGateNode', 'main']
@@ -50,12 +50,12 @@ class SensorGateNode(Node):
         self.counters = Counters(self, self.clock_, diag, [
             'periods', 'incomplete', 'rejected_off_grid', 'rejected_out_of_order', 'repeated'])
         self.inputs = PeriodInputs(('odom', 'enc'), count=self.counters.inc)
-        self.pub_pose = self.create_publisher(PoseStamped, '/sensor/pose', STREAM_QOS)
-        self.pub_speeds = self.create_publisher(JointState, '/sensor/wheel_speeds', STREAM_QOS)
-        self.pub_schedule = self.create_publisher(TimeReference, '/sensor/schedule', STREAM_QOS)
-        self.pub_energy = self.create_publisher(DiagnosticArray, '/sensor/energy', STREAM_QOS)
-        self.create_subscription(Odometry, '/odom', lambda m: self.on_input('odom', m), STREAM_QOS)
-        self.create_subscription(JointState, '/wheel_encoders', lambda m: self.on_input('enc', m), STREAM_QOS)
+        self.pub_pose = publisher(self, '/sensor/pose', PoseStamped)
+        self.pub_speeds = publisher(self, '/sensor/wheel_speeds', JointState)
+        self.pub_schedule = publisher(self, '/sensor/schedule', TimeReference)
+        self.pub_energy = publisher(self, '/sensor/energy', DiagnosticArray)
+        subscription(self, '/odom', lambda m: self.on_input('odom', m), Odometry)
+        subscription(self, '/wheel_encoders', lambda m: self.on_input('enc', m), JointState)
         g = self.params
         self.get_logger().info(f'gate: T = {g.period} s, N = {g.N}, pattern {g.kind}')
 
