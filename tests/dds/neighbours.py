@@ -69,18 +69,75 @@ PUBLISHERS = (
               'sensor_msgs/msg/TimeReference', qos_profile_sensor_data, 'rclpy.qos.qos_profile_sensor_data'),
     Neighbour('another planner (default QoS, depth 10)', '/wheel_speed_ref', 'sensor_msgs/msg/JointState',
               keep_last(10), 'rclpy create_publisher(type, topic, 10)'),
-    Neighbour('a motor driver harness (default QoS, depth 10)', '/left/voltage_cmd', 'sensor_msgs/msg/JointState',
-              keep_last(10), 'rclpy create_publisher(type, topic, 10)'),
+    Neighbour('a motor driver harness (default QoS, depth 10)', '/left/voltage_cmd',
+              'sensor_msgs/msg/JointState', keep_last(10), 'rclpy create_publisher(type, topic, 10)'),
 )
 
 # Subscribers that read what the stack publishes (any topic).
 SUBSCRIBERS = (
     Neighbour('rviz2 display', '*', '*', keep_last(5),
               'rviz_common/include/rviz_common/ros_topic_display.hpp: qos_profile(5)'),
-    Neighbour('ros2 topic echo (no publisher agreement: reliable, volatile, depth 10)', '*', '*', keep_last(10),
+    Neighbour('ros2 topic echo (no publisher agreement: reliable, volatile, depth 10)', '*', '*',
+              keep_last(10),
               'ros2cli ros2topic/api/__init__.py: choose_qos'),
     Neighbour('ros2 topic echo --qos-reliability best_effort', '*', '*',
               keep_last(10, ReliabilityPolicy.BEST_EFFORT), 'ros2cli ros2topic/verb/echo.py'),
     Neighbour('a plotting tool (SensorDataQoS)', '*', '*', qos_profile_sensor_data,
               'rclpy.qos.qos_profile_sensor_data'),
 )
+
+
+class ForeignNode:
+    """A plain rclpy node on the test's domain, spun by rclpy's own executor in a thread, as any ROS node the
+    project did not write: its endpoints are made with the neighbour's QoS, never the project's table."""
+
+    def __init__(self, name: str):
+        import threading
+
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        from dr_ugv_bringup.graph import domain_id
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id(),
+                   signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.lock = threading.Lock()
+        self.received: dict[str, list] = {}
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+        try:
+            self.executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    def listen(self, topic: str, msg_type: type, qos: QoSProfile):
+        """Keep every message of ``topic`` in ``received[topic]``; the subscription."""
+        self.received.setdefault(topic, [])
+
+        def keep(msg, topic=topic):
+            with self.lock:
+                self.received[topic].append(msg)
+        return self.node.create_subscription(msg_type, topic, keep, qos)
+
+    def get(self, topic: str) -> list:
+        with self.lock:
+            return list(self.received[topic])
+
+    def close(self) -> None:
+        import rclpy
+        self.executor.shutdown(timeout_sec=2.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self.thread.join(timeout=2.0)
+
+    def __enter__(self) -> ForeignNode:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

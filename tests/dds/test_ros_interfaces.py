@@ -1,17 +1,20 @@
 """The stack as a drop-in for another robot (issue 14): a path given at run time, the wheel loops driven
-through /cmd_vel alone, pursuit settings changed while the planner runs."""
+through /cmd_vel alone, pursuit settings changed while the planner runs. /plan and /cmd_vel come from
+publishers with Nav2's and teleop's own QoS and types (neighbours.py), never the project's table."""
 import math
 import time
 
 import numpy as np
 import pytest
 import rclpy
-from geometry_msgs.msg import PoseStamped, TwistStamped
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Path
+from neighbours import PUBLISHERS, SUBSCRIBERS, ForeignNode
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 
 from dr_ugv_bringup.graph import Graph, Probe, domain_id
 from dr_ugv_bringup.stack import DEFAULT_PATH, stack
@@ -86,7 +89,9 @@ def test_the_planner_follows_a_path_published_at_run_time_from_its_stamp():
         graph.start(probe)
         planner = PlannerAlone(probe, graph)
         planner.send(0, 0.0, 0.0, 0.0)
-        plan_pub = probe.publisher('/plan')
+        nav2 = next(n for n in PUBLISHERS if n.topic == '/plan')        # volatile, depth 1
+        plan_pub = probe.node.create_publisher(Path, 'plan', nav2.qos)
+        probe.wait_for(lambda: plan_pub.get_subscription_count() > 0, 30, graph, 'the planner on /plan')
         # /plan keeps the latest path: one after the other, each taken before the next
         for msg in (path_message([(0.0, 0.0), (0.0, 0.0)]),                # a zero-length segment: refused
                     path_message(line, frame='map'),                        # another frame: refused
@@ -143,25 +148,38 @@ def test_pursuit_settings_set_at_run_time_take_effect_and_bad_ones_are_refused_w
     assert cmd.v == pytest.approx(0.02)
 
 
-def test_the_wheel_loops_driven_only_through_cmd_vel_reach_the_commanded_wheel_speeds():
+CMD_VEL = [n for n in PUBLISHERS if n.topic == '/cmd_vel' and 'stamped:=true' not in n.who]
+
+
+@pytest.mark.parametrize('neighbour', CMD_VEL, ids=lambda n: n.who)
+def test_the_wheel_loops_driven_only_through_cmd_vel_reach_the_commanded_wheel_speeds(neighbour):
+    """Nav2's controller_server (Twist by default in Jazzy, TwistStamped with enable_stamped_cmd_vel) and
+    teleop_twist_keyboard, each with its own QoS; the bridge takes TwistStamped by default, as
+    diff_drive_controller does, and Twist with enable_stamped_cmd_vel:=false, as Nav2 names it."""
     v, omega = 0.02, 0.1
+    stamped = neighbour.type == 'geometry_msgs/msg/TwistStamped'
     names = ('diff_drive_sim', 'sensor_gate', 'left_wheel_controller', 'right_wheel_controller',
              'cmd_vel_bridge')
-    specs = stack('mbdr', nodes=names, probe=None, overrides={'diff_drive_sim': {'lockstep': False}})
-    with Probe(['/joint_states'], announce=False) as probe, \
-            Graph(specs, use_sim_time=False, lockstep=False) as graph:
-        graph.start(probe)
-        cmd_pub = probe.publisher('/cmd_vel')
-        probe.wait_for(lambda: cmd_pub.get_subscription_count() > 0, 30, graph, 'the bridge')
+    specs = stack('mbdr', nodes=names, probe=None, overrides={
+        'diff_drive_sim': {'lockstep': False}, 'cmd_vel_bridge': {'enable_stamped_cmd_vel': stamped}})
+    rviz = SUBSCRIBERS[0]
+    with ForeignNode('teleop') as teleop, Graph(specs, use_sim_time=False, lockstep=False) as graph:
+        graph.start()
+        teleop.listen('joint_states', JointState, rviz.qos)
+        cmd_pub = teleop.node.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', neighbour.qos)
+        deadline = time.monotonic() + 30
+        while cmd_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            graph.check_alive()
+            time.sleep(0.05)
 
         def last(n: int) -> np.ndarray:
-            return np.array([m.velocity[:2] for m in probe.get('/joint_states')[-n:]])
+            return np.array([m.velocity[:2] for m in teleop.get('joint_states')[-n:]])
 
         start = time.monotonic()
         while time.monotonic() - start < 4.0:           # a planner at 10 Hz, unstamped (stamp 0: now)
-            twist = TwistStamped()
-            twist.twist.linear.x, twist.twist.angular.z = v, omega
-            cmd_pub.publish(twist)
+            twist = Twist()
+            twist.linear.x, twist.angular.z = v, omega
+            cmd_pub.publish(TwistStamped(twist=twist) if stamped else twist)
             time.sleep(0.1)
         driven = last(10)                                # the last second
         time.sleep(2.0)                                  # 0.5 s timeout, then the loops settle

@@ -11,11 +11,13 @@ from dr_ugv_ros.interfaces import TOPICS
 from conftest import ROOT
 
 PACKAGES = tuple(sorted(p.parent.name for p in (ROOT / 'src').glob('*/package.xml')))
-# rosdep keys of the Python libraries: Debian's where it has one, rosdep's -pip keys where it has none.
+# rosdep keys of the Python libraries: rosdistro's for Jazzy where it has one, else this repository's rosdep
+# source (rosdep/dr_ugv.yaml; test_rosdep checks both).
 PYTHON_KEYS = {'yaml': 'python3-yaml', 'numpy': 'python3-numpy', 'scipy': 'python3-scipy',
-               'matplotlib': 'python3-matplotlib', 'lz4': 'python3-lz4', 'zstandard': 'python3-zstandard',
-               'control': 'python3-control-pip', 'mcap': 'python3-mcap-pip', 'rosbags': 'python3-rosbags-pip',
-               'dask': 'python3-dask', 'distributed': 'python3-distributed', 'tqdm': 'python3-tqdm',
+               'matplotlib': 'python3-matplotlib', 'lz4': 'python3-lz4-pip',
+               'zstandard': 'python3-zstandard-pip',
+               'control': 'python-control-pip', 'mcap': 'python3-mcap-pip', 'rosbags': 'python3-rosbags-pip',
+               'dask': 'python3-dask-pip', 'distributed': 'python3-distributed-pip', 'tqdm': 'python3-tqdm',
                'pyarrow': 'python3-pyarrow-pip'}
 
 

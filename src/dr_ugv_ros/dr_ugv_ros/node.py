@@ -198,8 +198,8 @@ class PublishCounts:
         if not self.node.count_publishers(self.node.resolve_topic_name(BY_NAME[HELD_REPORTS].relative)):
             return self._pub.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9)))
         held: set[str] = set()
-        sub = subscription(self.node, HELD_REPORTS, lambda m: held.update(v.key for v in m.values),
-                           DiagnosticStatus)
+        sub = subscription(self.node, HELD_REPORTS, DiagnosticStatus,
+                           lambda m: held.update(v.key for v in m.values))
         wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.node.context.handle)
         deadline = time.monotonic() + timeout
         while name not in held and time.monotonic() < deadline:

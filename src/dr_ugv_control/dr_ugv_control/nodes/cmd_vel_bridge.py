@@ -45,9 +45,9 @@ class CmdVelBridgeNode(Node):
         self.counters = Counters(self, self.clock_, diag, ['commands', 'rejected_nonfinite', 'timeouts'])
         self.pub_ref = publisher(self, '/wheel_speed_ref', JointState)
         if stamped:
-            subscription(self, '/cmd_vel', self.on_stamped, TwistStamped)
+            subscription(self, '/cmd_vel', TwistStamped, self.on_stamped)
         else:
-            subscription(self, '/cmd_vel', self.on_twist, Twist)
+            subscription(self, '/cmd_vel', Twist, self.on_twist)
         self.create_timer(T, self.check_timeout)
         self.get_logger().info(f'/cmd_vel ({"TwistStamped" if stamped else "Twist"}) -> /wheel_speed_ref, '
                                f'T = {T} s, timeout {self.front.params.cmd_vel_timeout} s')

@@ -128,9 +128,9 @@ class WheelControllerNode(Node):
         self.inputs = PeriodInputs(topics, leads=('schedule',), count=self.counters.inc)
         self.pub_cmd = publisher(self, f'/{wheel}/voltage_cmd', JointState)
         self.pub_state = publisher(self, f'/{wheel}/controller_state', JointState)
-        subscription(self, '/sensor/schedule', self.on_schedule, TimeReference)
-        subscription(self, '/sensor/wheel_speeds', self.on_sample, JointState)
-        subscription(self, '/wheel_speed_ref', self.on_reference, JointState)
+        subscription(self, '/sensor/schedule', TimeReference, self.on_schedule)
+        subscription(self, '/sensor/wheel_speeds', JointState, self.on_sample)
+        subscription(self, '/wheel_speed_ref', JointState, self.on_reference)
         self.get_logger().info(f'{strategy} controller for {self.joint}: T = {T} s, N = {N}')
 
     @staticmethod

@@ -90,8 +90,8 @@ class PurePursuitNode(Node):
         self.pub_path = publisher(self, '/path', Path)
         self.publish_path(path)
         self.frame_id = path.frame_id
-        subscription(self, '/sensor/pose', self.on_pose, PoseStamped)
-        subscription(self, '/plan', self.on_plan, Path)
+        subscription(self, '/sensor/pose', PoseStamped, self.on_pose)
+        subscription(self, '/plan', Path, self.on_plan)
         self.get_logger().info(f'following {path_file} ({path.length:.2f} m) at {params.speed} m/s')
 
     def _retune(self, changes: dict) -> None:

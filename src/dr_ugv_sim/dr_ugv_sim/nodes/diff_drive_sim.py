@@ -137,10 +137,10 @@ class DiffDriveSimNode(Node):
         self.pub_joints = publisher(self, '/joint_states', JointState)
         self.pub_currents = publisher(self, '/wheel_currents', JointState)
         for w in WHEELS:
-            subscription(self, f'/{w}/voltage_cmd', lambda m, w=w: self.on_command(w, m), JointState)
+            subscription(self, f'/{w}/voltage_cmd', JointState, lambda m, w=w: self.on_command(w, m))
         self.recorded = -1          # the recorder holds every message of the periods up to this one
         if self.lockstep and self.window:
-            subscription(self, PROGRESS, self.on_progress, TimeReference)
+            subscription(self, PROGRESS, TimeReference, self.on_progress)
         self.started = False
         self.ready_polls = 0
         self.wall: list[float] = []

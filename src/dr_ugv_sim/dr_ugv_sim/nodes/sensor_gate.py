@@ -54,8 +54,8 @@ class SensorGateNode(Node):
         self.pub_speeds = publisher(self, '/sensor/wheel_speeds', JointState)
         self.pub_schedule = publisher(self, '/sensor/schedule', TimeReference)
         self.pub_energy = publisher(self, '/sensor/energy', DiagnosticArray)
-        subscription(self, '/odom', lambda m: self.on_input('odom', m), Odometry)
-        subscription(self, '/wheel_encoders', lambda m: self.on_input('enc', m), JointState)
+        subscription(self, '/odom', Odometry, lambda m: self.on_input('odom', m))
+        subscription(self, '/wheel_encoders', JointState, lambda m: self.on_input('enc', m))
         g = self.params
         self.get_logger().info(f'gate: T = {g.period} s, N = {g.N}, pattern {g.kind}')
 
