@@ -116,13 +116,14 @@ class ForeignNode:
         except ExternalShutdownException:
             pass
 
-    def listen(self, topic: str, msg_type: type, qos: QoSProfile):
-        """Keep every message of ``topic`` in ``received[topic]``; the subscription."""
-        self.received.setdefault(topic, [])
+    def listen(self, topic: str, msg_type: type, qos: QoSProfile, key: str = ''):
+        """Keep every message of ``topic`` in ``received[key or topic]``; the subscription."""
+        key = key or topic
+        self.received.setdefault(key, [])
 
-        def keep(msg, topic=topic):
+        def keep(msg, key=key):
             with self.lock:
-                self.received[topic].append(msg)
+                self.received[key].append(msg)
         return self.node.create_subscription(msg_type, topic, keep, qos)
 
     def get(self, topic: str) -> list:

@@ -1,0 +1,121 @@
+"""The stack beside nodes it did not write: a viewer's echo of every topic, two namespaced stacks in one
+domain, and the installed executables started as `ros2 run` users pass parameters."""
+import signal
+import threading
+import time
+
+import pytest
+from neighbours import SUBSCRIBERS, ForeignNode
+from rosproc import ros_env, start
+
+from dr_ugv_bringup.graph import Graph, topic_types
+from dr_ugv_bringup.rosio import message_class
+from dr_ugv_bringup.stack import NODES, params_files, stack
+from dr_ugv_control.share import resolve
+from dr_ugv_ros.interfaces import BY_NAME, EVERY_NODE
+
+RVIZ, ECHO_BEST_EFFORT = SUBSCRIBERS[0], SUBSCRIBERS[2]
+
+
+def test_every_topic_a_running_stack_publishes_reaches_volatile_and_best_effort_viewers():
+    """rviz's display QoS (reliable, volatile, depth 5) and a best-effort echo, subscribed to every topic
+    the graph's nodes publish while they run (a planner with publish_cmd_vel; lockstep with no duration
+    limit, so the graph is still running when a late match completes), each get its messages."""
+    graph_nodes = set(NODES)
+    published = sorted(name for name in topic_types() if set(BY_NAME[name].publishers) & graph_nodes
+                       and BY_NAME[name].qos == 'stream' and EVERY_NODE not in BY_NAME[name].publishers)
+    published.append('/diagnostics')
+    specs = stack('mbdr', probe='viewer', overrides={'pure_pursuit': {'publish_cmd_vel': True}})
+    with ForeignNode('viewer') as viewer, Graph(specs) as graph:
+        for name in published:
+            cls = message_class(BY_NAME[name].type)
+            viewer.listen(name, cls, RVIZ.qos)
+            viewer.listen(name, cls, ECHO_BEST_EFFORT.qos, key=name + '#best_effort')
+        graph.start()
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not all(viewer.get(n) and viewer.get(n + '#best_effort')
+                                                      for n in published):
+            graph.check_alive()
+            time.sleep(0.1)
+        silent = [n for n in published if not viewer.get(n)]
+        silent_be = [n for n in published if not viewer.get(n + '#best_effort')]
+        graph.stop()
+    assert len(published) >= 15
+    assert silent == [] and silent_be == []
+
+
+def test_two_namespaced_stacks_in_one_domain_see_only_themselves():
+    """robot1 and robot2, each the whole stack at wall-clock pace under its namespace (-r __ns:=...), one
+    starting at x = 0 and one at x = 5 m: each one's odometry, references and commands come from its own
+    nodes only, and nothing of either is on the root namespace's topics."""
+    wall = {'diff_drive_sim': {'lockstep': False}}
+    robots = {ns: stack('mbdr', probe=None, namespace=ns, overrides={
+        'diff_drive_sim': {**wall['diff_drive_sim'], 'initial_pose.x': x}}) for ns, x in
+        (('/robot1', 0.0), ('/robot2', 5.0))}
+    with ForeignNode('viewer') as viewer, \
+            Graph(robots['/robot1'], use_sim_time=False, lockstep=False) as one, \
+            Graph(robots['/robot2'], domain=one.domain, use_sim_time=False, lockstep=False) as two:
+        for ns in robots:
+            viewer.listen(f'{ns}/odom', message_class('nav_msgs/msg/Odometry'), RVIZ.qos)
+        viewer.listen('/odom', message_class('nav_msgs/msg/Odometry'), RVIZ.qos)
+        one.start()
+        two.start()
+        node = viewer.node
+
+        def counts():
+            return {(ns, t): len(node.get_publishers_info_by_topic(f'{ns}{t}')) for ns in robots
+                    for t in ('/odom', '/wheel_speed_ref', '/left/voltage_cmd', '/sensor/pose')}
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and (min(len(viewer.get(f'{ns}/odom')) for ns in robots) < 20
+                                               or 0 in counts().values()):
+            one.check_alive()
+            two.check_alive()
+            time.sleep(0.1)
+        time.sleep(1.0)        # a crossing would show by now: every node of both stacks is up and publishing
+        counts = counts()
+        nodes = set(node.get_fully_qualified_node_names())
+        odom = {ns: viewer.get(f'{ns}/odom') for ns in robots}
+        root = viewer.get('/odom')
+        one.stop()
+        two.stop()
+    assert set(counts.values()) == {1}, counts            # one publisher each: its own stack's
+    assert {f'{ns}/{n}' for ns in robots for n in NODES} <= nodes
+    assert len(odom['/robot1']) >= 20 and len(odom['/robot2']) >= 20
+    assert all(abs(m.pose.pose.position.x) < 1.0 for m in odom['/robot1'])
+    assert all(abs(m.pose.pose.position.x - 5.0) < 1.0 for m in odom['/robot2'])
+    assert root == []
+
+
+# For each node: a parameter of its own installed file, a value other than that file's, and the line the
+# node logs at start-up that shows which value it took.
+OWN_PARAMETER = {
+    'diff_drive_sim': ('lockstep', 'false', 'real-time simulation'),
+    'sensor_gate': ('pattern.kind', 'random', 'pattern random'),
+    'pure_pursuit': ('desired_linear_vel', '0.04', 'at 0.04 m/s'),
+    'left_wheel_controller': ('strategy', 'ic', 'ic controller for left_wheel_joint'),
+    'cmd_vel_bridge': ('cmd_vel_timeout', '0.7', 'timeout 0.7 s'),
+}
+
+
+@pytest.mark.parametrize('name', sorted(OWN_PARAMETER))
+def test_p_on_the_command_line_beats_the_installed_params_file(name, tmp_path, monkeypatch):
+    """`ros2 run <pkg> <exe> --ros-args --params-file <installed> -p name:=value` gives value: rcl lets a
+    named section of a params file beat -p, and the installed files have none (their sections are /**)."""
+    spec = next(s for s in stack(nodes=tuple(OWN_PARAMETER)) if s.name == name)
+    parameter, value, line = OWN_PARAMETER[name]
+    args = ['-r', f'__node:={name}']
+    for f in params_files(name):
+        args += ['--params-file', str(resolve(f))]
+    args += ['-p', f'{parameter}:={value}']
+    monkeypatch.chdir(tmp_path)
+    proc = start(spec.package, spec.executable, ros_env(), *args)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, '')), daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 30
+    while not any(line in ln for ln in lines) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=30)
+    reader.join(timeout=5)
+    assert any(line in ln for ln in lines), ''.join(lines)
