@@ -194,12 +194,12 @@ def graph_qos_overrides(node: str, namespace: str = '') -> dict[str, Any]:
 
 def markdown_table() -> str:
     """The README's topic table."""
-    rows = ['| topic | type | from | what | QoS | when |', '|---|---|---|---|---|---|']
+    rows = ['| topic | type | from | what | offered | read as | when |', '|---|---|---|---|---|---|---|']
     for t in TOPICS:
         who = 'every node' if EVERY_NODE in t.publishers else ', '.join(t.publishers) or 'runner'
         who = who.replace(OUTSIDE, 'another node (Nav2, teleop, …)')
         kind = t.type.replace('/msg/', '/')
-        rows.append(f'| `{t.name}` | {kind} | {who} | {t.what} | {t.qos} | {t.rate} |')
+        rows.append(f'| `{t.name}` | {kind} | {who} | {t.what} | {t.qos} | {t.inlet or t.qos} | {t.rate} |')
     return '\n'.join(rows)
 
 
