@@ -1,5 +1,6 @@
 """The stack beside nodes it did not write: a viewer's echo of every topic, two namespaced stacks in one
 domain, and the installed executables started as `ros2 run` users pass parameters."""
+import dataclasses
 import signal
 import threading
 import time
@@ -8,11 +9,16 @@ import pytest
 from neighbours import SUBSCRIBERS, ForeignNode
 from rosproc import ros_env, start
 
+from dr_ugv_bringup.analysis import analyze
+from dr_ugv_bringup.bag import open_bag
 from dr_ugv_bringup.graph import Graph, topic_types
 from dr_ugv_bringup.rosio import message_class
+from dr_ugv_bringup.runner import run_scenario
 from dr_ugv_bringup.stack import NODES, params_files, stack
 from dr_ugv_control.share import resolve
 from dr_ugv_ros.interfaces import BY_NAME, EVERY_NODE
+
+from conftest import small_h
 
 RVIZ, ECHO_BEST_EFFORT = SUBSCRIBERS[0], SUBSCRIBERS[2]
 
@@ -119,3 +125,39 @@ def test_p_on_the_command_line_beats_the_installed_params_file(name, tmp_path, m
     proc.wait(timeout=30)
     reader.join(timeout=5)
     assert any(line in ln for ln in lines), ''.join(lines)
+
+
+def test_a_run_under_a_namespace_records_its_topics_there_and_analyses_to_the_same_figures(tmp_path):
+    """The whole run (nodes, recorder, runner) under /robot1: the bag holds /robot1/odom, …, says its
+    namespace, is verified complete, and gives the very figures of the same run in the root namespace."""
+    scn = small_h(tmp_path, name='small_h')(strategy='ic', N=3, sensor={'kind': 'random', 'p_loss': 0.2})
+    root = run_scenario(scn, tmp_path / 'root', duration=20.0)
+    spaced = run_scenario(scn, tmp_path / 'robot1', duration=20.0, namespace='/robot1')
+    assert (root.outcome, root.periods) == (spaced.outcome, spaced.periods) == ('duration_limit', 200)
+    bag = open_bag(tmp_path / 'robot1')
+    assert bag.namespace == '/robot1' and bag.topics['/odom'].name == '/robot1/odom'
+    assert bag.topics['/clock'].name == '/clock'
+    a, b = (dataclasses.asdict(analyze(tmp_path / n).report) for n in ('root', 'robot1'))
+    assert b['complete'] and a.pop('bag') != b.pop('bag')
+    assert a == b
+
+
+@pytest.mark.parametrize('namespace', ['/robot1', '/fleet/robot_2', 'robot1', '/1robot', '/robot 1', '/a//b',
+                                       '/robot1/', '/~', '/a-b', '/_x'])
+def test_the_namespace_option_takes_what_rcl_takes(namespace):
+    """`scenario run --namespace` against rcl's own rule (rclpy.validate_namespace); '/' is the default."""
+    import argparse
+
+    from rclpy.exceptions import InvalidNamespaceException
+    from rclpy.validate_namespace import validate_namespace
+
+    from dr_ugv_bringup.scenario_commands import _namespace
+    try:
+        rcl = validate_namespace(namespace)
+    except InvalidNamespaceException:
+        rcl = False
+    try:
+        ours = _namespace(namespace) == namespace
+    except argparse.ArgumentTypeError:
+        ours = False
+    assert ours == rcl

@@ -40,6 +40,7 @@ from dr_ugv_ros.interfaces import (
     PROGRESS,
     RUN_OUTCOME,
     TOPICS,
+    resolved,
 )
 from dr_ugv_ros.node import LeanExecutor
 from dr_ugv_ros.periods import PeriodClock
@@ -309,11 +310,12 @@ class Probe:
     """An rclpy node in this process, on ``domain``: records topics, publishes, answers messages.
 
     ``messages[topic]`` is the list of (receive time ns from perf_counter, message) in arrival order.
-    Subscriptions keep every message (KEEP_ALL) and ask for the publisher's durability.
+    Subscriptions keep every message (KEEP_ALL) and ask for the publisher's durability. Topics are named as
+    the interface table names them; under ``namespace`` the probe reads and writes that stack's.
     """
 
     def __init__(self, topics: list[str] = (), domain: int | None = None, name: str = 'probe',
-                 announce: bool = True):
+                 announce: bool = True, namespace: str = ''):
         os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id() if domain is None else domain,
@@ -321,7 +323,9 @@ class Probe:
         self.name = name
         self.announced = announce
         self.marker = None
-        self.node = rclpy.create_node(name if announce else f'{name}_listener', context=self.context)
+        self.namespace = namespace
+        self.node = rclpy.create_node(name if announce else f'{name}_listener', context=self.context,
+                                      namespace=namespace or None)
         self.subscriptions: dict[str, Any] = {}
         self.lock = threading.Lock()
         self.messages: dict[str, list[tuple[int, Any]]] = {}
@@ -357,7 +361,8 @@ class Probe:
                 self.messages[topic].append((time.perf_counter_ns(), msg))
             for handler in self.handlers.get(topic, ()):
                 handler(msg)
-        self.subscriptions[topic] = self.node.create_subscription(msg_type, topic, record, sub_qos)
+        self.subscriptions[topic] = self.node.create_subscription(msg_type, resolved(topic, self.namespace),
+                                                                  record, sub_qos)
 
     def matched(self, want: dict[str, int]) -> bool:
         """Every subscription has matched at least ``want[topic]`` publishers."""
@@ -369,13 +374,14 @@ class Probe:
     def announce(self) -> None:
         """Make the node named ``name`` appear (the simulator waits for it before t_0)."""
         if not self.announced:
-            self.marker = rclpy.create_node(self.name, context=self.context)
+            self.marker = rclpy.create_node(self.name, context=self.context, namespace=self.namespace or None)
             self.announced = True
 
     def publisher(self, topic: str):
         if topic not in self.publishers:
             msg_type, qos = self.types[topic]
-            self.publishers[topic] = self.node.create_publisher(msg_type, topic, qos)
+            name = resolved(topic, self.namespace)
+            self.publishers[topic] = self.node.create_publisher(msg_type, name, qos)
         return self.publishers[topic]
 
     def get(self, topic: str) -> list[Any]:

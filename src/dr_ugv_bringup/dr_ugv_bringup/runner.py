@@ -29,7 +29,7 @@ from dr_ugv_control.controllers import save_controllers
 from dr_ugv_control.loopfile import PID
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.pursuit import PursuitParams
-from dr_ugv_ros.interfaces import PUBLISH_COUNTS, WHEELS
+from dr_ugv_ros.interfaces import PUBLISH_COUNTS, WHEELS, resolved
 from dr_ugv_ros.params import param_name
 from dr_ugv_ros.periods import PeriodClock
 
@@ -141,13 +141,15 @@ def custom_data(scn: Scenario, period_topics: list[str], reporters: list[str]) -
 
 def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: float | None = None,
                  recorder_window: int = RECORDER_WINDOW,
-                 progress: Callable[[float], None] | None = None, hosted: bool = False) -> RunResult:
+                 progress: Callable[[float], None] | None = None, hosted: bool = False,
+                 namespace: str = '') -> RunResult:
     """Run ``scn`` through the node graph, recording every topic into the bag folder ``bag``.
 
     In lockstep the simulator stays within ``recorder_window`` periods of the recorder (0: not at all,
     which only a benchmark of what the guarantee costs should choose). ``progress(t)`` is told the
     simulated time reached (s) about every :data:`PROGRESS_EVERY` s of wall time. ``hosted``: the nodes in
-    one graph_host process (``Graph(hosted=True)``), not a process each.
+    one graph_host process (``Graph(hosted=True)``), not a process each. ``namespace``: the whole run,
+    recorder and runner included, under it (the bag names its topics so; the analysis reads them alike).
 
     Raises :class:`RunError` when a node fails; the bag is then closed all the same, holds what was
     published up to the fault and says, on /run_outcome, that the run was aborted and why."""
@@ -156,29 +158,29 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: flo
         raise RunError(f'{bag}: the bag folder exists already (choose another --out)')
     with tempfile.TemporaryDirectory(prefix='dr-ugv-controllers-') as controllers:
         return _run(scn, bag, realtime, duration, recorder_window, Path(controllers),
-                    progress or (lambda t: None), hosted)
+                    progress or (lambda t: None), hosted, namespace)
 
 
 def run_specs(scn: Scenario, bag: Path, realtime: bool = False, duration: float | None = None,
               recorder_window: int = RECORDER_WINDOW, controllers_dir: Path | None = None,
-              probe: str | None = 'scenario_runner') -> list[NodeSpec]:
+              probe: str | None = 'scenario_runner', namespace: str = '') -> list[NodeSpec]:
     """The run's nodes, the recorder first: the stack with the scenario's overrides, the recorder of every
     topic into ``bag``, and the simulator waiting for the recorder (and for the node ``probe``) before t_0."""
     overrides = scenario_overrides(scn, duration, controllers_dir)
-    specs = stack(scn.strategy, scn.N, overrides, probe=probe)
+    specs = stack(scn.strategy, scn.N, overrides, probe=probe, namespace=namespace)
     topics, durable = recorded_topics()
     names = {spec.name for spec in specs}
     recorded = [t.split(':')[0] for t in topics]
     # at wall-clock pace the simulator publishes no /clock: the recorder's progress must not wait for it
     period_topics = [t for t in PERIOD_TOPICS if t in recorded and not (realtime and t == '/clock')]
     expect = [f'{name}={publisher_count(name, names)}' for name in recorded]
-    reporters = [f'/{spec.name}' for spec in specs]
+    reporters = [resolved(f'/{spec.name}', namespace) for spec in specs]      # fully qualified
     recorder = NodeSpec('dr_ugv_bringup', 'recorder', 'recorder', [], {
         'output': str(bag), 'topics': topics, 'durable_topics': durable,
         'custom_data': custom_data(scn, period_topics, reporters), 'expect_publishers': expect,
         'ready_node': 'recorder_ready', 'log_time': 'receive' if realtime else 'stamp', 'period': scn.T,
         'period_topics': period_topics, 'first_period': -1 if realtime else 0, 'expect_reports': reporters,
-        'close_timeout': CLOSE_TIMEOUT, 'progress_every': PROGRESS_EVERY_PERIODS})
+        'close_timeout': CLOSE_TIMEOUT, 'progress_every': PROGRESS_EVERY_PERIODS}, namespace)
     sim = specs[0]
     # The simulator starts period 0 only once the recorder listens to every publisher of the graph, and in
     # lockstep never runs more than RECORDER_WINDOW periods ahead of what the recorder holds.
@@ -189,8 +191,9 @@ def run_specs(scn: Scenario, bag: Path, realtime: bool = False, duration: float 
 
 
 def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recorder_window: int,
-         controllers_dir: Path, progress: Callable[[float], None], hosted: bool) -> RunResult:
-    specs = run_specs(scn, bag, realtime, duration, recorder_window, controllers_dir)
+         controllers_dir: Path, progress: Callable[[float], None], hosted: bool,
+         namespace: str) -> RunResult:
+    specs = run_specs(scn, bag, realtime, duration, recorder_window, controllers_dir, namespace=namespace)
     graph = Graph(specs, domain=fresh_domain_id(), use_sim_time=not realtime, hosted=hosted)
     if graph.lockstep:    # this process's participant (the probe) announces itself as the graph's do
         os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', graph.env()['FASTRTPS_DEFAULT_PROFILES_FILE'])
@@ -199,7 +202,7 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
     # In real time it reads the simulator's first period too (FIRST_PERIOD_TOPIC): the duration limit counts
     # from there.
     followed = ['/pursuit/tracking', PROGRESS, PUBLISH_COUNTS] + ([FIRST_PERIOD_TOPIC] if realtime else [])
-    with Probe(followed, domain=graph.domain, name='scenario_runner') as probe:
+    with Probe(followed, domain=graph.domain, name='scenario_runner', namespace=namespace) as probe:
         probe.publisher(RUN_OUTCOME)
         graph.start()
         try:
@@ -343,7 +346,8 @@ def _ordered_stop(graph: Graph, probe: Probe, outcome: Outcome, period: float) -
 
 def _last_period(probe: Probe, period: float) -> int | None:
     """The simulator's last period: the stamp of its publish counts (it reported them before exiting)."""
-    reports = [m for m in probe.get(PUBLISH_COUNTS) if m.status and m.status[0].name == '/diff_drive_sim']
+    sim = resolved('/diff_drive_sim', probe.namespace)
+    reports = [m for m in probe.get(PUBLISH_COUNTS) if m.status and m.status[0].name == sim]
     if not reports:
         return None
     return PeriodClock(period).index(reports[-1].header.stamp)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 import threading
 import time
@@ -35,6 +36,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--out', metavar='BAG', help='bag folder (default bags/<scenario>/<run>, from the working '
                                                 'directory)')
     p.add_argument('--realtime', action='store_true', help='wall-clock pace instead of lockstep')
+    p.add_argument('--namespace', type=_namespace, default='', metavar='NS',
+                   help='the whole run under this ROS namespace, e.g. /robot1 (the bag names its topics so)')
     p.set_defaults(func=_run)
 
     p = verbs.add_parser(
@@ -77,6 +80,14 @@ def _guard(verb: str, fn) -> int:
         return 1
 
 
+def _namespace(text: str) -> str:
+    """A ROS namespace (rcl's rule, less its ~ and substitutions): /name[/name...]."""
+    if not re.fullmatch(r'(/[A-Za-z_][A-Za-z0-9_]*)+', text):
+        raise argparse.ArgumentTypeError(f'{text!r} is not a ROS namespace (expected /name or /name/name, '
+                                         'letters, digits and _, not starting with a digit)')
+    return text
+
+
 def _run(args) -> int:
     from .analysis import analyze_bags
     from .runner import run_scenario
@@ -85,7 +96,7 @@ def _run(args) -> int:
     def go() -> int:
         scn = _overridden(args)
         bag = Path(args.out) if args.out else Path('bags') / scn.name / run_name(scn, scn.name)
-        result = run_scenario(scn, bag, realtime=args.realtime)
+        result = run_scenario(scn, bag, realtime=args.realtime, namespace=args.namespace)
         goal = 'reached' if result.goal_reached else 'not reached'
         pace = '' if args.realtime else 'lockstep '
         print(f'{bag}: {result.periods} periods, {result.sim_time:.1f} s simulated in '

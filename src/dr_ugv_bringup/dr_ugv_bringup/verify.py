@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
-from dr_ugv_ros.interfaces import PUBLISH_COUNTS, RUN_OUTCOME
+from dr_ugv_ros.interfaces import PUBLISH_COUNTS, RUN_OUTCOME, canonical
 
 from .bag import Bag, RawMessages
 from .stamps import cdr_string, diagnostic_status, stamps_ns
@@ -163,15 +163,16 @@ def _source(schedule: RawMessages, i: int) -> str:
     return cdr_string(d, end)[1]
 
 
-def publish_reports(raw: RawMessages | None) -> dict[str, dict[str, int]]:
-    """Each node's /publish_counts report: node -> topic -> messages published (ValueError: a bad count)."""
+def publish_reports(raw: RawMessages | None, namespace: str = '') -> dict[str, dict[str, int]]:
+    """Each node's /publish_counts report: node -> topic -> messages published (ValueError: a bad count);
+    the topics by the interface table's names (a node under ``namespace`` reports its resolved ones)."""
     reports: dict[str, dict[str, int]] = {}
     store = get_typestore(Stores.ROS2_JAZZY)
     for i in range(len(raw) if raw is not None else 0):
         msg = store.deserialize_cdr(bytes(raw.message(i)), 'diagnostic_msgs/msg/DiagnosticArray')
         for status in msg.status:
             try:
-                reports[status.name] = {v.key: int(v.value) for v in status.values}
+                reports[status.name] = {canonical(v.key, namespace): int(v.value) for v in status.values}
             except ValueError:
                 raise ValueError(f'{PUBLISH_COUNTS}: a count of {status.name} is not an integer') from None
     return reports
@@ -202,7 +203,7 @@ def count_mismatches(reports: Mapping[str, Mapping[str, int]], recorded: Mapping
 def _check_counts(raw: RawMessages | None, publishers: list[str], counts: dict[str, int], bag: Bag,
                   defects: list[str]) -> None:
     try:
-        reports = publish_reports(raw)
+        reports = publish_reports(raw, bag.namespace)
     except ValueError as exc:
         defects.append(str(exc))
         return

@@ -28,7 +28,9 @@ class TopicInfo:
 
 @dataclass(frozen=True)
 class Bag:
-    """A validated bag: folder, its MCAP files, topics, custom data, time span (ns)."""
+    """A validated bag: folder, its MCAP files, topics, custom data, time span (ns). ``topics`` is keyed by
+    the interface table's names: a bag recorded under a namespace (its custom data ``namespace``) has its
+    topics there, each :class:`TopicInfo` with the name it has in the file."""
 
     path: Path
     files: tuple[Path, ...]
@@ -37,6 +39,10 @@ class Bag:
     message_count: int
     start_ns: int
     duration_ns: int
+
+    @property
+    def namespace(self) -> str:
+        return self.custom_data.get('namespace', '')
 
 
 def qos_profile(

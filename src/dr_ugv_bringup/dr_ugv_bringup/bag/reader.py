@@ -13,6 +13,8 @@ import numpy as np
 import yaml
 from rosbags.rosbag2.metadata import parse_qos
 
+from dr_ugv_ros.interfaces import canonical
+
 from .errors import BagMissingError, CorruptBagError, MissingTopicError, NotABagError
 from .metadata import Bag, TopicInfo
 from .records import (
@@ -84,13 +86,13 @@ def open_bag(path: str | os.PathLike[str]) -> Bag:
         info = yaml.load(text, Loader=_YAML_LOADER)['rosbag2_bagfile_information']
         storage = info['storage_identifier']
         rel_paths = list(info['relative_file_paths'])
+        custom = {str(k): str(v) for k, v in (info.get('custom_data') or {}).items()}
         topics = {}
         for item in info['topics_with_message_count']:
             tm = item['topic_metadata']
-            topics[tm['name']] = TopicInfo(
+            topics[canonical(tm['name'], custom.get('namespace', ''))] = TopicInfo(
                 tm['name'], tm['type'], tuple(parse_qos(tm.get('offered_qos_profiles') or [])),
                 int(item['message_count']), tm.get('type_description_hash', ''))
-        custom = {str(k): str(v) for k, v in (info.get('custom_data') or {}).items()}
         count = int(info['message_count'])
         start = int(info['starting_time']['nanoseconds_since_epoch'])
         duration = int(info['duration']['nanoseconds'])
@@ -177,10 +179,11 @@ def read_raw(bag: Bag, topics: Iterable[str]) -> dict[str, RawMessages]:
     Uses the message indexes after each chunk to locate the wanted messages without parsing the others;
     chunks without message indexes (other writers) are scanned record by record.
     """
-    wanted_topics = set(topics)
-    missing = wanted_topics - bag.topics.keys()
+    missing = set(topics) - bag.topics.keys()
     if missing:
         raise MissingTopicError(bag.path, f'no topic {", ".join(sorted(missing))} in the bag')
+    in_file = {bag.topics[t].name: t for t in topics}     # the file's names (under the bag's namespace)
+    wanted_topics = set(in_file)
     pieces: list[bytes] = []
     collected: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {t: [] for t in wanted_topics}
     offset_base = 0
@@ -203,7 +206,7 @@ def read_raw(bag: Bag, topics: Iterable[str]) -> dict[str, RawMessages]:
     out = {}
     for t, parts in collected.items():
         cat = [np.concatenate([p[i] for p in parts]) if parts else np.zeros(0, np.int64) for i in range(3)]
-        out[t] = RawMessages(whole, cat[0], cat[1], cat[2])
+        out[in_file[t]] = RawMessages(whole, cat[0], cat[1], cat[2])
     return out
 
 

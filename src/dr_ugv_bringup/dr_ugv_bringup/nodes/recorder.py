@@ -311,7 +311,7 @@ class Recorder(Node):
     def missing_reports(self, but_failed: bool = False) -> list[str]:
         """Expected nodes that have not reported their publish counts (``but_failed``: but a failed one)."""
         return [n for n in self.expect_reports if n not in self.reports
-                and not (but_failed and n.lstrip('/') == self.failed_node)]
+                and not (but_failed and n.rsplit('/', 1)[-1] == self.failed_node)]
 
     def mismatches(self) -> list[str]:
         """Topics whose recorded count differs from the sum of the reported published counts."""
