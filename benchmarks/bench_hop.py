@@ -21,7 +21,8 @@ from bench_lockstep import cpu_seconds, percentile
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
-from dr_ugv_bringup.graph import die_with_parent, fresh_domain_id
+from dr_ugv_bringup.domains import claim_domain
+from dr_ugv_bringup.graph import die_with_parent
 from dr_ugv_ros.node import LeanExecutor, StopSignal
 from dr_ugv_ros.qos import STREAM_QOS
 
@@ -38,7 +39,7 @@ def echo(domain: int) -> None:
 
 
 def ping(rounds: int) -> dict:
-    domain = fresh_domain_id()
+    domain = claim_domain().id     # held until this process exits
     env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
     peer = subprocess.Popen([sys.executable, __file__, '--echo', str(domain)], env=env,
                             preexec_fn=die_with_parent)

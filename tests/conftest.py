@@ -51,12 +51,15 @@ def pytest_collection_modifyitems(items):
 
 @pytest.fixture(autouse=True)
 def own_dds_domain(request, monkeypatch):
-    """Each DDS test gets a domain no recent test of this process used: participants of a graph that just
-    stopped linger in discovery and would otherwise satisfy the next test's start checks. The next of the
-    process's block, or of the block $DR_UGV_DOMAIN_ID chooses (monkeypatch restores it after the test)."""
+    """Each DDS test claims a domain for its duration (dr_ugv_bringup.domains), as every run does: no other
+    test, run or suite of this user is on it meanwhile, and it is the one claimed longest ago (participants
+    of a graph that just stopped linger in discovery). Its graphs and probes find it in $DR_UGV_DOMAIN_ID
+    (monkeypatch restores it after the test); a run_scenario inside claims one more of its own."""
     if request.node.get_closest_marker('dds'):
-        from dr_ugv_bringup.graph import fresh_domain_id
-        monkeypatch.setenv('DR_UGV_DOMAIN_ID', str(fresh_domain_id()))
+        from dr_ugv_bringup.domains import claim_domain
+        claim = claim_domain()
+        monkeypatch.setenv('DR_UGV_DOMAIN_ID', str(claim.id))
+        request.addfinalizer(claim.release)
 
 
 def small_h(folder: Path, **defaults):

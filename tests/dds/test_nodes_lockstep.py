@@ -10,7 +10,8 @@ import time
 
 import pytest
 
-from dr_ugv_bringup.graph import Graph, Probe, fresh_domain_id, topic_types
+from dr_ugv_bringup.domains import claim_domain
+from dr_ugv_bringup.graph import Graph, Probe, topic_types
 from dr_ugv_bringup.stack import stack
 from dr_ugv_ros.interfaces import BY_NAME, publishers
 from dr_ugv_ros.qos import PROFILES
@@ -40,9 +41,8 @@ def run() -> dict[str, list[str]]:
                  # the paper's mismatch (sec. 7.2): model 0.2/(0.2 s + 1)
                  'left_wheel_controller': {'model.num': [0.2], 'model.den': [0.2, 1.0]},
                  'right_wheel_controller': {'model.num': [0.2], 'model.den': [0.2, 1.0]}}
-    domain = fresh_domain_id()     # each run its own: the first run's participants may linger
-    with Probe(topics, domain=domain, announce=False) as probe, \
-            Graph(stack('mbdr', overrides=overrides), domain=domain) as graph:
+    with claim_domain() as claim, Probe(topics, domain=claim.id, announce=False) as probe, \
+            Graph(stack('mbdr', overrides=overrides), domain=claim) as graph:
         graph.start(probe)
         scheduling = {name: os.sched_getscheduler(graph.pid(name)) for name in graph.names}
         cpus = {name: os.sched_getaffinity(graph.pid(name)) for name in graph.names}

@@ -15,6 +15,7 @@ from dr_ugv_bringup import runner
 from dr_ugv_bringup.analysis import analyze
 from dr_ugv_bringup.bag import IncompleteBagError, NotABagError, salvage
 from dr_ugv_bringup.comparison import compare_bags
+from dr_ugv_bringup.domains import claim_domain
 from dr_ugv_bringup.graph import NODES
 from dr_ugv_bringup.runner import RunError, run_scenario
 
@@ -65,8 +66,9 @@ def test_both_cores_busy_the_bag_and_its_figures_are_identical(scenario, tmp_pat
 @pytest.mark.parametrize('victim', [*NODES, 'recorder'])
 def test_a_node_killed_mid_run_aborts_it_and_the_bag_keeps_what_was_published(scenario, tmp_path,
                                                                                 monkeypatch, victim):
-    domain = runner.fresh_domain_id()
-    monkeypatch.setattr(runner, 'fresh_domain_id', lambda: domain)
+    claim = claim_domain()
+    domain = claim.id
+    monkeypatch.setattr(runner, 'claim_domain', lambda: claim)
     scn = scenario(path='package://dr_ugv_pursuit/paths/h_path.yaml')     # the full H: a long run
     bag = tmp_path / 'bag'
     killed = []

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import itertools
 import os
 import signal
 import subprocess
@@ -46,26 +45,18 @@ from dr_ugv_ros.node import LeanExecutor
 from dr_ugv_ros.periods import PeriodClock
 from dr_ugv_ros.qos import PROFILES
 
+from .domains import DomainClaim, claim_domain
 from .hosted import Host, HostedNode
 from .rosio import message_class
 from .stack import LOCKSTEP_PROFILE, NODES, NodeSpec, publisher_count
 
 __all__ = ['LOCKSTEP_PROFILE', 'NODES', 'PERIOD_TOPICS', 'PROGRESS', 'RUN_OUTCOME', 'recorded_topics',
-           'NodeResult', 'Graph', 'Probe', 'domain_id', 'fresh_domain_id', 'die_with_parent',
+           'NodeResult', 'Graph', 'Probe', 'domain_id', 'die_with_parent',
            'batch_scheduling', 'LOCKSTEP_SLOTS', 'lockstep_cpu', 'lockstep_child', 'topic_types']
 
-_runs = itertools.count(1)
 PR_SET_PDEATHSIG = 1
 _prctl = getattr(ctypes.CDLL(None, use_errno=True), 'prctl', None)     # Linux only
 ABORT_WAIT_S = 5.0     # Graph.stop: from SIGABRT (stacks on stderr) to SIGKILL
-BLOCK = 10      # domains per process: 10 blocks in 1..100, the ids valid for Fast DDS on Linux
-
-
-def fresh_domain_id() -> int:
-    """The next domain of this process's block of ``BLOCK``: the participants of a graph that just
-    stopped linger in discovery for a while, and would satisfy the next graph's start checks."""
-    base = domain_id() - 1
-    return 1 + base - base % BLOCK + (base + next(_runs)) % BLOCK
 
 
 def die_with_parent() -> None:
@@ -115,9 +106,16 @@ def lockstep_child(cpu: int | None = None) -> None:
         os.sched_setaffinity(0, (cpu,))
 
 
+@functools.cache
+def _own_claim() -> DomainClaim:
+    return claim_domain()
+
+
 def domain_id() -> int:
-    """This process's DDS domain: $DR_UGV_DOMAIN_ID, else the first of the block 1 + BLOCK·(pid mod 10)."""
-    return int(os.environ.get('DR_UGV_DOMAIN_ID', 1 + BLOCK * (os.getpid() % 10)))
+    """This process's DDS domain: $DR_UGV_DOMAIN_ID (a test's claimed one, or yours), else one this process
+    claims on first use and holds until it exits (:mod:`.domains`)."""
+    given = os.environ.get('DR_UGV_DOMAIN_ID')
+    return int(given) if given else _own_claim().id
 
 
 def topic_types() -> dict[str, tuple[type, QoSProfile]]:
@@ -159,9 +157,13 @@ class Graph:
     process (:mod:`.hosted`), each with the command line, stop and exit code its own process would have;
     its stderr is the host's lines that name it."""
 
-    def __init__(self, specs: list[NodeSpec], domain: int | None = None, use_sim_time: bool = True,
-                 lockstep: bool | None = None, hosted: bool = False):
+    def __init__(self, specs: list[NodeSpec], domain: int | DomainClaim | None = None,
+                 use_sim_time: bool = True, lockstep: bool | None = None, hosted: bool = False):
         self.specs = specs
+        # a claim's lock goes to every node process: the domain stays claimed until the last one exits
+        self.held = (domain.fd,) if isinstance(domain, DomainClaim) and domain.fd is not None else ()
+        if isinstance(domain, DomainClaim):
+            domain = domain.id
         self.domain = domain_id() if domain is None else domain
         self.use_sim_time = use_sim_time
         self.lockstep = use_sim_time if lockstep is None else lockstep
@@ -185,7 +187,7 @@ class Graph:
         command = spec.command(self.use_sim_time, spec.write_overrides(self.tmp.name))
         setup = functools.partial(lockstep_child, lockstep_cpu(spec.name)) if self.lockstep \
             else die_with_parent
-        proc = subprocess.Popen(command, env=self.env(), preexec_fn=setup,
+        proc = subprocess.Popen(command, env=self.env(), preexec_fn=setup, pass_fds=self.held,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err)
         self.procs[spec.name] = (proc, err)
 
@@ -195,7 +197,7 @@ class Graph:
                                                              spec.write_overrides(self.tmp.name)))
                     for spec in self.specs}
         setup = functools.partial(lockstep_child, None) if self.lockstep else die_with_parent
-        self.host = Host(commands, Path(self.tmp.name), self.env(), setup, err)
+        self.host = Host(commands, Path(self.tmp.name), self.env(), setup, err, self.held)
         for spec in self.specs:
             self.procs[spec.name] = (HostedNode(self.host, spec.name), err)
 

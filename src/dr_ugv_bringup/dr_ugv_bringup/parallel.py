@@ -1,20 +1,18 @@
 """Many scenario runs at once, on Dask distributed: each run is a task that starts its own node graph.
 
 A lockstep graph keeps both cores only partly busy (every period is a chain of hand-offs), so two graphs
-side by side finish a grid sooner; their figures are the same as one after the other (lockstep). Each
-worker runs its graphs on a DDS domain block of its own (:data:`~.graph.BLOCK` domains), so that graphs
-running at the same time never meet. ``jobs = 1`` runs in this process, without Dask. What a run's bag is
-for (its analysis, say) can be done in the worker right after the run (``then``), beside the next runs.
+side by side finish a grid sooner; their figures are the same as one after the other (lockstep). Each run
+claims a DDS domain of its own (:mod:`.domains`), so that graphs running at the same time never meet.
+``jobs = 1`` runs in this process, without Dask. What a run's bag is for (its analysis, say) can be done
+in the worker right after the run (``then``), beside the next runs.
 """
 from __future__ import annotations
 
 import logging
-import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from .graph import BLOCK, domain_id
 from .runner import RunResult, run_scenario
 from .scenario import Scenario
 
@@ -59,11 +57,10 @@ def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: boo
             done(i, name, results[-1])
         return results
     from distributed import Client, as_completed
-    first_block = (domain_id() - 1) // BLOCK
     with local_cluster(min(jobs, len(runs))) as cluster, Client(cluster) as client:
         # the workers' progress comes as Dask events, handled on the client's event loop
         client.subscribe_topic(PROGRESS_TOPIC, lambda event: progress(*event[1]))
-        futures = {client.submit(_run_on_worker, i, scn, bag, realtime, hosted, first_block, then,
+        futures = {client.submit(_run_on_worker, i, scn, bag, realtime, hosted, then,
                                  pure=False): i for i, (_, scn, bag) in enumerate(runs)}
         results: dict[int, Any] = {}
         for future in as_completed(futures):
@@ -77,13 +74,11 @@ def _same(result: RunResult) -> RunResult:
     return result
 
 
-def _run_on_worker(i: int, scn: Scenario, bag: Path, realtime: bool, hosted: bool, first_block: int,
+def _run_on_worker(i: int, scn: Scenario, bag: Path, realtime: bool, hosted: bool,
                    then: Callable[[RunResult], Any]) -> Any:
-    """Run i in a Dask worker, on the worker's own domain block (the one after the client's, and so on)."""
+    """Run i in a Dask worker (the run claims its domain)."""
     from distributed import get_worker
     worker = get_worker()
-    block = (first_block + 1 + int(worker.name)) % (100 // BLOCK)
-    os.environ['DR_UGV_DOMAIN_ID'] = str(1 + BLOCK * block)
     worker.log_event(PROGRESS_TOPIC, (i, None))
     return then(run_scenario(scn, bag, realtime=realtime, hosted=hosted,
                              progress=lambda t: worker.log_event(PROGRESS_TOPIC, (i, t))))

@@ -33,7 +33,8 @@ from dr_ugv_ros.interfaces import PUBLISH_COUNTS, WHEELS, resolved
 from dr_ugv_ros.params import param_name
 from dr_ugv_ros.periods import PeriodClock
 
-from .graph import PERIOD_TOPICS, PROGRESS, RUN_OUTCOME, Graph, Probe, fresh_domain_id, recorded_topics
+from .domains import DomainClaim, claim_domain
+from .graph import PERIOD_TOPICS, PROGRESS, RUN_OUTCOME, Graph, Probe, recorded_topics
 from .scenario import Scenario, ScenarioError
 from .stack import NodeSpec, publisher_count, stack
 from .stamps import STAMP_KEY
@@ -156,9 +157,9 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: flo
     bag = Path(bag).resolve()
     if bag.exists():
         raise RunError(f'{bag}: the bag folder exists already (choose another --out)')
-    with tempfile.TemporaryDirectory(prefix='dr-ugv-controllers-') as controllers:
+    with tempfile.TemporaryDirectory(prefix='dr-ugv-controllers-') as controllers, claim_domain() as domain:
         return _run(scn, bag, realtime, duration, recorder_window, Path(controllers),
-                    progress or (lambda t: None), hosted, namespace)
+                    progress or (lambda t: None), hosted, namespace, domain)
 
 
 def run_specs(scn: Scenario, bag: Path, realtime: bool = False, duration: float | None = None,
@@ -192,9 +193,9 @@ def run_specs(scn: Scenario, bag: Path, realtime: bool = False, duration: float 
 
 def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recorder_window: int,
          controllers_dir: Path, progress: Callable[[float], None], hosted: bool,
-         namespace: str) -> RunResult:
+         namespace: str, domain: DomainClaim) -> RunResult:
     specs = run_specs(scn, bag, realtime, duration, recorder_window, controllers_dir, namespace=namespace)
-    graph = Graph(specs, domain=fresh_domain_id(), use_sim_time=not realtime, hosted=hosted)
+    graph = Graph(specs, domain=domain, use_sim_time=not realtime, hosted=hosted)
     if graph.lockstep:    # this process's participant (the probe) announces itself as the graph's do
         os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', graph.env()['FASTRTPS_DEFAULT_PROFILES_FILE'])
     started = time.monotonic()

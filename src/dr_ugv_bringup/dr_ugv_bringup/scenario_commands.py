@@ -36,7 +36,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--out', metavar='BAG', help='bag folder (default bags/<scenario>/<run>, from the working '
                                                 'directory)')
     p.add_argument('--realtime', action='store_true', help='wall-clock pace instead of lockstep')
-    p.add_argument('--namespace', type=_namespace, default='', metavar='NS',
+    p.add_argument('--namespace', type=_namespace, default=None, metavar='NS',
                    help='the whole run under this ROS namespace, e.g. /robot1 (the bag names its topics so)')
     p.set_defaults(func=_run)
 
@@ -96,7 +96,7 @@ def _run(args) -> int:
     def go() -> int:
         scn = _overridden(args)
         bag = Path(args.out) if args.out else Path('bags') / scn.name / run_name(scn, scn.name)
-        result = run_scenario(scn, bag, realtime=args.realtime, namespace=args.namespace)
+        result = run_scenario(scn, bag, realtime=args.realtime, namespace=args.namespace or '')
         goal = 'reached' if result.goal_reached else 'not reached'
         pace = '' if args.realtime else 'lockstep '
         print(f'{bag}: {result.periods} periods, {result.sim_time:.1f} s simulated in '
