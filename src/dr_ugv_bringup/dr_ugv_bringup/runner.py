@@ -19,6 +19,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, fields, replace
 from importlib.metadata import version
 from pathlib import Path
@@ -62,7 +63,12 @@ PROGRESS_EVERY = 0.5
 
 
 class RunError(RuntimeError):
-    """A run that could not complete; the message names the node and says what it reported."""
+    """A run that could not complete; the message names the node and says what it reported.
+    ``before_start``: the graph stalled before the recorder held period 0, no node having failed."""
+
+    def __init__(self, message: str, before_start: bool = False):
+        super().__init__(message)
+        self.before_start = before_start
 
 
 @dataclass(frozen=True)
@@ -74,6 +80,7 @@ class RunResult:
     periods: int
     outcome: str             # goal | duration_limit
     speed: float             # simulated s per wall s between the first and last /recorder/progress received
+    retried: str = ''        # why the first attempt failed, if the run was started again (a stalled start)
 
 
 def scenario_overrides(scn: Scenario, duration: float | None = None,
@@ -157,9 +164,27 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: flo
     bag = Path(bag).resolve()
     if bag.exists():
         raise RunError(f'{bag}: the bag folder exists already (choose another --out)')
-    with tempfile.TemporaryDirectory(prefix='dr-ugv-controllers-') as controllers, claim_domain() as domain:
-        return _run(scn, bag, realtime, duration, recorder_window, Path(controllers),
-                    progress or (lambda t: None), hosted, namespace, domain)
+    first = ''          # why the first attempt failed, when there is a second
+    while True:
+        with tempfile.TemporaryDirectory(prefix='dr-ugv-controllers-') as controllers, \
+                claim_domain() as domain:
+            try:
+                return replace(_run(scn, bag, realtime, duration, recorder_window, Path(controllers),
+                                    progress or (lambda t: None), hosted, namespace, domain), retried=first)
+            except RunError as err:
+                if first or not err.before_start:
+                    raise
+                # a graph that never reached period 0: once more, on a fresh domain; the first bag is kept
+                first = f'{err} (its files: {_set_aside(bag)}*)'
+
+
+def _set_aside(bag: Path) -> Path:
+    """Move the bag folder and its logs of a failed first attempt to ``<bag>.first-attempt*``."""
+    aside = bag.with_name(f'{bag.name}.first-attempt')
+    for path in [bag, *bag.parent.glob(f'{bag.name}.*.log')]:
+        if path.exists():
+            path.rename(aside.with_name(aside.name + path.name[len(bag.name):]))
+    return aside
 
 
 def run_specs(scn: Scenario, bag: Path, realtime: bool = False, duration: float | None = None,
@@ -196,14 +221,13 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
          namespace: str, domain: DomainClaim) -> RunResult:
     specs = run_specs(scn, bag, realtime, duration, recorder_window, controllers_dir, namespace=namespace)
     graph = Graph(specs, domain=domain, use_sim_time=not realtime, hosted=hosted)
-    if graph.lockstep:    # this process's participant (the probe) announces itself as the graph's do
-        os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', graph.env()['FASTRTPS_DEFAULT_PROFILES_FILE'])
     started = time.monotonic()
     # The runner follows the recorder's progress, not /clock: one reader less on the period's busiest topic.
     # In real time it reads the simulator's first period too (FIRST_PERIOD_TOPIC): the duration limit counts
     # from there.
     followed = ['/pursuit/tracking', PROGRESS, PUBLISH_COUNTS] + ([FIRST_PERIOD_TOPIC] if realtime else [])
-    with Probe(followed, domain=graph.domain, name='scenario_runner', namespace=namespace) as probe:
+    with _profile_of(graph), Probe(followed, domain=graph.domain, name='scenario_runner',
+                                   namespace=namespace) as probe:
         probe.publisher(RUN_OUTCOME)
         graph.start()
         try:
@@ -212,6 +236,7 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
         finally:
             results = graph.stop()
         speed = _speed(probe.messages[PROGRESS], scn.T)
+        held = _held_period(probe, scn.T)
     # A node whose DDS teardown fails after its work is done (rare, in rcl_node_fini) lost nothing: warned.
     for r in results.values():
         if r.name != outcome.node and r.returncode not in (0, -signal.SIGINT):
@@ -224,7 +249,7 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
             bag.with_name(f'{bag.name}.{outcome.node}.log').write_text(results[outcome.node].stderr)
         kept = 'it holds the run up to the fault, marked aborted' if (bag / 'metadata.yaml').is_file() \
             else 'it was not closed; try dr-ugv bag salvage'
-        raise RunError(f'{outcome.error} (the bag {bag}: {kept})')
+        raise RunError(f'{outcome.error} (the bag {bag}: {kept})', before_start=held < 0 and not outcome.node)
     if not (bag / 'metadata.yaml').is_file():
         raise RunError(f'recorder: the bag {bag} was not closed '
                        f'({error_line(results["recorder"].stderr, results["recorder"].returncode)}); '
@@ -254,6 +279,24 @@ class Outcome:
                   STAMP_KEY: repr(self.last_period * period)}
         return DiagnosticStatus(level=level, name='scenario_runner', hardware_id='dr_ugv', message=self.kind,
                                 values=[KeyValue(key=k, value=v) for k, v in values.items()])
+
+
+@contextmanager
+def _profile_of(graph: Graph):
+    """This process's participants made in the block (the probe) get the graph's Fast DDS profile, as its
+    nodes do (a lockstep graph's writers: no positive ACKs); the environment is restored after, so a
+    later graph or test of this process is not given it unasked."""
+    name = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+    saved, wanted = os.environ.get(name), graph.env().get(name)
+    if wanted is not None:
+        os.environ[name] = wanted
+    try:
+        yield
+    finally:
+        if saved is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = saved
 
 
 def _wait_for_end(graph: Graph, probe: Probe, scn: Scenario, duration: float | None,

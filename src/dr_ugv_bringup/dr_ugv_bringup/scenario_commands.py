@@ -135,9 +135,20 @@ def _compare(args) -> int:
         runs = [(name, run, out / name) for name, run in grid(scn)]
         with _Progress([name for name, _, _ in runs]) as shown:
             analysed = run_all(runs, args.jobs, args.realtime, shown.done, then=_analysed,
-                               progress=shown.progress, hosted=not (args.processes or args.realtime))
-        return _report([a for _, a in analysed if not isinstance(a, Exception)],
-                       [a for _, a in analysed if isinstance(a, Exception)], out)
+                               progress=shown.progress, hosted=not (args.processes or args.realtime),
+                               log=out / 'dask.log')
+        reported, failed = [], []       # a run that failed, or whose bag was refused, costs itself only
+        for (name, _, _), outcome in zip(runs, analysed, strict=True):
+            if isinstance(outcome, Exception):
+                failed.append(f'{name}: {outcome}')
+                continue
+            result, analysis = outcome
+            if result.retried:
+                print(f'dr-ugv scenario: {name}: started again on a fresh domain after: {result.retried}',
+                      file=sys.stderr)
+            (failed.append(f'{name}: {analysis}') if isinstance(analysis, Exception) else
+             reported.append(analysis))
+        return _report(reported, failed, out)
     return _guard('compare', go)
 
 
@@ -168,13 +179,17 @@ class _Progress:
             self._show()
 
     def done(self, i: int, name: str, analysed) -> None:
-        result = analysed[0]
-        goal = 'reached' if result.goal_reached else 'not reached'
+        if isinstance(analysed, Exception):
+            line = f'failed: {analysed}'
+        else:
+            result = analysed[0]
+            line = (f'{result.sim_time:.1f} s simulated in {result.wall_time:.1f} s, goal '
+                    f'{"reached" if result.goal_reached else "not reached"}'
+                    + (' (started twice: the first start stalled)' if result.retried else ''))
         with self.lock:
             self.going.pop(i, None)
             self.bar.update(1)
-            self.write(f'[{i + 1}/{len(self.names)}] {name}: {result.sim_time:.1f} s simulated in '
-                       f'{result.wall_time:.1f} s, goal {goal}', file=sys.stderr)
+            self.write(f'[{i + 1}/{len(self.names)}] {name}: {line}', file=sys.stderr)
             self._show()
 
     def _show(self) -> None:
@@ -195,8 +210,11 @@ def _report(runs: list, errors: list, out: Path | None) -> int:
     for err in errors:
         print(f'dr-ugv scenario: {err}', file=sys.stderr)
     reports = [r.report for r in runs]
+    if not reports:
+        print(f'dr-ugv scenario: no run to report ({len(errors)} failed)', file=sys.stderr)
+        return 1
     print(format_summary(reports, 0) if len(reports) > 1 else format_table(reports, 0))
-    if out is not None and reports:
+    if out is not None:
         (out / 'report.txt').write_text(format_table(reports, 0) + '\n')
         (out / 'report.json').write_text(json.dumps(report_json(reports, 0), indent=1))
         write_csv(reports, out / 'report.csv', 0)
