@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import signal
 import sys
 import tempfile
@@ -35,6 +36,7 @@ from dr_ugv_ros.params import param_name
 from dr_ugv_ros.periods import PeriodClock
 
 from .domains import DomainClaim, claim_domain
+from .fingerprint import run_key
 from .graph import PERIOD_TOPICS, PROGRESS, RUN_OUTCOME, Graph, Probe, recorded_topics
 from .scenario import Scenario, ScenarioError
 from .stack import NodeSpec, publisher_count, stack
@@ -143,7 +145,8 @@ def custom_data(scn: Scenario, period_topics: list[str], reporters: list[str]) -
             'dead_zone_V': s.dead_zone, 'saturation_V': s.saturation,
             'sensor_energy_per_sample_J': scn.sensor.energy_per_sample, 'scenario_yaml': scn.to_yaml(),
             'scenario_dir': Path(scn.source).resolve().parent, 'period_ns': round(scn.T * 1e9),
-            'period_topics': ','.join(period_topics), 'publishers': ','.join(reporters)}
+            'period_topics': ','.join(period_topics), 'publishers': ','.join(reporters),
+            'run_key': run_key(scn)}
     return [f'{k}={v}' for k, v in data.items()]
 
 
@@ -175,15 +178,20 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: flo
                 if first or not err.before_start:
                     raise
                 # a graph that never reached period 0: once more, on a fresh domain; the first bag is kept
-                first = f'{err} (its files: {_set_aside(bag)}*)'
+                first = f'{err} (its files: {set_aside(bag, "first-attempt")}*)'
 
 
-def _set_aside(bag: Path) -> Path:
-    """Move the bag folder and its logs of a failed first attempt to ``<bag>.first-attempt*``."""
-    aside = bag.with_name(f'{bag.name}.first-attempt')
+def set_aside(bag: Path, why: str) -> Path:
+    """Move the bag folder and its node logs to ``<bag>.<why>`` and ``<bag>.<why>.<node>.log``, replacing
+    what was set aside there before; that name."""
+    aside = bag.with_name(f'{bag.name}.{why}')
     for path in [bag, *bag.parent.glob(f'{bag.name}.*.log')]:
-        if path.exists():
-            path.rename(aside.with_name(aside.name + path.name[len(bag.name):]))
+        if path.name.startswith(aside.name) or not path.exists():
+            continue
+        target = aside.with_name(aside.name + path.name[len(bag.name):])
+        if target.is_dir():
+            shutil.rmtree(target)
+        path.replace(target)
     return aside
 
 

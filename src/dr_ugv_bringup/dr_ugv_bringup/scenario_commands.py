@@ -51,6 +51,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     add_jobs(p, 'runs at once, on a local Dask cluster (default: one per CPU; 1: one after the other, '
                 'without Dask); the figures do not depend on it')
     add_processes(p)
+    p.add_argument('--fresh', action='store_true',
+                   help='run every run again (by default a run whose bag in --out is complete and was made '
+                        'from this very scenario, path and code is kept, not run again)')
     p.set_defaults(func=_compare)
 
     p = verbs.add_parser(
@@ -69,7 +72,7 @@ def _overridden(args):
     return scn.with_overrides(**changes) if changes else scn
 
 
-def _guard(verb: str, fn) -> int:
+def _guard(verb: str, fn, resume: bool = False) -> int:
     from .bag import BagError
     from .runner import RunError
     from .scenario import ScenarioError
@@ -78,6 +81,11 @@ def _guard(verb: str, fn) -> int:
     except (ScenarioError, RunError, BagError) as exc:
         print(f'dr-ugv scenario {verb}: {exc}', file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        again = ': the same command resumes, with the runs it lacks' if resume else ''
+        print(f'dr-ugv scenario {verb}: interrupted; every finished run\'s bag is kept{again}',
+              file=sys.stderr)
+        return 130
 
 
 def _namespace(text: str) -> str:
@@ -133,12 +141,21 @@ def _compare(args) -> int:
         scn = load_scenario(args.scenario)
         out = Path(args.out) if args.out else Path('bags') / scn.name
         runs = [(name, run, out / name) for name, run in grid(scn)]
-        with _Progress([name for name, _, _ in runs]) as shown:
-            analysed = run_all(runs, args.jobs, args.realtime, shown.done, then=_analysed,
-                               progress=shown.progress, hosted=not (args.processes or args.realtime),
-                               log=out / 'dask.log')
+        kept = _kept(runs, args.fresh)
+        todo = [run for run in runs if run[0] not in kept]
+        for name in kept:
+            print(f'dr-ugv scenario: {name}: kept (its bag is complete, from this scenario, path and code)',
+                  file=sys.stderr)
+        with _Progress([name for name, _, _ in todo]) as shown:
+            analysed = dict(zip([name for name, _, _ in todo], run_all(
+                todo, args.jobs, args.realtime, shown.done, then=_analysed, progress=shown.progress,
+                hosted=not (args.processes or args.realtime), log=out / 'dask.log'), strict=True))
         reported, failed = [], []       # a run that failed, or whose bag was refused, costs itself only
-        for (name, _, _), outcome in zip(runs, analysed, strict=True):
+        for name, _, _ in runs:
+            if name in kept:
+                reported.append(kept[name])
+                continue
+            outcome = analysed[name]
             if isinstance(outcome, Exception):
                 failed.append(f'{name}: {outcome}')
                 continue
@@ -149,7 +166,31 @@ def _compare(args) -> int:
             (failed.append(f'{name}: {analysis}') if isinstance(analysis, Exception) else
              reported.append(analysis))
         return _report(reported, failed, out)
-    return _guard('compare', go)
+    return _guard('compare', go, resume=True)
+
+
+def _kept(runs: list, fresh: bool) -> dict:
+    """The analyses of the runs whose bag is there, complete and made from the very scenario (path file
+    contents included) and code of this run (its run_key); every other bag there (``fresh``: every one) is
+    set aside as ``<bag>.previous``, to be run again."""
+    from .analysis import analyze_bags
+    from .bag import open_bag
+    from .fingerprint import run_key
+    from .runner import set_aside
+    kept = {}
+    for name, scn, bag in runs:
+        if not bag.exists():
+            continue
+        if fresh:
+            set_aside(bag, 'previous')
+            continue
+        analysed, _ = analyze_bags([bag])
+        if analysed and analysed[0].report.complete and \
+                open_bag(bag).custom_data.get('run_key') == run_key(scn):
+            kept[name] = analysed[0]
+        else:
+            set_aside(bag, 'previous')
+    return kept
 
 
 class _Progress:
