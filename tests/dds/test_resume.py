@@ -6,6 +6,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -85,3 +86,35 @@ def test_ctrl_c_ends_a_compare_with_one_line_and_keeps_every_finished_run(grid, 
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     assert f'{finished}: kept' in again.stderr
+
+
+def test_ctrl_c_ends_a_study_with_one_line_and_keeps_what_it_computed(tmp_path):
+    """SIGINT to the study's whole process group, as a terminal's Ctrl-C, once some points are cached: exit
+    130, one line, no traceback (Dask's messages are in dask.log); the same command then completes it."""
+    small = tmp_path / 'small'
+    small.mkdir()
+    small_h(small, duration_limit=30.0, name='small')
+    spec = {'name': 'tiny', 'scenario': str(small / 'small.yaml'), 'sampling': 'random', 'samples': 60,
+            'seed': 3, 'strategies': ['ic', 'mbdr'], 'reference': 'fast',
+            'axes': {'gain_ratio': [0.5, 2.0], 'tau_ratio': [0.5, 2.0], 'N': [1, 3, 5], 'loss': [0.0, 0.4],
+                     'disturbance': [0.0, 1.0], 'saturation': [True, False]}}
+    (tmp_path / 'tiny.yaml').write_text(yaml.safe_dump(spec))
+    cmd = [str(DR_UGV), 'study', str(tmp_path / 'tiny.yaml'), '--out',
+           str(tmp_path / 'out'), '--jobs', '2']
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    cache = tmp_path / 'out' / 'cache'
+    deadline = time.monotonic() + 120
+    while not (cache.is_dir() and any(cache.glob('*.json'))) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    if proc.returncode == 0:
+        pytest.skip('the study finished before the interrupt arrived')
+    assert proc.returncode == 130, err
+    assert 'Traceback' not in err
+    assert err.strip().splitlines()[-1].startswith('dr-ugv study: interrupted; every point computed is')
+    kept = len(list(cache.glob('*.json')))
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert kept <= len(list(cache.glob('*.json')))

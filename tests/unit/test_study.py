@@ -135,3 +135,4 @@ def test_the_command_refuses_a_missing_study_file_with_one_line(tmp_path, capsys
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith('dr-ugv study: ') and 'absent.yaml' in err[0]
     assert not (tmp_path / 'out').exists()
+

@@ -33,6 +33,15 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
 
 
 def _study(args) -> int:
+    try:
+        return _run_study(args)
+    except KeyboardInterrupt:
+        print('dr-ugv study: interrupted; every point computed is cached: the same command resumes with the '
+              'points it lacks', file=sys.stderr)
+        return 130
+
+
+def _run_study(args) -> int:
     from .study.engine import run_study
     from .study.outputs import plot_energy, plot_stability, plot_xte_ratio, write_report, write_table
     from .study.spec import load_study

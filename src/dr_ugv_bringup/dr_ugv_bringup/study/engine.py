@@ -77,7 +77,7 @@ def _compute(todo: dict[str, list[int]], scenarios: list[Scenario], study: Study
         cluster = None
         client = Client(scheduler)
     else:
-        cluster = local_cluster(min(jobs or os.cpu_count() or 1, len(todo)))
+        cluster = local_cluster(min(jobs or os.cpu_count() or 1, len(todo)), cache.parent / 'dask.log')
         client = Client(cluster)
     try:
         keys = list(todo)
