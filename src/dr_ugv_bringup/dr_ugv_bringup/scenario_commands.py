@@ -268,6 +268,7 @@ def _report(runs: list, errors: list, out: Path | None) -> int:
 def _replay(args) -> int:
 
     from dr_ugv_control.share import resolve
+    from dr_ugv_control.yamlio import load, why_not
 
     from .bag import BagError, open_bag
     from .comparison import compare_bags, last_clock
@@ -281,7 +282,11 @@ def _replay(args) -> int:
             raise BagError(bag.path, 'no scenario in the custom data (not recorded by dr-ugv scenario run)')
         base = Path(bag.custom_data['scenario_dir']) if 'scenario_dir' in bag.custom_data \
             else resolve(DEFAULT_SCENARIO).parent
-        scn = parse_scenario(yaml.safe_load(text), f'{bag.path} (custom data)', base=base)
+        try:
+            data = load(text)
+        except yaml.YAMLError as exc:
+            raise BagError(bag.path, f'the scenario in its custom data: {why_not(exc)}') from None
+        scn = parse_scenario(data, f'{bag.path} (custom data)', base=base)
         last = last_clock(bag)
         out = Path(args.out) if args.out else bag.path.with_name(bag.path.name + '.replay')
         run_scenario(scn, out, duration=last)

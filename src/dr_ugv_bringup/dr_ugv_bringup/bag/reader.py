@@ -10,9 +10,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 from rosbags.rosbag2.metadata import parse_qos
 
+from dr_ugv_control.yamlio import read_file
 from dr_ugv_ros.interfaces import canonical
 
 from .errors import BagMissingError, CorruptBagError, MissingTopicError, NotABagError
@@ -37,7 +37,6 @@ from .records import (
 
 __all__ = ['RawMessages', 'open_bag', 'read_raw']
 
-_YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)  # libyaml when available: 10x faster
 
 
 @dataclass
@@ -77,13 +76,13 @@ def open_bag(path: str | os.PathLike[str]) -> Bag:
     if not path.is_dir():
         raise NotABagError(path, 'not a rosbag2 bag (a bag is a folder with metadata.yaml and an .mcap file)')
     meta_path = path / 'metadata.yaml'
-    if not meta_path.is_file():
+    if not meta_path.exists():
         hint = ' (it holds an .mcap: a killed recording? try `dr-ugv bag salvage`)' if any(
             path.glob('*.mcap')) else ''
         raise NotABagError(path, f'not a rosbag2 bag: no metadata.yaml{hint}')
+    document = read_file(meta_path, lambda p, _, message: NotABagError(p, message), 'rosbag2 metadata')
     try:
-        text = meta_path.read_text(encoding='utf-8')
-        info = yaml.load(text, Loader=_YAML_LOADER)['rosbag2_bagfile_information']
+        info = document['rosbag2_bagfile_information']
         storage = info['storage_identifier']
         rel_paths = list(info['relative_file_paths'])
         custom = {str(k): str(v) for k, v in (info.get('custom_data') or {}).items()}
@@ -96,7 +95,7 @@ def open_bag(path: str | os.PathLike[str]) -> Bag:
         count = int(info['message_count'])
         start = int(info['starting_time']['nanoseconds_since_epoch'])
         duration = int(info['duration']['nanoseconds'])
-    except (yaml.YAMLError, UnicodeDecodeError, KeyError, TypeError, ValueError, AttributeError) as exc:
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise NotABagError(meta_path, f'not rosbag2 metadata ({type(exc).__name__}: {exc})') from None
     if storage != 'mcap':
         raise NotABagError(path, f'storage {storage!r} is not supported (mcap only)')

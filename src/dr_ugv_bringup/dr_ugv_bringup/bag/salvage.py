@@ -10,6 +10,8 @@ from pathlib import Path
 import yaml
 from rosbags.rosbag2.metadata import parse_qos
 
+from dr_ugv_control.yamlio import load
+
 from ..stamps import stamp_ns
 from .errors import BagMissingError, CorruptBagError, NotABagError
 from .records import (
@@ -107,6 +109,16 @@ def salvage(bag: str | os.PathLike[str], out: str | os.PathLike[str] | None = No
         staging.rmdir()
     return SalvageResult(sum(per_topic.values()), target, per_topic, tuple(damaged), scan.lost_periods(),
                          crashed)
+
+
+def _metadata(text: str) -> dict:
+    """The rosbag2 metadata record of a damaged file: what of it reads as a mapping, else nothing (the
+    salvage goes on without its custom data rather than stop)."""
+    try:
+        meta = load(text)
+    except yaml.YAMLError:
+        return {}
+    return meta if isinstance(meta, dict) else {}
 
 
 class _Salvager:
@@ -209,5 +221,5 @@ class _Salvager:
             elif op == METADATA:
                 name, q = read_str(recs, b)
                 if name == 'rosbag2':
-                    meta = yaml.safe_load(read_map(recs, q)[0].get('serialized_metadata', '')) or {}
+                    meta = _metadata(read_map(recs, q)[0].get('serialized_metadata', ''))
                     self.custom.update({str(k): str(v) for k, v in (meta.get('custom_data') or {}).items()})
