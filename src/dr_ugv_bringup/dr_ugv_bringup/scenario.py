@@ -98,7 +98,7 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Path = Path('.')
     for key in ('name', 'T', 'N', 'strategy', 'path', 'duration_limit', 'controller'):
         if key not in data:
             raise fail(key, 'missing')
-    if not _plain_name(data['name']):
+    if not plain_name(data['name']):
         raise fail('name', f'must be a plain name ({PLAIN_NAME}: it names bag folders), got {data["name"]!r}')
     if data['strategy'] not in STRATEGIES:
         raise fail('strategy', f'must be one of {", ".join(STRATEGIES)}, got {data["strategy"]!r}')
@@ -147,10 +147,13 @@ def grid(scenario: Scenario) -> list[tuple[str, Scenario]]:
         raise ScenarioError(scenario.source, 'compare', 'a mapping of strategies, N and cases')
     strategies = spec.get('strategies', [scenario.strategy])
     Ns = spec.get('N', [scenario.N])
+    for key, values in (('strategies', strategies), ('N', Ns)):
+        if not isinstance(values, list) or not values:
+            raise ScenarioError(scenario.source, f'compare.{key}', f'a non-empty list, got {values!r}')
     cases = spec.get('cases', {scenario.name: {}})
     if not isinstance(cases, dict) or not all(isinstance(c, dict) for c in cases.values()):
         raise ScenarioError(scenario.source, 'compare.cases', 'a mapping of case name to overrides')
-    bad = next((c for c in cases if not _plain_name(c)), None)
+    bad = next((c for c in cases if not plain_name(c)), None)
     if bad is not None:
         raise ScenarioError(scenario.source, 'compare.cases', f'{bad!r} is not a plain name ({PLAIN_NAME}: '
                             'it names a bag folder)')
@@ -171,7 +174,8 @@ def grid(scenario: Scenario) -> list[tuple[str, Scenario]]:
 PLAIN_NAME = '[A-Za-z0-9_][A-Za-z0-9_.+-]*'
 
 
-def _plain_name(name: object) -> bool:
+def plain_name(name: object) -> bool:
+    """A name that can name a folder: no separator, no leading dot (so never '..')."""
     return isinstance(name, str) and re.fullmatch(PLAIN_NAME, name) is not None
 
 

@@ -247,6 +247,8 @@ def _analysed(result):
 
 
 def _report(runs: list, errors: list, out: Path | None) -> int:
+    from dr_ugv_control.yamlio import write_output
+
     from .analysis import format_summary, format_table, report_json, write_csv
     for err in errors:
         print(f'dr-ugv scenario: {err}', file=sys.stderr)
@@ -256,8 +258,8 @@ def _report(runs: list, errors: list, out: Path | None) -> int:
         return 1
     print(format_summary(reports, 0) if len(reports) > 1 else format_table(reports, 0))
     if out is not None:
-        (out / 'report.txt').write_text(format_table(reports, 0) + '\n')
-        (out / 'report.json').write_text(json.dumps(report_json(reports, 0), indent=1))
+        write_output(out / 'report.txt', format_table(reports, 0) + '\n')
+        write_output(out / 'report.json', json.dumps(report_json(reports, 0), indent=1))
         write_csv(reports, out / 'report.csv', 0)
         from .analysis.plots import plot_runs
         plot_runs(runs, out / 'plots')

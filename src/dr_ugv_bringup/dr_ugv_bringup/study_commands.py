@@ -3,6 +3,7 @@ report."""
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 
@@ -26,10 +27,20 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                    help=f'study file (YAML; default {DEFAULT_STUDY}, installed)')
     p.add_argument('--out', metavar='DIR', help='output folder (default: studies/<name>)')
     add_jobs(p, 'workers of the local cluster (default: one per CPU)')
-    p.add_argument('--scheduler', metavar='ADDRESS',
+    p.add_argument('--scheduler', metavar='ADDRESS', type=scheduler_address,
                    help='a running Dask scheduler (tcp://host:8786) instead of a local cluster; its workers '
                         'need dr-ugv installed')
     p.set_defaults(func=_study)
+
+
+SCHEDULER = re.compile(r'(tcp|tls|ws|wss|ucx|inproc)://[^\s/]+')
+
+
+def scheduler_address(text: str) -> str:
+    """A Dask scheduler's address as Dask writes one (``tcp://host:8786``)."""
+    if not SCHEDULER.fullmatch(text):
+        raise argparse.ArgumentTypeError(f'{text!r} is not a Dask scheduler address (tcp://host:port)')
+    return text
 
 
 def _study(args) -> int:
@@ -47,9 +58,12 @@ def _run_study(args) -> int:
     from .study.spec import load_study
     study = load_study(args.study)
     out = Path(args.out) if args.out else Path('studies') / study.name
-    out.mkdir(parents=True, exist_ok=True)
     print(f'{study.name}: {len(study.points)} points ({study.source})', file=sys.stderr)
-    rows = run_study(study, out, args.jobs, args.scheduler)
+    try:
+        rows = run_study(study, out, args.jobs, args.scheduler)
+    except (OSError, TimeoutError) as exc:      # the scheduler given did not answer
+        print(f'dr-ugv study: --scheduler {args.scheduler}: {exc}', file=sys.stderr)
+        return 1
     write_table(rows, out)
     plot_xte_ratio(rows, out / 'xte_ratio.png')
     plot_stability(rows, out / 'stability.png')

@@ -16,7 +16,7 @@ import yaml
 
 from .blocks import DiscreteTF
 from .errors import InputError
-from .yamlio import read_file
+from .yamlio import read_file, write_output
 
 __all__ = ['Controllers', 'ControllersFileError', 'load_controllers', 'save_controllers']
 
@@ -62,7 +62,7 @@ def _period(key: str, T: float, N: int) -> float:
 
 def save_controllers(controllers: Controllers, path: str | Path) -> None:
     """Write ``controllers`` as YAML (floats as Python's repr: they read back bit for bit)."""
-    Path(path).write_text(yaml.safe_dump(controllers.as_dict(), sort_keys=False))
+    write_output(path, yaml.safe_dump(controllers.as_dict(), sort_keys=False))
 
 
 def load_controllers(path: str | Path) -> Controllers:

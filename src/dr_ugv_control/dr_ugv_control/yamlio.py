@@ -15,8 +15,8 @@ from typing import Any
 import yaml
 from yaml.events import AliasEvent, CollectionStartEvent
 
-__all__ = ['Loader', 'load', 'why_not', 'read_file', 'read_named', 'RefusedDocument', 'MAX_FILE_BYTES',
-           'MAX_DEPTH', 'MAX_NODES']
+__all__ = ['Loader', 'load', 'why_not', 'read_file', 'read_named', 'write_output', 'RefusedDocument',
+           'MAX_FILE_BYTES', 'MAX_DEPTH', 'MAX_NODES']
 
 # An input file larger than this is refused: it is read up to one byte more, never further.
 MAX_FILE_BYTES = 2 * 2**20
@@ -119,6 +119,24 @@ def read_file(path: str | Path, error: Callable[[Path, str, str], Exception], wh
         return load(text)
     except yaml.YAMLError as exc:
         raise error(path, '', why_not(exc)) from None
+
+
+def write_output(path: str | Path, text: str) -> None:
+    """Write an output file whole or not at all: into a temporary file beside it, then renamed over it (a
+    device or FIFO, say /dev/stdout, is written directly). An OSError names the file."""
+    path = Path(path)
+    try:
+        if path.exists() and not path.is_file():
+            path.write_text(text, encoding='utf-8')
+            return
+        tmp = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
+        try:
+            tmp.write_text(text, encoding='utf-8')
+            tmp.replace(path)
+        finally:
+            tmp.unlink(missing_ok=True)
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
 
 
 def read_named(name: str | Path, error: Callable[[object, str, str], Exception],

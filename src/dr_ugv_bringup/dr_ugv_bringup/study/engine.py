@@ -26,6 +26,7 @@ __all__ = ['point_key', 'run_study', 'CACHE_VERSION']
 CACHE_VERSION = 1
 # At most this many points per task: their runs advance together (dr_ugv_bringup.batch) in one worker
 # (13x the runs per second of one run after the other at 150, benchmarks/bench_study.py).
+CONNECT_TIMEOUT_S = 10.0    # s: a scheduler given by address that has not answered by then is not there
 CHUNK = 150
 
 
@@ -51,7 +52,6 @@ def run_study(study: Study, out: Path, jobs: int | None = None, scheduler: str |
     """Every point's row (the axes' values, the figures, its key), in the study's order; the computed
     ones are written to ``out/cache/<key>.json`` as they come."""
     cache = out / 'cache'
-    cache.mkdir(parents=True, exist_ok=True)
     scenarios = [study.scenario(p) for p in study.points]
     keys = [point_key(s) for s in scenarios]
     rows: dict[int, dict[str, Any]] = {}
@@ -75,10 +75,14 @@ def _compute(todo: dict[str, list[int]], scenarios: list[Scenario], study: Study
     from ..parallel import local_cluster
     if scheduler:
         cluster = None
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+        except (OSError, TimeoutError):
+            raise TimeoutError(f'no Dask scheduler answered within {CONNECT_TIMEOUT_S:.0f} s') from None
     else:
         cluster = local_cluster(min(jobs or os.cpu_count() or 1, len(todo)), cache.parent / 'dask.log')
         client = Client(cluster)
+    cache.mkdir(parents=True, exist_ok=True)     # once there is a cluster to fill it
     try:
         keys = list(todo)
         workers = max(1, len(client.scheduler_info()['workers']))

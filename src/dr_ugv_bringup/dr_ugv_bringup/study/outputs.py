@@ -52,10 +52,25 @@ def _save(fig, path: Path, tight: bool = True) -> None:
     _pyplot().close(fig)
 
 
+def _over(x: float, y: float) -> float:
+    """x / y; NaN where either is not a number or y is 0 (an exact track: no ratio)."""
+    return x / y if y and math.isfinite(x) and math.isfinite(y) else math.nan
+
+
+def _median(values: list[float]) -> float:
+    """The median of the finite values (NaN, silently, where there is none)."""
+    finite = [v for v in values if math.isfinite(v)]
+    return float(np.median(finite)) if finite else math.nan
+
+
+def _cell(value: float, spec: str, unit: str) -> str:
+    """A table cell: the value with its unit, or '–' where there is no number (no draw gives one)."""
+    return f'{value:{spec}}{unit}' if math.isfinite(value) else '–'
+
+
 def _ratio(ic: dict, mbdr: dict) -> float:
     """xte RMS of IC over MBDR's (> 1: MBDR tracks better); NaN where a run has no figure."""
-    x, y = ic['xte_rms_m'], mbdr['xte_rms_m']
-    return x / y if y and not (math.isnan(x) or math.isnan(y)) else math.nan
+    return _over(ic['xte_rms_m'], mbdr['xte_rms_m'])
 
 
 def plot_xte_ratio(rows: Sequence[dict[str, Any]], path: Path) -> dict[int, np.ndarray]:
@@ -132,9 +147,9 @@ def energy_saved(rows: Sequence[dict[str, Any]], reference: str = 'fast') -> lis
         if r['question'] or r['strategy'] == reference or base is None:
             continue
         out.append({'strategy': r['strategy'], 'N': r['N'],
-                    'total_saved': 1 - r['total_energy_J'] / base['total_energy_J'],
-                    'sensor_saved': 1 - r['sensor_energy_J'] / base['sensor_energy_J'],
-                    'xte_ratio': r['xte_rms_m'] / base['xte_rms_m']})
+                    'total_saved': 1 - _over(r['total_energy_J'], base['total_energy_J']),
+                    'sensor_saved': 1 - _over(r['sensor_energy_J'], base['sensor_energy_J']),
+                    'xte_ratio': _over(r['xte_rms_m'], base['xte_rms_m'])})
     return out
 
 
@@ -207,9 +222,10 @@ def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
                   '|---|---|---|---|']
         for s in sorted({r['strategy'] for r in saved}):
             sel = [r for r in saved if r['strategy'] == s]
-            lines.append(f"| {s} | {100 * np.nanmedian([r['sensor_saved'] for r in sel]):.0f} % | "
-                         f"{100 * np.nanmedian([r['total_saved'] for r in sel]):.0f} % | "
-                         f"{np.nanmedian([r['xte_ratio'] for r in sel]):.2f}× |")
+            sensor, total, xte = (_median([r[k] for r in sel]) for k in ('sensor_saved', 'total_saved',
+                                                                            'xte_ratio'))
+            lines.append(f"| {s} | {_cell(100 * sensor, '.0f', ' %')} | {_cell(100 * total, '.0f', ' %')} | "
+                         f"{_cell(xte, '.2f', '×')} |")
     lines += ['', '## (1) The paper\'s d(t) = 2 sin(0.2 t), N = 3, with and without saturation', '',
               '| saturation | strategy | goal | xte RMS (m) | time saturated (s) |', '|---|---|---|---|---|']
     for r in sorted((r for r in rows if r['question'] == 'q1'), key=lambda r: (not r['saturation'],
@@ -220,10 +236,11 @@ def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
     q1 = {(r['saturation'], r['strategy']): r for r in rows if r['question'] == 'q1'}
     if (False, 'ic') in q1 and (False, 'mbdr') in q1:
         ic, mb = q1[(False, 'ic')], q1[(False, 'mbdr')]
-        ratio = ic['xte_rms_m'] / mb['xte_rms_m']
+        ratio = _ratio(ic, mb)
         verdict = 'MBDR rejects the disturbance and IC does not, as the paper says (Fig. 23).' if ratio > 2 \
             else 'the paper\'s rejection claim does not show on the H path here.'
-        lines += ['', f'In the linear regime IC\'s cross-track error is {ratio:.2g}× MBDR\'s '
+        times = f'is {ratio:.2g}×' if math.isfinite(ratio) else 'has no ratio to (one of them is 0) that of'
+        lines += ['', f'In the linear regime IC\'s cross-track error {times} MBDR\'s '
                       f'({ic["xte_rms_m"]:.3g} m against {mb["xte_rms_m"]:.3g} m): {verdict}']
     lines += ['', '## (2) "27 % less power from N = 1 to 3"', '']
     q2 = {(r['N'], r['strategy']): r for r in rows if r['question'] == 'q2'}

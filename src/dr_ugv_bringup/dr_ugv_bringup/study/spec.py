@@ -37,7 +37,7 @@ from dr_ugv_control.share import resolve
 from dr_ugv_control.strategies import STRATEGIES
 from dr_ugv_control.yamlio import read_named
 
-from ..scenario import Scenario, ScenarioError, load_scenario
+from ..scenario import PLAIN_NAME, Scenario, ScenarioError, load_scenario, plain_name
 
 __all__ = ['StudyError', 'Point', 'Study', 'load_study', 'parse_study', 'AXES', 'LIFTED_SATURATION_V']
 
@@ -154,7 +154,9 @@ def parse_study(data: Any, source: str = '<study>', base: Path = Path('.')) -> S
         if reference:
             points.append(Point(i, reference, {**values, 'N': 1}))
     name = data.get('name', Path(source).stem)
-    return Study(str(name), scenario, tuple(points + _questions(scenario)), tuple(strategies), reference,
+    if not plain_name(name):
+        raise fail('name', f'must be a plain name ({PLAIN_NAME}: it names the output folder), got {name!r}')
+    return Study(name, scenario, tuple(points + _questions(scenario)), tuple(strategies), reference,
                  source)
 
 

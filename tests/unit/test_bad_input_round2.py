@@ -1,0 +1,68 @@
+"""Bad input, second round (issue 24): the cases of each class closed here, each against what it did
+before (a traceback, a file outside its folder, a ZeroDivisionError)."""
+import re
+
+import pytest
+import yaml
+
+from dr_ugv_bringup.cli import main
+from dr_ugv_bringup.scenario import ScenarioError, grid
+from dr_ugv_bringup.study.outputs import write_report
+from dr_ugv_bringup.study.spec import StudyError, parse_study
+
+from conftest import small_h
+
+
+@pytest.fixture
+def scenario(tmp_path):
+    return small_h(tmp_path, name='small')
+
+
+@pytest.mark.parametrize('key,value', [('strategies', 'mbdr'), ('N', 3), ('strategies', []), ('N', None)])
+def test_a_compare_list_given_as_something_else_is_named_with_its_key(scenario, key, value):
+    scn = scenario(compare={'strategies': ['ic'], 'N': [3], key: value})
+    with pytest.raises(ScenarioError, match=re.escape(f'compare.{key}: a non-empty list, got {value!r}')):
+        grid(scn)
+
+
+@pytest.mark.parametrize('name', ['..', '../escape', 'a/b', '.hidden', '', 7])
+def test_a_study_name_that_is_not_a_plain_name_is_refused(tmp_path, name):
+    small_h(tmp_path, name='small')
+    data = {'name': name, 'scenario': 'small.yaml', 'sampling': 'random', 'samples': 2, 'seed': 1,
+            'strategies': ['ic'], 'axes': {'N': [1, 3]}}
+    with pytest.raises(StudyError, match='name: must be a plain name'):
+        parse_study(data, str(tmp_path / 'x.yaml'), base=tmp_path)
+
+
+@pytest.mark.parametrize('address', ['not a url', 'tcp//host:1', 'http://host:8786', 'tcp://'])
+def test_a_scheduler_address_that_is_not_one_is_refused_before_any_work(tmp_path, capsys, address):
+    with pytest.raises(SystemExit) as exit_:
+        main(['study', '--scheduler', address, '--out', str(tmp_path / 'out')])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].endswith(f'{address!r} is not a Dask scheduler address (tcp://host:port)')
+    assert not (tmp_path / 'out').exists()
+
+
+def test_an_exact_track_gives_a_report_without_a_division_by_zero(tmp_path):
+    base = {'gain_ratio': 1.0, 'tau_ratio': 1.0, 'loss': 0.0, 'disturbance': 2.0, 'N': 3,
+            'goal_reached': True, 'time_saturated_s': 0.0, 'motor_energy_J': 1.0, 'sensor_energy_J': 1.0,
+            'total_energy_J': 2.0}
+    rows = [{**base, 'question': 'q1', 'point': 0, 'saturation': False, 'strategy': s, 'xte_rms_m': 0.0}
+            for s in ('ic', 'mbdr', 'fast')]
+    rows += [{**base, 'question': '', 'point': 1, 'saturation': True, 'strategy': s, 'xte_rms_m': 0.0}
+             for s in ('ic', 'mbdr', 'fast')]
+    text = write_report(rows, tmp_path, 'exact').read_text()
+    assert 'has no ratio to (one of them is 0)' in text
+    assert 'nan' not in text
+
+
+def test_a_controllers_file_that_cannot_be_written_is_named_and_nothing_half_written_stays(tmp_path,
+                                                                                        capsys):
+    from dr_ugv_control.share import resolve
+    loop = str(resolve('package://dr_ugv_control/loops/ugv.yaml'))
+    assert main(['design', loop, '--controllers-out', '/dev/full']) == 1
+    assert capsys.readouterr().err.strip() == 'dr-ugv design: /dev/full: No space left on device'
+    out = tmp_path / 'c.yaml'
+    assert main(['design', loop, '--controllers-out', str(out)]) == 0
+    assert yaml.safe_load(out.read_text())['N'] == 3 and [p.name for p in tmp_path.iterdir()] == ['c.yaml']
