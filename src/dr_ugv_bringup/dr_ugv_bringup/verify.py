@@ -75,7 +75,7 @@ def verify(bag: Bag, raw: Mapping[str, RawMessages]) -> Verdict:
         if bag.topics[t].message_count != n:
             defects.append(f'{t}: metadata.yaml counts {bag.topics[t].message_count} messages, the file '
                            f'holds {n}')
-    period_ns = int(bag.custom_data.get('period_ns', '0') or 0)
+    period_ns = _period_ns(bag.custom_data.get('period_ns', ''), defects)
     period_topics = [t for t in bag.custom_data.get('period_topics', '').split(',') if t]
     publishers = [n for n in bag.custom_data.get('publishers', '').split(',') if n]
     if not period_ns or not period_topics or not publishers:
@@ -102,6 +102,20 @@ def _outcome(raw: RawMessages | None, defects: list[str]) -> str | None:
     elif outcome not in ('goal', 'duration_limit'):
         defects.append(f'run outcome {outcome!r} is not goal, duration_limit or aborted')
     return outcome
+
+
+MAX_PERIOD_NS = 3600 * 10**9        # the longest period a run may have (limits.PERIOD_S is far below)
+
+
+def _period_ns(text: str, defects: list[str]) -> int:
+    """The custom data's fast period, a whole number of ns in (0, MAX_PERIOD_NS]; 0 (and a defect) else."""
+    if not text:
+        return 0
+    if len(text) > len(str(MAX_PERIOD_NS)) or not text.isdigit() or not 0 < int(text) <= MAX_PERIOD_NS:
+        defects.append(f'custom data period_ns: {text[:40]!r} is not a whole number of ns in '
+                       f'(0, {MAX_PERIOD_NS}]')
+        return 0
+    return int(text)
 
 
 def _periods(topic: str, stamps: np.ndarray | None, period_ns: int, defects: list[str]) -> np.ndarray:

@@ -8,9 +8,10 @@ from pathlib import Path
 
 import yaml
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2.metadata import dump_qos_v9
+from rosbags.rosbag2 import ReaderError
+from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
 
-__all__ = ['ROS_DISTRO', 'TopicInfo', 'Bag', 'qos_profile', 'qos_yaml', 'metadata_dict']
+__all__ = ['ROS_DISTRO', 'TopicInfo', 'Bag', 'qos_profile', 'qos_yaml', 'offered_qos', 'metadata_dict']
 
 ROS_DISTRO = 'jazzy'
 
@@ -59,6 +60,15 @@ def qos_profile(
         QosHistory[history.upper()], depth, QosReliability[reliability.upper()],
         QosDurability[durability.upper()], zero, zero, QosLiveliness.AUTOMATIC, zero, False,
     )
+
+
+def offered_qos(text: str | list) -> tuple[Qos, ...]:
+    """A topic's recorded offered QoS (rosbag2's YAML string, or its list); ValueError saying why where the
+    record is damaged (rosbags raises whatever the bad text makes it raise)."""
+    try:
+        return tuple(parse_qos(text or []))
+    except (ReaderError, yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise ValueError(f'a damaged offered_qos_profiles record ({type(exc).__name__})') from None
 
 
 def qos_yaml(qos: Sequence[Qos]) -> str:

@@ -10,13 +10,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from rosbags.rosbag2.metadata import parse_qos
+import yaml
 
 from dr_ugv_control.yamlio import read_file
 from dr_ugv_ros.interfaces import canonical
 
 from .errors import BagMissingError, CorruptBagError, MissingTopicError, NotABagError
-from .metadata import Bag, TopicInfo
+from .metadata import Bag, TopicInfo, offered_qos
 from .records import (
     CHANNEL,
     CHUNK,
@@ -90,17 +90,19 @@ def open_bag(path: str | os.PathLike[str]) -> Bag:
         for item in info['topics_with_message_count']:
             tm = item['topic_metadata']
             topics[canonical(tm['name'], custom.get('namespace', ''))] = TopicInfo(
-                tm['name'], tm['type'], tuple(parse_qos(tm.get('offered_qos_profiles') or [])),
+                tm['name'], tm['type'], offered_qos(tm.get('offered_qos_profiles')),
                 int(item['message_count']), tm.get('type_description_hash', ''))
         count = int(info['message_count'])
         start = int(info['starting_time']['nanoseconds_since_epoch'])
         duration = int(info['duration']['nanoseconds'])
-    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+    except (yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError) as exc:
         raise NotABagError(meta_path, f'not rosbag2 metadata ({type(exc).__name__}: {exc})') from None
     if storage != 'mcap':
         raise NotABagError(path, f'storage {storage!r} is not supported (mcap only)')
     files = []
     for rel in rel_paths:
+        if not isinstance(rel, str) or Path(rel).name != rel or rel in ('.', '..'):
+            raise NotABagError(meta_path, f'relative_file_paths names {rel!r}: not a file of the bag folder')
         f = path / rel
         if not f.is_file():
             raise CorruptBagError(f, 'data file listed in metadata.yaml is missing')

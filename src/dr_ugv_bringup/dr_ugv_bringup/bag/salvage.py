@@ -2,18 +2,19 @@
 from __future__ import annotations
 
 import os
+import shutil
 import struct
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from rosbags.rosbag2.metadata import parse_qos
 
 from dr_ugv_control.yamlio import load
 
 from ..stamps import stamp_ns
 from .errors import BagMissingError, CorruptBagError, NotABagError
+from .metadata import offered_qos
 from .records import (
     CHANNEL,
     CHUNK,
@@ -81,18 +82,40 @@ def salvage(bag: str | os.PathLike[str], out: str | os.PathLike[str] | None = No
     scan = _Salvager()
     damaged = scan.run(buf)
     if out is None and src.is_dir():
-        target, staging, crashed = src, src.with_name(src.name + '.salvage'), f.with_name(f.name + '.crashed')
+        target, crashed = src, f.with_name(f.name + '.crashed')
     else:
-        target = Path(out) if out is not None else f.with_name(f.stem + '_salvaged')
-        staging, crashed = target, None
+        target, crashed = (Path(out) if out is not None else f.with_name(f.stem + '_salvaged')), None
+        if target.exists() and (not target.is_dir() or any(target.iterdir())):
+            raise NotABagError(target, 'bag folder exists and is not empty')
+    # written beside the target and moved there whole: a salvage that fails leaves nothing half-written
+    staging = target.with_name(f'.{target.name}.salvage-{os.getpid()}')
+    try:
+        per_topic = _write(scan, staging, f.name if crashed else None)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    if crashed is not None:
+        f.replace(crashed)
+        (src / 'metadata.yaml').unlink(missing_ok=True)
+        for item in staging.iterdir():
+            item.replace(target / item.name)
+        staging.rmdir()
+    else:
+        staging.rename(target)
+    return SalvageResult(sum(per_topic.values()), target, per_topic, tuple(damaged), scan.lost_periods(),
+                         crashed)
+
+
+def _write(scan: _Salvager, staging: Path, mcap_name: str | None) -> dict[str, int]:
+    """The bag of what ``scan`` recovered, into ``staging``; the messages written per topic."""
     per_topic: dict[str, int] = {}
-    with BagWriter(staging, custom_data=scan.custom, mcap_name=f.name if crashed else None) as w:
+    with BagWriter(staging, custom_data=scan.custom, mcap_name=mcap_name) as w:
         channel_topic: dict[int, str] = {}
         for cid, (topic, sid, meta) in scan.channels.items():
             if topic in per_topic:
                 continue
             name, msgdef = scan.schemas.get(sid, ('', ''))
-            qos = parse_qos(meta.get('offered_qos_profiles', ''))
+            qos = _qos(meta.get('offered_qos_profiles', ''))
             w.add_topic(topic, name, qos, msgdef=msgdef, rihs01=meta.get('topic_type_hash', ''))
             per_topic[topic] = 0
             channel_topic[cid] = topic
@@ -101,14 +124,15 @@ def salvage(bag: str | os.PathLike[str], out: str | os.PathLike[str] | None = No
             if topic is not None:
                 w.write(topic, log_time, scan.bufs[which][b:e])
                 per_topic[topic] += 1
-    if crashed is not None:
-        f.replace(crashed)
-        (src / 'metadata.yaml').unlink(missing_ok=True)
-        for item in staging.iterdir():
-            item.replace(target / item.name)
-        staging.rmdir()
-    return SalvageResult(sum(per_topic.values()), target, per_topic, tuple(damaged), scan.lost_periods(),
-                         crashed)
+    return per_topic
+
+
+def _qos(text: str) -> tuple:
+    """A channel's offered QoS as recorded, or none where its record is damaged (the messages still count)."""
+    try:
+        return offered_qos(text)
+    except ValueError:
+        return ()
 
 
 def _metadata(text: str) -> dict:
