@@ -1,29 +1,27 @@
 """The points of a study on Dask distributed, in chunks whose runs advance together (dr_ugv_bringup.batch),
-each point computed once: its figures are cached under the hash of its scenario (every value that makes
-the run) and the code's version, so an interrupted study resumes with the points it lacks. A local cluster
+each point computed once: its figures are cached under the hash of everything they depend on (the
+point's resolved scenario, the contents of its path file, the source of the code that computes it:
+dr_ugv_bringup.fingerprint), each entry with a checksum of its key and figures, so an interrupted study
+resumes with the points it lacks and a damaged or edited entry is computed again. A local cluster
 by default; ``scheduler``: the address of a running one (its workers need dr-ugv installed). Progress
 with the ETA on a tqdm bar. No ROS."""
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import math
 import os
 import sys
 from collections.abc import Callable
-from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
+from ..fingerprint import run_key
 from ..scenario import Scenario
-from .evaluate import evaluate_batch
+from .evaluate import FIGURES, evaluate_batch
 from .spec import Point, Study
 
-__all__ = ['point_key', 'run_study', 'CACHE_VERSION']
-
-# Bump when what a point computes changes (the figures, their definitions): old cache entries then miss.
-CACHE_VERSION = 1
+__all__ = ['point_key', 'run_study', 'cache_entry', 'cached_figures']
 # At most this many points per task: their runs advance together (dr_ugv_bringup.batch) in one worker
 # (13x the runs per second of one run after the other at 150, benchmarks/bench_study.py).
 CONNECT_TIMEOUT_S = 10.0    # s: a scheduler given by address that has not answered by then is not there
@@ -31,15 +29,37 @@ CHUNK = 150
 
 
 def point_key(scenario: Scenario) -> str:
-    """The content hash of a point: its whole scenario and the code's version."""
-    text = json.dumps({'scenario': scenario.data, 'cache': CACHE_VERSION, 'dr_ugv': _code_version()},
-                      sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:24]
+    """The content hash of a point: what its figures depend on (:func:`~..fingerprint.run_key`; the
+    analysis settings, QFT specs and frequency grid, are code)."""
+    return run_key(scenario)[:24]
 
 
-@functools.cache
-def _code_version() -> str:
-    return version('dr_ugv_bringup')
+def _checksum(key: str, figures: dict) -> str:
+    return hashlib.sha256(json.dumps([key, figures], sort_keys=True).encode()).hexdigest()
+
+
+def cache_entry(key: str, figures: dict) -> str:
+    """The text of a cache entry: the key, the figures and the checksum of both."""
+    return json.dumps({'key': key, 'figures': figures, 'sha256': _checksum(key, figures)})
+
+
+def cached_figures(path: Path, key: str) -> dict | str:
+    """The figures of the cache entry ``path`` for point ``key``, or why it cannot be used: not JSON, not
+    an entry, another key, a checksum that does not match (damaged or edited), figures missing."""
+    try:
+        entry = json.loads(path.read_text(encoding='utf-8'))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        return f'not a cache entry ({type(exc).__name__})'
+    if not isinstance(entry, dict) or set(entry) != {'key', 'figures', 'sha256'} or \
+            not isinstance(entry['figures'], dict):
+        return 'not a cache entry (expected key, figures, sha256)'
+    if entry['key'] != key:
+        return f'the entry of another point ({str(entry["key"])[:24]!r})'
+    if entry['sha256'] != _checksum(key, entry['figures']):
+        return 'its checksum does not match its contents (damaged or edited)'
+    if set(FIGURES) - set(entry['figures']):
+        return 'figures missing'
+    return entry['figures']
 
 
 def _row(point: Point, key: str, figures: dict[str, Any]) -> dict[str, Any]:
@@ -56,12 +76,17 @@ def run_study(study: Study, out: Path, jobs: int | None = None, scheduler: str |
     keys = [point_key(s) for s in scenarios]
     rows: dict[int, dict[str, Any]] = {}
     todo: dict[str, list[int]] = {}              # key -> the points that share it
+    refused: dict[str, str] = {}
     for i, key in enumerate(keys):
         f = cache / f'{key}.json'
-        if f.is_file():
-            rows[i] = _row(study.points[i], key, json.loads(f.read_text()))
-        else:
-            todo.setdefault(key, []).append(i)
+        got = cached_figures(f, key) if f.exists() else None
+        if isinstance(got, dict):
+            rows[i] = _row(study.points[i], key, got)
+            continue
+        if got is not None and key not in refused:
+            refused[key] = got
+            print(f'dr-ugv study: the cache entry {f}: {got}; computed again', file=sys.stderr)
+        todo.setdefault(key, []).append(i)
     if todo:
         _compute(todo, scenarios, study, cache, rows, jobs, scheduler, on_row or (lambda row: None))
     return [rows[i] for i in range(len(study.points))]
@@ -95,7 +120,7 @@ def _compute(todo: dict[str, list[int]], scenarios: list[Scenario], study: Study
             for future in as_completed(futures):
                 for key, figures in zip(futures[future], future.result(), strict=True):
                     tmp = cache / f'{key}.json.tmp'
-                    tmp.write_text(json.dumps(figures))
+                    tmp.write_text(cache_entry(key, figures))
                     tmp.replace(cache / f'{key}.json')        # whole or absent: safe to interrupt
                     for i in todo[key]:
                         rows[i] = _row(study.points[i], key, figures)
