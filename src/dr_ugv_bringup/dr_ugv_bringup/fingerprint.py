@@ -48,6 +48,9 @@ def run_key(scn: Scenario) -> str:
     h = hashlib.sha256()
     data = {k: v for k, v in scn.data.items() if k != 'compare'}
     h.update(json.dumps(data, sort_keys=True, default=str).encode())
-    h.update(scn.path_file.read_bytes())
+    try:
+        h.update(scn.path_file.read_bytes())
+    except OSError as exc:          # the run will say so (its planner cannot read the path): no match then
+        h.update(f'unreadable: {exc.strerror}'.encode())
     h.update(code_hash().encode())
     return h.hexdigest()
