@@ -37,3 +37,20 @@ def test_a_hosted_graph_is_one_graph_host_process_whose_nodes_stop_cleanly():
         assert all(graph.alive(name) for name in graph.names)
         results = graph.stop()
     assert {name: r.returncode for name, r in results.items()} == {name: 0 for name in results}
+
+
+def test_a_hosted_nodes_stderr_has_its_own_lines_and_the_hosts(tmp_path):
+    """The host's own lines (a traceback of its main thread, which names no node) reach every node's
+    stderr: a host that died at start-up says why in each node's log instead of nothing."""
+    import tempfile
+
+    from dr_ugv_bringup.graph import Graph
+    graph = Graph([], domain=1)
+    graph.host = object()
+    err = tempfile.TemporaryFile(mode='w+')
+    err.write('[INFO] [a]: up\n[INFO] [b]: up\nTraceback (most recent call last):\nValueError: x\n')
+    graph.procs = {'a': (None, err), 'b': (None, err)}
+    assert graph.stderr('a') == '[INFO] [a]: up\nTraceback (most recent call last):\nValueError: x\n'
+    assert graph.stderr('b') == '[INFO] [b]: up\nTraceback (most recent call last):\nValueError: x\n'
+    graph.procs.clear()
+    graph.tmp.cleanup()

@@ -7,6 +7,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
@@ -20,8 +21,10 @@ SCENARIO = ROOT / 'src' / 'dr_ugv_bringup' / 'scenarios' / 'h_path.yaml'
 BOUND = settings(max_examples=60, deadline=5000, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 # numbers as a user might write them, including the extremes and the wrong types
+# (the second round: subnormals, integers beyond any float, the largest floats)
 numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**6, 10**6),
-                    st.sampled_from([0, 1e-300, 1e300, -1.0, 0.1, 0.12, 6, '0.1', None, True]))
+                    st.sampled_from([0, 1e-300, 1e300, -1.0, 0.1, 0.12, 6, '0.1', None, True, 1e-320, 5e-324,
+                                     -1e-315, 10**400, -10**30, 1e308, -1.7e308, 2**63]))
 wild_tf = st.fixed_dictionaries({'num': st.one_of(st.lists(numbers, max_size=4), numbers),
                                  'den': st.one_of(st.lists(numbers, max_size=4), numbers)})
 first_order = st.builds(lambda k, tau: {'num': [k], 'den': [tau, 1]}, st.floats(0.01, 10),
@@ -70,7 +73,7 @@ def test_a_loop_file_gives_a_design_and_a_simulation_or_one_line(tmp_path_factor
     event(f'simulate exit {code}')
     if code == 0:
         y = json.loads(out)['y']
-        assert len(y) == 30
+        assert len(y) == 30 and all(v is None or math.isfinite(v) for v in y)
     else:
         # only the MBDR pair can be missing from a loop that designs (the fast and IC loops always run)
         assert code == 1 and strategy == 'mbdr' and design['G2'] is None, err
@@ -97,3 +100,47 @@ def test_a_scenario_file_gives_a_scenario_or_one_line(changes):
     for _, run in runs:
         assert run.T > 0 and 1 <= run.N <= 1000 and math.isfinite(run.duration_limit)
         assert Path(run.path_file).is_file()
+
+
+# a path file as a user (or a hostile file) writes one: points or an H, any of its numbers extreme
+path_files = st.one_of(
+    st.builds(lambda pts: {'points': pts}, st.lists(st.lists(numbers, min_size=2, max_size=2), min_size=2,
+                                                    max_size=5)),
+    st.builds(lambda w, h, o: {'h_path': {'width': w, 'height': h, 'origin': o}}, numbers, numbers,
+              st.lists(numbers, min_size=2, max_size=2)))
+
+
+@BOUND
+@given(data=path_files)
+def test_a_path_file_gives_a_finite_path_or_one_line(tmp_path_factory, data):
+    from dr_ugv_control.limits import MIN_SEGMENT_M, POSITION_M
+    from dr_ugv_pursuit.path import PathFileError, load_path
+    path = tmp_path_factory.mktemp('path') / 'p.yaml'
+    path.write_text(yaml.safe_dump(data))
+    try:
+        polyline = load_path(path)
+    except PathFileError as err:
+        event('path refused')
+        assert '\n' not in str(err) and str(err).startswith(f'{path}: ') and err.key
+        return
+    pts = polyline.points
+    assert np.all(np.isfinite(pts)) and np.abs(pts).max() <= 3 * POSITION_M[1]
+    assert math.isfinite(polyline.length) and np.diff(polyline.cumulative_length).min() >= MIN_SEGMENT_M
+
+
+@BOUND
+@given(amplitude=numbers, omega=numbers)
+def test_a_simulation_of_any_given_signal_is_finite_or_one_line(capsys, amplitude, omega):
+    from dr_ugv_control.share import resolve
+    loop = str(resolve('package://dr_ugv_control/loops/ugv.yaml'))
+    try:
+        code, out, err = run_cli(capsys, ['simulate', loop, '--strategy', 'mbdr', '--steps', '20', '--json',
+                                          f'--reference=step:{amplitude}',
+                                          f'--disturbance={amplitude},{omega}'])
+    except SystemExit as exit_:                   # argparse refused an argument, with its one line
+        assert exit_.code == 2
+        assert capsys.readouterr().err.strip().splitlines()[-1].startswith('dr-ugv simulate: error: --')
+        return
+    assert code == 0, err
+    result = json.loads(out)
+    assert all(math.isfinite(v) for key in ('y', 'u') for v in result[key])

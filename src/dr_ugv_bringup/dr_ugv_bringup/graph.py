@@ -245,7 +245,9 @@ class Graph:
         err.seek(0)
         if self.host is None:
             return err.read()
-        return ''.join(line for line in err if f'[{name}]' in line)
+        # a hosted node's lines name it; the host's own (a traceback of its main thread) go to every node
+        tags = [f'[{n}]' for n in self.procs]
+        return ''.join(line for line in err if f'[{name}]' in line or not any(t in line for t in tags))
 
     def poll(self) -> dict[str, int | None]:
         return {name: proc.poll() for name, (proc, _) in self.procs.items()}

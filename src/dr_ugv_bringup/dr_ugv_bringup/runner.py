@@ -66,7 +66,8 @@ PROGRESS_EVERY = 0.5
 
 class RunError(RuntimeError):
     """A run that could not complete; the message names the node and says what it reported.
-    ``before_start``: the graph stalled before the recorder held period 0, no node having failed."""
+    ``before_start``: the graph never reached period 0 (the recorder held none), and not for a parameter
+    a node refused (exit code 2), which would refuse it again."""
 
     def __init__(self, message: str, before_start: bool = False):
         super().__init__(message)
@@ -257,7 +258,9 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
             bag.with_name(f'{bag.name}.{outcome.node}.log').write_text(results[outcome.node].stderr)
         kept = 'it holds the run up to the fault, marked aborted' if (bag / 'metadata.yaml').is_file() \
             else 'it was not closed; try dr-ugv bag salvage'
-        raise RunError(f'{outcome.error} (the bag {bag}: {kept})', before_start=held < 0 and not outcome.node)
+        # a graph that never reached period 0 but for a refused parameter (exit 2: it would fail again)
+        raise RunError(f'{outcome.error} (the bag {bag}: {kept})',
+                       before_start=held < 0 and outcome.code != 2)
     if not (bag / 'metadata.yaml').is_file():
         raise RunError(f'recorder: the bag {bag} was not closed '
                        f'({error_line(results["recorder"].stderr, results["recorder"].returncode)}); '

@@ -105,15 +105,16 @@ def _analyze(args) -> int:
 
 
 def _qft(args) -> int:
-    from .limits import QFT_MAX_N
+    from .limits import FREQUENCY_RAD_S, QFT_MAX_N, within
     from .loopfile import LoopFileError, load_loop
     from .qft import Spec, analyze_strategy, gain_scan, margins_from_mu
     from .synthesis import design
     gains = np.logspace(-2, 3, 101)
     if not 0 < args.mu < 1:
         raise argparse.ArgumentTypeError(f'--mu: must be in (0, 1), got {args.mu}')
-    if not args.delta_w0 > 0:
-        raise argparse.ArgumentTypeError(f'--delta-w0: must be > 0 rad/s, got {args.delta_w0}')
+    if not within(args.delta_w0, FREQUENCY_RAD_S, low_open=True):
+        raise argparse.ArgumentTypeError(f'--delta-w0: must be in (0, {FREQUENCY_RAD_S[1]:g}] rad/s, got '
+                                         f'{args.delta_w0}')
     spec = load_loop(args.loop)
     if spec.N > QFT_MAX_N:
         raise LoopFileError(spec.source, 'N', f'{spec.N}: the QFT analysis takes N <= {QFT_MAX_N} (its '

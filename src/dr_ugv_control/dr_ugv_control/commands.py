@@ -3,11 +3,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
-from .limits import MAX_STEPS
+from .limits import FREQUENCY_RAD_S, MAX_STEPS, SIGNAL, finite_number, within
 from .names import STRATEGIES
 
 __all__ = ['add_subcommands', 'core_errors', 'output_file', 'ArgumentParser']
@@ -135,21 +134,23 @@ def _step_amplitude(text: str) -> float:
     kind, _, amp = text.partition(':')
     if kind != 'step':
         raise argparse.ArgumentTypeError(f'--reference: expected step or step:A, got {text!r}')
-    return _finite(amp, '--reference') if amp else 1.0
+    return _finite(amp, '--reference', SIGNAL) if amp else 1.0
 
 
 def _pair(text: str, option: str) -> tuple[float, float]:
     parts = text.split(',')
     if len(parts) != 2:
         raise argparse.ArgumentTypeError(f'{option}: expected two numbers A,omega, got {text!r}')
-    return _finite(parts[0], option), _finite(parts[1], option)
+    return _finite(parts[0], option, SIGNAL), _finite(parts[1], option, FREQUENCY_RAD_S)
 
 
-def _finite(text: str, option: str) -> float:
+def _finite(text: str, option: str, bounds: tuple[float, float]) -> float:
+    """A number of the command line in ``bounds`` (limits.py), or the option's one-line error."""
     try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{option}: not a number: {text!r}') from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f'{option}: must be finite, got {text!r}')
+        value = finite_number(float(text))
+    except ValueError as exc:
+        why = str(exc) if 'subnormal' in str(exc) else f'must be a finite number, got {text!r}'
+        raise argparse.ArgumentTypeError(f'{option}: {why}') from None
+    if not within(value, bounds):
+        raise argparse.ArgumentTypeError(f'{option}: must be in [{bounds[0]:g}, {bounds[1]:g}], got {text!r}')
     return value

@@ -6,11 +6,14 @@ parameter declaration (dr_ugv_ros.params.Params.dataclass) read them. No ROS imp
 from __future__ import annotations
 
 import dataclasses
+import math
+import sys
 from typing import Any
 
 __all__ = ['PERIOD_S', 'RATIO_N', 'DURATION_S', 'SEED', 'COEFFICIENT', 'KP', 'TI_S', 'TD_S', 'ND',
-           'SERVO_GAIN', 'SERVO_TAU_S', 'PHYSICAL', 'LOSS_P', 'WHEEL_M', 'MAX_STEPS', 'QFT_MAX_N', 'within',
-           'check', 'setting', 'check_fields']
+           'SERVO_GAIN', 'SERVO_TAU_S', 'PHYSICAL', 'LOSS_P', 'WHEEL_M', 'MAX_STEPS', 'QFT_MAX_N',
+           'POSITION_M', 'PATH_SIZE_M', 'MIN_SEGMENT_M', 'SIGNAL', 'FREQUENCY_RAD_S', 'TINY', 'finite_number',
+           'within', 'check', 'setting', 'check_fields']
 
 PERIOD_S = (1e-4, 10.0)          # the fast period T, s
 RATIO_N = (1, 1000)              # N: the output is measured every N T
@@ -29,12 +32,37 @@ LOSS_P = (0.0, 0.999)            # loss and burst probabilities
 WHEEL_M = (0.0, 10.0)            # wheel radius and separation, m; 0 excluded
 MAX_STEPS = 1_000_000            # fast periods of one `dr-ugv simulate`
 QFT_MAX_N = 50                   # N of the QFT gain scan (its lifted loops lose precision beyond)
+POSITION_M = (-1e4, 1e4)         # a path point or origin in the odom frame, m (10 km around)
+PATH_SIZE_M = (0.0, 1e4)         # the width and height of a generated path, m; 0 excluded
+MIN_SEGMENT_M = 1e-6             # a path segment shorter than this (m) is no segment
+SIGNAL = (-1e6, 1e6)             # a reference or disturbance amplitude given on the command line
+FREQUENCY_RAD_S = (0.0, 1e6)     # an angular frequency given on the command line, rad/s
+# Below the smallest normal float a number is subnormal: no physical input is that small, and dividing by
+# one overflows. Every range here is closed to them (but 0 itself).
+TINY = sys.float_info.min
+
+
+def finite_number(value: object, allow_inf: bool = False) -> float:
+    """``value`` as a float, or ValueError saying why it is not a finite number: not a number at all (a
+    string, a bool), NaN, infinite (unless ``allow_inf``), an integer too large for a float, subnormal."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f'must be a number, got {value!r}')
+    try:
+        number = float(value)
+    except OverflowError:
+        digits = int(abs(value).bit_length() * math.log10(2)) + 1
+        raise ValueError(f'must be a finite number, got an integer of about {digits} digits') from None
+    if math.isnan(number) or (math.isinf(number) and not allow_inf):
+        raise ValueError(f'must be a finite number, got {value!r}')
+    if 0 < abs(number) < TINY:
+        raise ValueError(f'{value!r} is subnormal (below {TINY:.3g}): 0 or a physical value')
+    return number
 
 
 def within(value: float, bounds: tuple[float, float], low_open: bool = False) -> bool:
-    """``value`` in [low, high] (``low_open``: (low, high])."""
+    """``value`` in [low, high] (``low_open``: (low, high]), and not subnormal (:data:`TINY`)."""
     low, high = bounds
-    return (value > low if low_open else value >= low) and value <= high
+    return (value > low if low_open else value >= low) and value <= high and not 0 < abs(value) < TINY
 
 
 def check(name: str, value: object, bounds: tuple[float, float], unit: str = '',

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import InputError
-from .limits import COEFFICIENT, KP, ND, PERIOD_S, RATIO_N, TD_S, TI_S, within
+from .limits import COEFFICIENT, KP, ND, PERIOD_S, RATIO_N, TD_S, TI_S, finite_number, within
 from .yamlio import read_file
 
 if TYPE_CHECKING:
@@ -185,12 +185,10 @@ def _mbdr(spec: Any, fail) -> tuple[str, str]:
 
 
 def _number(value: Any, key: str, fail, allow_inf: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise fail(key, f'must be a number, got {value!r}')
-    value = float(value)
-    if math.isnan(value) or (math.isinf(value) and not allow_inf):
-        raise fail(key, f'must be a finite number, got {value}')
-    return value
+    try:
+        return finite_number(value, allow_inf)
+    except ValueError as exc:
+        raise fail(key, str(exc)) from None
 
 
 def _coefficients(value: Any, key: str, fail) -> np.ndarray:

@@ -58,6 +58,12 @@ class Loader(yaml.SafeLoader):
         finally:
             self._depth -= nested
 
+    def construct_yaml_int(self, node):
+        try:
+            return super().construct_yaml_int(node)
+        except ValueError:           # more digits than Python converts (4300): no input has such a number
+            raise RefusedDocument(f'an integer of {len(node.value)} digits', node.start_mark) from None
+
     def construct_mapping(self, node, deep=False):
         seen = {}
         for key_node, _ in node.value:
@@ -80,6 +86,7 @@ _FLOAT = re.compile(r'''^(?:[-+]?(?:\.[0-9_]+|[0-9][0-9_]*(?:\.[0-9_]*)?)(?:[eE]
 Loader.yaml_implicit_resolvers = {k: [(tag, rx) for tag, rx in v if tag != 'tag:yaml.org,2002:float']
                                   for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
 Loader.add_implicit_resolver('tag:yaml.org,2002:float', _FLOAT, list('-+0123456789.'))
+Loader.add_constructor('tag:yaml.org,2002:int', Loader.construct_yaml_int)
 
 
 def load(text: str) -> Any:

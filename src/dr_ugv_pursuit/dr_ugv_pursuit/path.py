@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from dr_ugv_control.errors import InputError
+from dr_ugv_control.limits import MIN_SEGMENT_M, PATH_SIZE_M, POSITION_M, finite_number, within
 from dr_ugv_control.yamlio import read_file
 
 __all__ = ['PathFileError', 'Polyline', 'Projection', 'h_path', 'load_path', 'path_from_dict']
@@ -55,8 +56,8 @@ class Polyline:
             raise ValueError('points must be finite')
         seg = np.diff(pts, axis=0)
         lengths = np.hypot(seg[:, 0], seg[:, 1])
-        if np.any(lengths <= 0.0):
-            raise ValueError(f'points: zero-length segment at index {int(np.argmin(lengths))}')
+        if (i := short_segment(lengths)) is not None:
+            raise ValueError(f'points: zero-length segment at index {i} (shorter than {MIN_SEGMENT_M:g} m)')
         if not frame_id:
             raise ValueError('frame_id must be a non-empty string')
         self._points = pts
@@ -165,9 +166,12 @@ def h_path(width: float = 1.0, height: float = 1.0, origin: tuple[float, float] 
     4h + 2w and the three reversals are the path's cusps.
     """
     for name, value in (('width', width), ('height', height)):
-        if not (isinstance(value, int | float) and not isinstance(value, bool)
-                and math.isfinite(value) and value > 0):
-            raise ValueError(f'{name} must be a finite number > 0 m, got {value!r}')
+        try:
+            ok = within(finite_number(value), PATH_SIZE_M, low_open=True)
+        except ValueError:
+            ok = False
+        if not ok:
+            raise ValueError(f'{name} must be a number in (0, {PATH_SIZE_M[1]:g}] m, got {value!r}')
     x0, y0 = origin
     w, h = float(width), float(height)
     pts = [(0, 0), (0, h), (0, h / 2), (w, h / 2), (w, h), (w, 0), (w, h / 2), (0, h / 2), (0, 0)]
@@ -178,10 +182,16 @@ class PathFileError(InputError):
     """A path file or mapping that cannot be read: its source, the key, the message."""
 
 
-def _number(value: object, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise PathFileError('', key, f'expected a finite number, got {value!r}')
-    return float(value)
+def _number(value: object, key: str, bounds: tuple[float, float] = POSITION_M) -> float:
+    """A coordinate or size of a path, m, in ``bounds`` (a PathFileError naming ``key`` where not)."""
+    try:
+        number = finite_number(value)
+    except ValueError as exc:
+        raise PathFileError('', key, str(exc)) from None
+    if not within(number, bounds, low_open=bounds is PATH_SIZE_M):
+        raise PathFileError('', key, f'must be in {"(" if bounds is PATH_SIZE_M else "["}{bounds[0]:g}, '
+                                     f'{bounds[1]:g}] m, got {value!r}')
+    return number
 
 
 def path_from_dict(data: object, source: str = '<dict>') -> Polyline:
@@ -220,11 +230,17 @@ def _points(raw: object) -> np.ndarray:
             raise PathFileError('', f'points[{i}]', f'expected [x, y], got {pair!r}')
         pts.append([_number(v, f'points[{i}]') for v in pair])
     pts = np.array(pts)
-    lengths = np.hypot(*np.diff(pts, axis=0).T)
-    if np.any(lengths == 0.0):
-        i = int(np.argmin(lengths))
-        raise PathFileError('', f'points[{i + 1}]', 'repeats the previous point (zero-length segment)')
+    if (i := short_segment(np.hypot(*np.diff(pts, axis=0).T))) is not None:
+        raise PathFileError('', f'points[{i + 1}]', f'repeats the previous point (a segment shorter than '
+                                                     f'{MIN_SEGMENT_M:g} m)')
     return pts
+
+
+def short_segment(lengths: np.ndarray) -> int | None:
+    """The index of the first segment shorter than MIN_SEGMENT_M (a repeated point, or one a rounding
+    away), or None."""
+    short = np.flatnonzero(lengths < MIN_SEGMENT_M)
+    return int(short[0]) if short.size else None
 
 
 def _h_path_from_dict(raw: object, frame_id: str) -> Polyline:
@@ -236,9 +252,7 @@ def _h_path_from_dict(raw: object, frame_id: str) -> Polyline:
     sizes = {}
     for key in ('width', 'height'):
         if key in raw:
-            sizes[key] = _number(raw[key], f'h_path.{key}')
-            if sizes[key] <= 0:
-                raise PathFileError('', f'h_path.{key}', f'must be > 0 m, got {raw[key]!r}')
+            sizes[key] = _number(raw[key], f'h_path.{key}', PATH_SIZE_M)
     origin = raw.get('origin', [0.0, 0.0])
     if not isinstance(origin, list) or len(origin) != 2:
         raise PathFileError('', 'h_path.origin', f'expected [x0, y0], got {origin!r}')
