@@ -118,3 +118,6 @@ def test_ctrl_c_ends_a_study_with_one_line_and_keeps_what_it_computed(tmp_path):
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     assert kept <= len(list(cache.glob('*.json')))
+    # its stderr is no terminal: a progress line as each chunk of points ends, the last one at 100 %
+    progress = [ln for ln in again.stderr.splitlines() if re.match(r'tiny: \d+/\d+ points \(\d+ %\)', ln)]
+    assert progress and '(100 %)' in progress[-1]

@@ -12,6 +12,7 @@ import json
 import math
 import os
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,10 @@ __all__ = ['point_key', 'run_study', 'cache_entry', 'cached_figures']
 # (13x the runs per second of one run after the other at 150, benchmarks/bench_study.py).
 CONNECT_TIMEOUT_S = 10.0    # s: a scheduler given by address that has not answered by then is not there
 CHUNK = 150
+# At least this many chunks a worker (when there are points enough): an interrupted study keeps the chunks
+# done, and a progress line comes as each one ends.
+CHUNKS_PER_WORKER = 4
+MIN_CHUNK = 5
 
 
 def point_key(scenario: Scenario) -> str:
@@ -92,6 +97,13 @@ def run_study(study: Study, out: Path, jobs: int | None = None, scheduler: str |
     return [rows[i] for i in range(len(study.points))]
 
 
+def _say_progress(name: str, done: int, total: int, started: float) -> None:
+    elapsed = time.monotonic() - started
+    eta = elapsed * (total - done) / max(done, 1)
+    print(f'{name}: {done}/{total} points ({100 * done / total:.0f} %), {elapsed:.0f} s, about {eta:.0f} s '
+          'to go', file=sys.stderr, flush=True)
+
+
 def _compute(todo: dict[str, list[int]], scenarios: list[Scenario], study: Study, cache: Path,
              rows: dict[int, dict], jobs: int | None, scheduler: str | None, on_row) -> None:
     from distributed import Client, as_completed
@@ -111,13 +123,17 @@ def _compute(todo: dict[str, list[int]], scenarios: list[Scenario], study: Study
     try:
         keys = list(todo)
         workers = max(1, len(client.scheduler_info()['workers']))
-        size = min(CHUNK, math.ceil(len(keys) / workers))          # every worker busy
+        size = min(CHUNK, max(MIN_CHUNK, math.ceil(len(keys) / (workers * CHUNKS_PER_WORKER))))
         chunks = [keys[i:i + size] for i in range(0, len(keys), size)]
         futures = {client.submit(evaluate_batch, [scenarios[todo[key][0]] for key in chunk],
                                  key=f'points-{chunk[0]}-{len(chunk)}', pure=False): chunk
                    for chunk in chunks}
+        started, done = time.monotonic(), 0
         with tqdm(total=len(keys), unit='point', file=sys.stderr, desc=study.name, disable=None) as bar:
             for future in as_completed(futures):
+                done += len(futures[future])
+                if bar.disable:         # not a terminal: a line as each chunk ends, instead of the bar
+                    _say_progress(study.name, done, len(keys), started)
                 for key, figures in zip(futures[future], future.result(), strict=True):
                     tmp = cache / f'{key}.json.tmp'
                     tmp.write_text(cache_entry(key, figures))
