@@ -66,8 +66,8 @@ PROGRESS_EVERY = 0.5
 
 class RunError(RuntimeError):
     """A run that could not complete; the message names the node and says what it reported.
-    ``before_start``: the graph never reached period 0 (the recorder held none), and not for a parameter
-    a node refused (exit code 2), which would refuse it again."""
+    ``before_start``: the graph never reached period 0 (the recorder held none) because it stalled or its
+    graph_host died, not because a node failed on its own."""
 
     def __init__(self, message: str, before_start: bool = False):
         super().__init__(message)
@@ -258,9 +258,11 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
             bag.with_name(f'{bag.name}.{outcome.node}.log').write_text(results[outcome.node].stderr)
         kept = 'it holds the run up to the fault, marked aborted' if (bag / 'metadata.yaml').is_file() \
             else 'it was not closed; try dr-ugv bag salvage'
-        # a graph that never reached period 0 but for a refused parameter (exit 2: it would fail again)
+        # a graph that stalled before period 0, or whose graph_host died then: tried once more; a node that
+        # failed on its own (a refused parameter would be refused again; a kill came from outside) is not
+        host_died = graph.host is not None and graph.host.proc.returncode not in (0, None)
         raise RunError(f'{outcome.error} (the bag {bag}: {kept})',
-                       before_start=held < 0 and outcome.code != 2)
+                       before_start=held < 0 and (not outcome.node or host_died) and outcome.code != 2)
     if not (bag / 'metadata.yaml').is_file():
         raise RunError(f'recorder: the bag {bag} was not closed '
                        f'({error_line(results["recorder"].stderr, results["recorder"].returncode)}); '
