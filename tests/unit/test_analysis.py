@@ -258,3 +258,21 @@ def test_compare_table_json_csv_plots(tmp_path: Path) -> None:
     assert len(rows) == 2 and float(rows[1]['xte_rms_m']) == pytest.approx(reports[1].xte_rms_m)
     for png in plot_runs(runs, tmp_path / 'plots'):
         assert png.stat().st_size > 10_000
+
+
+def test_dead_zone_and_saturation_times_are_whole_periods_the_same_whatever_the_runs_length(tmp_path):
+    """Counted periods times T, T taken from the stamps in integer ns: bit for bit n * T, and equal for a
+    run that goes on a few periods longer (a float time axis made T differ in its last digits, and a loaded
+    machine's run differed from a quiet one's)."""
+    volts = lambda t: 0.2 if t % 2.0 < 0.5 else (7.0 if t % 2.0 < 0.8 else 3.0)     # noqa: E731
+    reports = []
+    for seconds in (12.0, 12.3):
+        bag = tmp_path / f'run_{seconds}'
+        write_run(bag, np.array([[0.0, 0.0], [20.0, 0.0]]), duration_s=seconds, voltage=volts,
+                  custom_data={'dead_zone_V': '0.5', 'saturation_V': '6'})
+        reports.append(analyze(bag, allow_incomplete=True).report)
+    T = round(0.1 * 1e9) * 1e-9
+    for r in reports:
+        for value in (r.dead_zone_time_left_s, r.saturation_time_left_s):
+            n = round(value / T)
+            assert n > 0 and value == n * T

@@ -359,7 +359,9 @@ def _actuator_times(
         t = (cmd_ns[o] - t0) * 1e-9
         if len(t) < 2:
             continue
-        period = float(np.median(np.diff(t)))
+        # in integer ns, exact: a float t's differences round differently with the run's length, and a run
+        # a period longer gave another last digit (a loaded machine's run stops a period later, say)
+        period = float(np.median(np.diff(cmd_ns[o]))) * 1e-9
         u = np.abs(cmd['effort[0]'][o][t <= t_end + 1e-9])
         if not math.isnan(dead_zone):
             dz[w] = float(np.count_nonzero(u <= dead_zone) * period) if dead_zone > 0 else 0.0
