@@ -103,6 +103,37 @@ OWN_PARAMETER = {
 }
 
 
+def started_line(spec, args: list[str], line: str) -> list[str]:
+    """Start the installed executable of ``spec`` with ``args``, until it logs ``line`` (30 s at most) or
+    exits; then SIGINT; its stderr lines."""
+    proc = start(spec.package, spec.executable, ros_env(), *args)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, '')), daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 30
+    while not any(line in ln for ln in lines) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=30)
+    reader.join(timeout=5)
+    return lines
+
+
+@pytest.mark.parametrize('wheel', ['left', 'right'])
+def test_a_wheel_controller_named_for_its_wheel_drives_that_wheel_on_the_installed_files(wheel, tmp_path,
+                                                                                       monkeypatch):
+    """`ros2 run dr_ugv_control wheel_controller --ros-args -r __node:=right_wheel_controller
+    --params-file <installed files>`: the right wheel, as its name says (the files name no node)."""
+    name = f'{wheel}_wheel_controller'
+    spec = next(s for s in stack() if s.name == name)
+    args = ['-r', f'__node:={name}']
+    for f in params_files(name):
+        args += ['--params-file', str(resolve(f))]
+    monkeypatch.chdir(tmp_path)
+    lines = started_line(spec, args, 'controller for')
+    assert any(f'mbdr controller for {wheel}_wheel_joint' in ln for ln in lines), ''.join(lines)
+
+
 @pytest.mark.parametrize('name', sorted(OWN_PARAMETER))
 def test_p_on_the_command_line_beats_the_installed_params_file(name, tmp_path, monkeypatch):
     """`ros2 run <pkg> <exe> --ros-args --params-file <installed> -p name:=value` gives value: rcl lets a
@@ -114,16 +145,7 @@ def test_p_on_the_command_line_beats_the_installed_params_file(name, tmp_path, m
         args += ['--params-file', str(resolve(f))]
     args += ['-p', f'{parameter}:={value}']
     monkeypatch.chdir(tmp_path)
-    proc = start(spec.package, spec.executable, ros_env(), *args)
-    lines: list[str] = []
-    reader = threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, '')), daemon=True)
-    reader.start()
-    deadline = time.monotonic() + 30
-    while not any(line in ln for ln in lines) and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=30)
-    reader.join(timeout=5)
+    lines = started_line(spec, args, line)
     assert any(line in ln for ln in lines), ''.join(lines)
 
 

@@ -1,5 +1,5 @@
-# wheel_controller: one per wheel (node names left_wheel_controller, right_wheel_controller, each given its
-# `wheel` by -p or the launch file). /**, not node names: rcl lets a named section beat -p.
+# wheel_controller: one per wheel (node names left_wheel_controller, right_wheel_controller: each drives the
+# wheel its name begins with, or `-p wheel:=...`). /**, not node names: rcl lets a named section beat -p.
 # The loop of sec. 7: plant eq. 12, PI of eq. 13 (Kp = 6, Ti = 0.12 s), N from common.yaml.
 /**:
   ros__parameters:

@@ -46,6 +46,7 @@ from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, LoopSupervisor
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
+from dr_ugv_ros.interfaces import WHEELS
 from dr_ugv_ros.node import follow_no_clock, run_node
 from dr_ugv_ros.params import ConfigError, Params
 from dr_ugv_ros.periods import PeriodClock
@@ -69,7 +70,10 @@ class WheelControllerNode(Node):
         super().__init__('wheel_controller', **kwargs)
         follow_no_clock(self, 'the controller reads no clock: its time is the stamps of its inputs')
         p = Params(self)
-        wheel = p.string('wheel', 'left', 'which wheel this controller drives', ('left', 'right'))
+        # the wheel its name says (right_wheel_controller: right), as the installed files name no node
+        named = next((w for w in WHEELS if self.get_name().startswith(f'{w}_')), 'left')
+        wheel = p.string('wheel', named, 'which wheel this controller drives (default: the one its node name '
+                         'begins with, else left)', WHEELS)
         self.joint = p.string('joint', f'{wheel}_wheel_joint', 'the wheel in JointState messages')
         strategy = p.string('strategy', 'mbdr', 'control strategy of the core (dr_ugv_control.strategies)',
                             STRATEGIES)
