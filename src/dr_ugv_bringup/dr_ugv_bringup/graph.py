@@ -34,7 +34,6 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from dr_ugv_control.share import resolve
 from dr_ugv_ros.interfaces import (
     BY_NAME,
-    OUTSIDE,
     PERIOD_TOPICS,
     PROGRESS,
     RUN_OUTCOME,
@@ -137,7 +136,7 @@ def recorded_topics() -> tuple[list[str], list[str]]:
     table = sorted((name, v) for name, v in topic_types().items() if BY_NAME[name].recorded)
     return ([f'{name}:{BY_NAME[name].type}' for name, _ in table],
             [name for name, (_, qos) in table if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
-             and OUTSIDE not in BY_NAME[name].publishers])
+             and BY_NAME[name].from_stack])
 
 
 @dataclass

@@ -75,6 +75,12 @@ class Topic:
     inlet: str = ''
 
     @property
+    def from_stack(self) -> bool:
+        """Only the stack's nodes publish it: a reader may ask for their whole history (transient local),
+        which a volatile writer outside the stack (Nav2, teleop) would not match."""
+        return OUTSIDE not in self.publishers
+
+    @property
     def relative(self) -> str:
         """The name the nodes use: relative to their namespace, but for :data:`GLOBAL` ones."""
         return self.name if self.name in GLOBAL else self.name.lstrip('/')
@@ -185,7 +191,7 @@ def graph_qos_overrides(node: str, namespace: str = '') -> dict[str, Any]:
     foreign-friendly profile; so does every input of a node started on its own, without these."""
     params = {}
     for t in TOPICS:
-        if node in t.subscribers and t.inlet and OUTSIDE not in t.publishers:
+        if node in t.subscribers and t.inlet and t.from_stack:
             prefix = f'qos_overrides.{resolved(t.name, namespace)}.subscription.'
             params.update({prefix + policy: POLICIES[t.qos][policy]
                            for policy in ('reliability', 'durability', 'depth')})
