@@ -65,3 +65,35 @@ def test_runs_started_at_once_never_share_a_domain_and_give_the_figures_of_a_run
     finish(four)
     for bag in [tmp_path / 'pair_a', tmp_path / 'pair_b', *four]:
         assert figures(bag) == reference, bag
+
+
+def test_a_domain_another_graph_is_on_is_refused_before_t0_and_the_run_moves_to_a_fresh_one(
+        tmp_path, monkeypatch):
+    """Another graph on the domain a run was given (a plain rclpy node of a name this graph does not have;
+    a second `recorder`, as another run of this stack would bring): the simulator refuses period 0 with one
+    line naming the intruder, and the run, started again on a freshly claimed domain, gives the figures of
+    the same run alone. The first claim is the test's own domain, with the neighbour on it."""
+    from neighbours import ForeignNode
+
+    from dr_ugv_bringup import runner
+    from dr_ugv_bringup.domains import DomainClaim
+    from dr_ugv_bringup.graph import domain_id
+    from dr_ugv_bringup.runner import run_scenario
+
+    make = small_h(tmp_path, name='small_h', duration_limit=4.0)
+    alone = run_scenario(make(), tmp_path / 'alone')
+    real, given = runner.claim_domain, []
+
+    def crowded_first():
+        given.append(domain_id() if not given else None)
+        return DomainClaim(given[0], None) if len(given) == 1 else real()
+    monkeypatch.setattr(runner, 'claim_domain', crowded_first)
+    for intruder in ('someone_elses_node', 'recorder'):
+        given.clear()
+        with ForeignNode(intruder):
+            result = run_scenario(make(), tmp_path / intruder)
+        assert result.outcome == alone.outcome and len(given) == 2
+        assert f'another graph shares DDS domain {domain_id()} before t_0: its node(s) {intruder} (' \
+            in result.retried
+        assert (tmp_path / f'{intruder}.first-attempt').is_dir()
+        assert figures(tmp_path / intruder) == figures(tmp_path / 'alone')

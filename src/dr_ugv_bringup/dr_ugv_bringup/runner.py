@@ -32,6 +32,7 @@ from dr_ugv_control.loopfile import PID
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.pursuit import PursuitParams
 from dr_ugv_ros.interfaces import PUBLISH_COUNTS, WHEELS, resolved
+from dr_ugv_ros.node import EX_TEMPFAIL
 from dr_ugv_ros.params import param_name
 from dr_ugv_ros.periods import PeriodClock
 
@@ -222,6 +223,8 @@ def run_specs(scn: Scenario, bag: Path, realtime: bool = False, duration: float 
     sim.overrides['wait_for_nodes'] = [*sim.overrides.get('wait_for_nodes', []), 'recorder_ready']
     sim.overrides['lockstep'] = not realtime
     sim.overrides['recorder_window'] = 0 if realtime else recorder_window
+    if not realtime:    # its domain is claimed for it: any other node there is another graph's
+        sim.overrides['only_nodes'] = [*names, 'recorder', 'recorder_ready', *([probe] if probe else [])]
     return [recorder, *specs]
 
 
@@ -258,11 +261,12 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
             bag.with_name(f'{bag.name}.{outcome.node}.log').write_text(results[outcome.node].stderr)
         kept = 'it holds the run up to the fault, marked aborted' if (bag / 'metadata.yaml').is_file() \
             else 'it was not closed; try dr-ugv bag salvage'
-        # a graph that stalled before period 0, or whose graph_host died then: tried once more; a node that
-        # failed on its own (a refused parameter would be refused again; a kill came from outside) is not
+        # a graph that stalled before period 0, or whose graph_host died then, or whose simulator found
+        # another graph on its domain (EX_TEMPFAIL): tried once more; a node that failed on its own (a
+        # refused parameter would be refused again; a kill came from outside) is not
         host_died = graph.host is not None and graph.host.proc.returncode not in (0, None)
-        raise RunError(f'{outcome.error} (the bag {bag}: {kept})',
-                       before_start=held < 0 and (not outcome.node or host_died) and outcome.code != 2)
+        raise RunError(f'{outcome.error} (the bag {bag}: {kept})', before_start=held < 0 and (
+            outcome.code == EX_TEMPFAIL or (not outcome.node or host_died) and outcome.code != 2))
     if not (bag / 'metadata.yaml').is_file():
         raise RunError(f'recorder: the bag {bag} was not closed '
                        f'({error_line(results["recorder"].stderr, results["recorder"].returncode)}); '

@@ -31,12 +31,20 @@ from .endpoints import publisher, subscription
 from .interfaces import BY_NAME, HELD_REPORTS, PUBLISH_COUNTS
 from .params import ConfigError
 
-__all__ = ['LeanExecutor', 'PublishCounts', 'StopSignal', 'build_node', 'follow_no_clock', 'freeze_start_up',
-           'run_node', 'serve_node', 'REPORT_WAIT_S', 'TEARDOWN_S']
+__all__ = ['LeanExecutor', 'PublishCounts', 'StartRefused', 'StopSignal', 'build_node', 'follow_no_clock',
+           'freeze_start_up', 'run_node', 'serve_node', 'EX_TEMPFAIL', 'REPORT_WAIT_S', 'TEARDOWN_S']
 
 TEARDOWN_S = 5.0
 # At most this long (s) for the recorder to confirm it holds what a stopping node published.
 REPORT_WAIT_S = 5.0
+# sysexits.h: a temporary failure, which may not recur when tried again (elsewhere)
+EX_TEMPFAIL = 75
+
+
+class StartRefused(RuntimeError):
+    """Raised from a node's callback before its work began: it cannot begin here (say, another graph shares
+    its DDS domain). The node is stopped and torn down in order; its process exits with :data:`EX_TEMPFAIL`
+    after one ERROR line with the message."""
 
 
 def follow_no_clock(node: Node, why: str) -> None:
@@ -236,7 +244,8 @@ class StopSignal:
 def run_node(factory: Callable[[], Node], args: list[str] | None = None, report_counts: bool = True) -> int:
     """init, build the node, spin until SIGINT/SIGTERM, clean up; the exit code for ``sys.exit``.
 
-    A :class:`ConfigError` at start-up is logged as one FATAL line naming the parameter (exit code 2).
+    A :class:`ConfigError` at start-up is logged as one FATAL line naming the parameter (exit code 2), a
+    :class:`StartRefused` as one ERROR line (exit code :data:`EX_TEMPFAIL`).
     SIGINT and SIGTERM are a :class:`StopSignal`: the spin ends between callbacks, a clean exit (code 0).
     Then :func:`serve_node`'s stop sequence: drain, report, tear down.
     """
@@ -247,7 +256,11 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, report_
     if built is None:
         return 2
     freeze_start_up()
-    serve_node(*built, stop, report_counts)
+    try:
+        serve_node(*built, stop, report_counts)
+    except StartRefused as err:
+        built[0].get_logger().error(str(err))
+        return EX_TEMPFAIL
     return 0
 
 

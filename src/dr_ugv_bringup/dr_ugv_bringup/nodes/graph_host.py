@@ -10,7 +10,8 @@ period is a chain of hand-offs, and between processes each one is a wake-up on a
 Usage: ``graph_host NODES.json``, a list of ``{"name", "executable", "command"}`` (the command line the
 node's own process would get). Standard input takes ``stop NAME`` lines: that node's stop, as SIGINT is to
 its process; SIGINT and SIGTERM stop every node. Standard output gets ``exit NAME CODE`` as each node ends
-(0; 1: an exception, its traceback on stderr; 2: a bad parameter, at start-up). The host exits once every
+(0; 1: an exception, its traceback on stderr; 2: a bad parameter, at start-up; 75: it refused to start
+its work, see :class:`~dr_ugv_ros.node.StartRefused`). The host exits once every
 node has ended.
 """
 from __future__ import annotations
@@ -28,7 +29,7 @@ from pathlib import Path
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 
-from dr_ugv_ros.node import build_node, freeze_start_up, serve_node
+from dr_ugv_ros.node import EX_TEMPFAIL, StartRefused, build_node, freeze_start_up, serve_node
 
 __all__ = ['NODE_CLASSES', 'main', 'node_class']
 
@@ -77,6 +78,9 @@ class Host:
         code = 0
         try:
             serve_node(node, counts, stop, report)
+        except StartRefused as err:
+            sys.stderr.write(f'[ERROR] [{name}]: {err}\n')
+            code = EX_TEMPFAIL
         except Exception:       # what would end the node's process: its traceback, exit code 1
             trace = traceback.format_exc()
             sys.stderr.write(f'[ERROR] [{name}]: {trace.strip().splitlines()[-1]}\n{trace}')
