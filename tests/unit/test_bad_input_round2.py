@@ -66,3 +66,37 @@ def test_a_controllers_file_that_cannot_be_written_is_named_and_nothing_half_wri
     out = tmp_path / 'c.yaml'
     assert main(['design', loop, '--controllers-out', str(out)]) == 0
     assert yaml.safe_load(out.read_text())['N'] == 3 and [p.name for p in tmp_path.iterdir()] == ['c.yaml']
+
+
+def test_a_computation_that_overflows_ends_in_one_line_naming_the_file_not_a_warning(tmp_path, capsys,
+                                                                                      monkeypatch):
+    """numpy's overflow inside a command (here forced in the design of a valid loop, and in the simulation
+    after it): one line naming the file for the design, one line saying what for the other; no
+    RuntimeWarning printed, no traceback, no nan in an output."""
+    import numpy as np
+
+    from dr_ugv_control import simulate, synthesis
+    from dr_ugv_control.share import resolve
+    loop = str(resolve('package://dr_ugv_control/loops/ugv.yaml'))
+    real = synthesis._design
+
+    def overflowing(spec):
+        np.float64(1e308) * np.float64(10)      # numpy warns (overflow) and gives inf
+        return real(spec)
+    monkeypatch.setattr(synthesis, '_design', overflowing)
+    assert main(['design', loop]) == 1
+    out, err = capsys.readouterr()
+    assert out == '' and err.count('\n') == 1
+    assert err.startswith(f'dr-ugv design: {loop}: the design is numerically singular (overflow encountered')
+    monkeypatch.setattr(synthesis, '_design', real)
+    real_sim = simulate.simulate
+
+    def overflowing_sim(*args, **kwargs):
+        np.exp(np.float64(1e3))
+        return real_sim(*args, **kwargs)
+    monkeypatch.setattr(simulate, 'simulate', overflowing_sim)
+    assert main(['simulate', loop, '--strategy', 'mbdr', '--steps', '10', '--json']) == 1
+    out, err = capsys.readouterr()
+    assert out == '' and err.count('\n') == 1 and 'RuntimeWarning' not in err
+    assert err.startswith('dr-ugv simulate: a computation left the finite numbers (overflow encountered in '
+                          'exp)')

@@ -144,3 +144,52 @@ def test_a_simulation_of_any_given_signal_is_finite_or_one_line(capsys, amplitud
     assert code == 0, err
     result = json.loads(out)
     assert all(math.isfinite(v) for key in ('y', 'u') for v in result[key])
+
+
+def _numeric_leaves(data, key=()):
+    """The key paths of every number in a scenario mapping (lists by index)."""
+    if isinstance(data, dict):
+        return [p for k, v in data.items() if k != 'compare' for p in _numeric_leaves(v, (*key, k))]
+    if isinstance(data, list):
+        return [p for i, v in enumerate(data) for p in _numeric_leaves(v, (*key, i))]
+    return [key] if isinstance(data, int | float) and not isinstance(data, bool) else []
+
+
+BASE = yaml.safe_load(SCENARIO.read_text())
+LEAVES = _numeric_leaves(BASE) + [('servo', 'left', 'saturation'), ('actuator', 'resistance'),
+                                  ('servo', 'right', 'back_emf'), ('pursuit', 'wheel_speed_limit'),
+                                  ('pursuit', 'goal_tolerance'), ('pursuit', 'rotate_speed')]
+PERIODS = 30
+
+
+def _set(data: dict, key: tuple, value) -> dict:
+    import copy
+    data = copy.deepcopy(data)
+    node = data
+    for k in key[:-1]:
+        node = node.setdefault(k, {})
+    node[key[-1]] = value
+    return data
+
+
+@settings(max_examples=300, deadline=10000)
+@given(key=st.sampled_from(LEAVES), value=numbers, other=st.sampled_from(LEAVES), value2=numbers)
+def test_any_number_of_a_scenario_gives_a_finite_run_or_one_line(key, value, other, value2):
+    """Two numbers of the shipped scenario (any of its numeric keys, and a few it leaves at their default)
+    replaced by anything: the scenario is refused in one line naming a key, or its run (the offline runner,
+    the nodes' own cores, for PERIODS periods) has every signal, energy and time finite."""
+    from dr_ugv_bringup.offline import run_offline
+    data = _set(_set(BASE, key, value), other, value2)
+    try:
+        scn = parse_scenario(data, 'h.yaml', base=SCENARIO.parent)
+    except ScenarioError as err:
+        event('refused')
+        # the key: the one at fault; '' for a design the loop's numbers defeat together
+        assert '\n' not in str(err) and str(err).startswith('h.yaml: ') and err.key is not None, err
+        return
+    event('accepted')
+    run = run_offline(scn.with_overrides(duration_limit=min(scn.duration_limit, PERIODS * scn.T)))
+    for name in ('t', 'pose', 'speed', 'measured', 'reference', 'command', 'current', 'voltage'):
+        assert np.all(np.isfinite(getattr(run, name))), (name, key, value, other, value2)
+    assert all(math.isfinite(v) for v in (run.motor_energy, run.sensor_energy, run.time_saturated,
+                                          run.time_dead_zone)), (key, value, other, value2)

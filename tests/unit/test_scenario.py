@@ -59,7 +59,7 @@ def test_compare_grid_is_cases_times_strategies_times_n(data):
     ({'pursuit': {'speed': 5.0}}, 'pursuit', ''),
     ({'model': {'num': [1, 2], 'den': [1, 1]}}, 'model', 'must be strictly proper'),
     ({'controller': {'kind': 'pid', 'Kp': 'six', 'Ti': 1}}, 'controller.Kp', ''),
-    ({'disturbance': {'amplitude': 1, 'acts_on': 'wheels'}}, 'disturbance', 'disturbance acts_on must be'),
+    ({'disturbance': {'amplitude': 1, 'acts_on': 'wheels'}}, 'disturbance', 'acts_on must be'),
     ({'colour': 'red'}, 'colour', 'unknown key'),
 ])
 def test_bad_scenarios_are_refused_naming_the_key(data, changes, key, message):

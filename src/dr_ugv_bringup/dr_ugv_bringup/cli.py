@@ -8,6 +8,7 @@ from dr_ugv_bringup import bag_commands, scenario_commands, study_commands
 from dr_ugv_control import analysis_commands
 from dr_ugv_control import commands as control_commands
 from dr_ugv_control.commands import ArgumentParser, core_errors
+from dr_ugv_control.errors import numerical_failure, strict_numerics
 
 DESCRIPTION = """\
 Dual-rate wheel-speed control for a differential-drive UGV whose output (wheel speed and
@@ -34,7 +35,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
+        with strict_numerics():
+            return args.func(args)
+    except (RuntimeWarning, UserWarning) as warning:     # raised by strict_numerics only
+        print(f'dr-ugv {_command(args)}: {numerical_failure(warning)}', file=sys.stderr)
+        return 1
     except argparse.ArgumentTypeError as exc:
         parser.exit(2, f'dr-ugv {_command(args)}: error: {exc}\n')
     except Exception as exc:

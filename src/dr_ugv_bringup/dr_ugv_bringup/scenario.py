@@ -125,6 +125,9 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Path = Path('.')
     servos = {w: _section({**data, 'servo': {**actuator, **servo_data.get(w, {})}}, 'servo', ServoParams,
                           fail, label=f'servo.{w}') for w in WHEELS}
     loops = {w: _loop(data, servos[w], fail) for w in WHEELS}
+    if duration < loops['left'].T:
+        raise fail('duration_limit', f'must be at least one period T = {loops["left"].T:g} s, '
+                                     f'got {duration!r}')
     disturbance = _section(data, 'disturbance', OutputDisturbance, fail)
     sensor = _section({**data, 'sensor': {**_mapping(data.get('sensor', {}), 'sensor', fail),
                                           'period': data['T'], 'N': data['N'], 'seed': seed}},

@@ -240,9 +240,16 @@ class _Progress:
 
 
 def _analysed(result):
-    """A run's result and its bag's analysis (or the BagError that refused it): done in the run's worker."""
+    """A run's result and its bag's analysis (or the BagError that refused it, or the numerical failure):
+    done in the run's worker."""
+    from dr_ugv_control.errors import numerical_failure, strict_numerics
+
     from .analysis import analyze_bags
-    runs, errors = analyze_bags([result.bag])
+    try:
+        with strict_numerics():
+            runs, errors = analyze_bags([result.bag])
+    except (RuntimeWarning, UserWarning) as warning:
+        return result, ArithmeticError(f'{result.bag}: {numerical_failure(warning)}')
     return result, (runs + errors)[0]
 
 

@@ -12,15 +12,16 @@ from typing import Any
 
 __all__ = ['PERIOD_S', 'RATIO_N', 'DURATION_S', 'SEED', 'COEFFICIENT', 'KP', 'TI_S', 'TD_S', 'ND',
            'SERVO_GAIN', 'SERVO_TAU_S', 'PHYSICAL', 'LOSS_P', 'WHEEL_M', 'MAX_STEPS', 'QFT_MAX_N',
-           'POSITION_M', 'PATH_SIZE_M', 'MIN_SEGMENT_M', 'SIGNAL', 'FREQUENCY_RAD_S', 'TINY', 'finite_number',
-           'within', 'check', 'setting', 'check_fields']
+           'POSITION_M', 'PATH_SIZE_M', 'MIN_SEGMENT_M', 'SIGNAL', 'FREQUENCY_RAD_S',
+           'WHEEL_SPEED_RAD_S', 'TINY', 'finite_number', 'within', 'check', 'setting', 'check_fields']
 
 PERIOD_S = (1e-4, 10.0)          # the fast period T, s
 RATIO_N = (1, 1000)              # N: the output is measured every N T
 DURATION_S = (0.0, 1e7)          # a run's duration (limit), s; 0 excluded
 SEED = (0, 2**31 - 1)            # seeds of the loss draws
-COEFFICIENT = 1e9                # |c| of a transfer function's coefficients over its leading denominator one
-KP = 1e6                         # |Kp|
+COEFFICIENT = 1e9                # |c| (when not 0) of a transfer function's coefficients over its leading
+                                 # denominator one: in [1/COEFFICIENT, COEFFICIENT]
+KP = 1e6                         # |Kp| (when not 0) in [1/KP, KP]
 TI_S = (1e-6, float('inf'))      # Ti, s (inf: no integral action)
 TD_S = (0.0, 100.0)              # Td, s
 ND = (0.0, float('inf'))         # the derivative filter Nd; 0 excluded (inf: the ideal derivative)
@@ -36,7 +37,8 @@ POSITION_M = (-1e4, 1e4)         # a path point or origin in the odom frame, m (
 PATH_SIZE_M = (0.0, 1e4)         # the width and height of a generated path, m; 0 excluded
 MIN_SEGMENT_M = 1e-6             # a path segment shorter than this (m) is no segment
 SIGNAL = (-1e6, 1e6)             # a reference or disturbance amplitude given on the command line
-FREQUENCY_RAD_S = (0.0, 1e6)     # an angular frequency given on the command line, rad/s
+FREQUENCY_RAD_S = (0.0, 1e6)     # an angular frequency (of a disturbance, a reference), rad/s
+WHEEL_SPEED_RAD_S = (-1e3, 1e3)  # a wheel speed, or a disturbance on one, rad/s (about 10^4 rpm)
 # Below the smallest normal float a number is subnormal: no physical input is that small, and dividing by
 # one overflows. Every range here is closed to them (but 0 itself).
 TINY = sys.float_info.min

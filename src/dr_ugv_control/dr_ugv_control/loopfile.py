@@ -122,9 +122,13 @@ def parse_tf(spec: Any, key: str, T: float, fail, strictly_proper: bool = False)
     if num.size > den.size:
         raise fail(key, 'improper transfer function (numerator degree above denominator degree)')
     for part, coefficients in (('num', num), ('den', den)):
-        if np.abs(coefficients / den[0]).max() > COEFFICIENT:
-            raise fail(f'{key}.{part}', f'a coefficient over the leading denominator one exceeds '
-                                        f'{COEFFICIENT:g} in magnitude: rescale the transfer function')
+        # a dynamic range beyond 1e18 is beyond what the design's double-precision algebra resolves
+        with np.errstate(over='ignore', under='ignore'):
+            scaled = np.abs(coefficients / den[0])
+        if scaled.max() > COEFFICIENT or 0 < scaled[scaled > 0].min() < 1 / COEFFICIENT:
+            raise fail(f'{key}.{part}', f'a coefficient over the leading denominator one is outside '
+                                        f'[{1 / COEFFICIENT:g}, {COEFFICIENT:g}] in magnitude (or 0): '
+                                        'rescale the transfer function')
     if strictly_proper and num.size == den.size:
         raise fail(key, 'must be strictly proper (deg num < deg den): the output at kT may not depend '
                         'on the input at kT')
@@ -151,8 +155,8 @@ def _controller(spec: Any, T: float, fail) -> PID | ct.TransferFunction:
         Kp = _number(spec['Kp'], 'controller.Kp', fail)
         Ti = _number(spec.get('Ti', math.inf), 'controller.Ti', fail, allow_inf=True)
         Td = _number(spec.get('Td', 0.0), 'controller.Td', fail)
-        if not abs(Kp) <= KP:
-            raise fail('controller.Kp', f'must be in [-{KP:g}, {KP:g}], got {Kp}')
+        if not abs(Kp) <= KP or 0 < abs(Kp) < 1 / KP:
+            raise fail('controller.Kp', f'must be 0 or of a magnitude in [{1 / KP:g}, {KP:g}], got {Kp}')
         if not within(Ti, TI_S):
             raise fail('controller.Ti', f'must be in [{TI_S[0]:g}, inf] s (.inf for no integral action), '
                                         f'got {Ti}')

@@ -22,7 +22,7 @@ from scipy import linalg
 
 from .blocks import DiscreteTF
 from .controllers import Controllers
-from .errors import InputError
+from .errors import InputError, strict_numerics
 from .loopfile import DEFAULT_ND, PID, LoopSpec
 
 __all__ = ['SynthesisError', 'Design', 'design', 'resample_zoh', 'pid_continuous', 'pid_discrete', 'zoh',
@@ -119,9 +119,12 @@ def design(spec: LoopSpec) -> Design:
     A loop the validator let through but whose numbers still defeat the linear algebra (a badly scaled
     plant, say) is a SynthesisError, not a numpy traceback."""
     try:
-        with np.errstate(over='raise', invalid='raise', divide='raise'):
+        with np.errstate(over='raise', invalid='raise', divide='raise'), strict_numerics():
             return _design(spec)
-    except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError, OverflowError) as err:
+    except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError, OverflowError, ValueError,
+            RuntimeWarning, UserWarning) as err:
+        # ValueError: python-control's, for a quotient whose denominator cancelled to zero; the warnings:
+        # scipy's badly conditioned coefficients (strict_numerics)
         raise SynthesisError(spec.source, '', f'the design is numerically singular ({err}): check the '
                              'scale of the plant, model and controller') from None
 

@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dr_ugv_control.limits import FREQUENCY_RAD_S, WHEEL_SPEED_RAD_S, check_fields, setting
+
 from .kinematics import DiffDriveGeometry, Pose2D, integrate_wheels
 from .servo import FirstOrderSegment, ServoParams, WheelServo
 
@@ -28,16 +30,16 @@ class OutputDisturbance:
     Off by default; the paper's is amplitude = 2 rad/s, omega = 0.2 rad/s (sec. 7.2).
     """
 
-    amplitude: float = 0.0
-    omega: float = 0.2
-    acts_on: str = 'output'
+    amplitude: float = setting(0.0, 'output disturbance on the measured wheel speeds (paper: 2)',
+                               WHEEL_SPEED_RAD_S, 'rad/s')
+    omega: float = setting(0.2, 'its angular frequency (paper: 0.2)', FREQUENCY_RAD_S, 'rad/s')
+    acts_on: str = setting('output', 'output: the wheels move with it (a load); measurement: a sensor error '
+                           'only', choices=('output', 'measurement'))
 
     def __post_init__(self):
-        for name in ('amplitude', 'omega'):
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f'disturbance {name} must be finite, got {getattr(self, name)!r}')
+        check_fields(self)
         if self.acts_on not in ('output', 'measurement'):
-            raise ValueError(f"disturbance acts_on must be 'output' or 'measurement', got {self.acts_on!r}")
+            raise ValueError(f"acts_on must be 'output' or 'measurement', got {self.acts_on!r}")
 
     def __call__(self, t: float) -> float:
         """d(t), rad/s, t in s."""

@@ -93,17 +93,12 @@ class DiffDriveSimNode(Node):
                                                       'loss-free motor)', *PHYSICAL)
             servos[w] = p.dataclass(ServoParams, f'{w}.', back_emf=back_emf or None)
         geometry = p.dataclass(DiffDriveGeometry)
-        with p.core("'initial_pose.*', 'disturbance.*'"):
+        disturbance = p.dataclass(OutputDisturbance, 'disturbance.')
+        with p.core("'initial_pose.*'"):
             pose = Pose2D(p.double('initial_pose.x', 0.0, 'initial x in odom, m'),
                           p.double('initial_pose.y', 0.0, 'initial y in odom, m'),
                           p.double('initial_pose.yaw', math.pi / 2, 'initial yaw in odom, rad (pi/2: +y, the '
                                                                     'start of the H path)'))
-            disturbance = OutputDisturbance(
-                p.double('disturbance.amplitude', 0.0, 'output disturbance on the measured wheel speeds, '
-                                                       'rad/s (paper: 2)'),
-                p.double('disturbance.omega', 0.2, 'its angular frequency, rad/s (paper: 0.2)'),
-                p.string('disturbance.acts_on', 'output', 'output: the wheels move with it (a load); '
-                         'measurement: a sensor error only', ('output', 'measurement')))
             params = DiffDriveParams(period=T, left=servos['left'], right=servos['right'], geometry=geometry,
                                      initial_pose=pose, disturbance=disturbance, command_timeout=timeout)
         self.odom_frame = p.string('odom_frame_id', 'odom', 'fixed frame (REP-105)', deprecated='odom_frame')
