@@ -193,3 +193,71 @@ def test_any_number_of_a_scenario_gives_a_finite_run_or_one_line(key, value, oth
         assert np.all(np.isfinite(getattr(run, name))), (name, key, value, other, value2)
     assert all(math.isfinite(v) for v in (run.motor_energy, run.sensor_energy, run.time_saturated,
                                           run.time_dead_zone)), (key, value, other, value2)
+
+
+def _subtrees(data, key=()):
+    """The key paths of every value of a mapping, nested ones included (lists by index)."""
+    here = [key] if key else []
+    if isinstance(data, dict):
+        return here + [p for k, v in data.items() for p in _subtrees(v, (*key, k))]
+    if isinstance(data, list):
+        return here + [p for i, v in enumerate(data) for p in _subtrees(v, (*key, i))]
+    return here
+
+
+def _replaced(data, key: tuple, value):
+    import copy
+    data = copy.deepcopy(data)
+    node = data
+    for k in key[:-1]:
+        node = node[k]
+    node[key[-1]] = value
+    return data
+
+
+# a value of another shape than the one expected: a mapping, a list, a string, null, a bool, a number
+wrong_shapes = st.sampled_from([{}, {'x': 1}, [], [1, 2], ['mbdr'], 'mbdr', '', None, True, 0, -1, 2.5,
+                                [[0, 0], [1, 1]], {'num': [1], 'den': [1, 1]}])
+
+
+@settings(max_examples=300, deadline=10000)
+@given(key=st.sampled_from(_subtrees(BASE)), value=wrong_shapes)
+def test_any_part_of_a_scenario_given_another_shape_is_named_with_its_key(key, value):
+    """Any key of the shipped scenario, at any depth (compare included), given a value of another shape: a
+    scenario and its grid, or one line that names the key given or one inside it."""
+    data = _replaced(BASE, key, value)
+    try:
+        runs = grid(parse_scenario(data, 'h.yaml', base=SCENARIO.parent))
+    except ScenarioError as err:
+        event('refused')
+        named = '.'.join(map(str, key[:2] if key[0] == 'compare' else key[:1]))
+        assert '\n' not in str(err) and str(err).startswith('h.yaml: '), err
+        # a loop the design refuses is named by the key that changes it (mbdr.variant for an unstable G2),
+        # or by none when the numbers of several defeat it together
+        loop_keys = ('T', 'N', 'model', 'controller', 'mbdr', 'servo', 'actuator')
+        assert err.key.startswith(named) or key[0] in loop_keys and \
+            err.key.split('.')[0] in ('', *loop_keys), (key, value, str(err))
+        return
+    event('accepted')
+    assert runs and all(run.T > 0 for _, run in runs)
+
+
+STUDY = ROOT / 'src' / 'dr_ugv_bringup' / 'studies' / 'paper_claim.yaml'
+STUDY_DATA = yaml.safe_load(STUDY.read_text())
+
+
+@settings(max_examples=200, deadline=10000)
+@given(key=st.sampled_from(_subtrees(STUDY_DATA)), value=wrong_shapes)
+def test_any_part_of_a_study_given_another_shape_is_named_with_its_key(key, value):
+    """The same for the shipped study file: its points, or one line naming the key given (or one inside)."""
+    from dr_ugv_bringup.study.spec import StudyError, parse_study
+    try:
+        study = parse_study(_replaced(STUDY_DATA, key, value), 'study.yaml', base=STUDY.parent)
+    except StudyError as err:
+        event('refused')
+        named = '.'.join(map(str, key[:2] if key[0] == 'axes' else key[:1]))
+        assert '\n' not in str(err) and str(err).startswith('study.yaml: '), err
+        assert err.key.startswith(named), (key, value, str(err))
+        return
+    event('accepted')
+    assert study.points and all(p.strategy for p in study.points)

@@ -117,13 +117,7 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Path = Path('.')
         raise fail('seed', f'must be an integer in [{SEED[0]}, {SEED[1]}], got {seed!r}')
 
     geometry = _section(data, 'robot', DiffDriveGeometry, fail)
-    actuator = data.get('actuator', {})
-    servo_data = data.get('servo', {})
-    if not isinstance(servo_data, dict) or set(servo_data) - set(WHEELS):
-        raise fail('servo', 'must be a mapping with keys left and right')
-    actuator = _mapping(actuator, 'actuator', fail)
-    servos = {w: _section({**data, 'servo': {**actuator, **servo_data.get(w, {})}}, 'servo', ServoParams,
-                          fail, label=f'servo.{w}') for w in WHEELS}
+    servos = _servos(data, fail)
     loops = {w: _loop(data, servos[w], fail) for w in WHEELS}
     if duration < loops['left'].T:
         raise fail('duration_limit', f'must be at least one period T = {loops["left"].T:g} s, '
@@ -154,8 +148,8 @@ def grid(scenario: Scenario) -> list[tuple[str, Scenario]]:
         if not isinstance(values, list) or not values:
             raise ScenarioError(scenario.source, f'compare.{key}', f'a non-empty list, got {values!r}')
     cases = spec.get('cases', {scenario.name: {}})
-    if not isinstance(cases, dict) or not all(isinstance(c, dict) for c in cases.values()):
-        raise ScenarioError(scenario.source, 'compare.cases', 'a mapping of case name to overrides')
+    if not isinstance(cases, dict) or not cases or not all(isinstance(c, dict) for c in cases.values()):
+        raise ScenarioError(scenario.source, 'compare.cases', 'a non-empty mapping of case name to overrides')
     bad = next((c for c in cases if not plain_name(c)), None)
     if bad is not None:
         raise ScenarioError(scenario.source, 'compare.cases', f'{bad!r} is not a plain name ({PLAIN_NAME}: '
@@ -192,18 +186,42 @@ def _mapping(value: Any, key: str, fail) -> dict:
     return value
 
 
-def _section(data: dict, key: str, cls, fail, label: str | None = None):
-    """``data[key]`` as the frozen dataclass ``cls``; its ValueError names the field."""
-    label = label or key
-    fields = _mapping(data.get(key, {}), label, fail)
-    names = {f.name for f in dataclasses.fields(cls)}
-    extra = sorted(set(map(str, fields)) - names)
-    if extra:
-        raise fail(f'{label}.{extra[0]}', f'unknown key (expected {", ".join(sorted(names))})')
+def _section(data: dict, key: str, cls, fail, label=None):
+    """``data[key]`` as the frozen dataclass ``cls``; its ValueError names the field. ``label(field)``: the
+    key a field's error names (default ``key.field``)."""
+    label = label or (lambda name: f'{key}.{name}')
+    fields = _mapping(data.get(key, {}), key, fail)
+    _known(fields, cls, label, fail)
     try:
         return cls(**fields)
     except (TypeError, ValueError) as exc:
-        raise fail(label, str(exc)) from None
+        field = next((f for f in sorted(fields, key=len, reverse=True) if str(exc).startswith(f'{f} ')), None)
+        raise fail(label(field) if field else key, str(exc)) from None
+
+
+def _known(fields: dict, cls, label, fail) -> None:
+    names = {f.name for f in dataclasses.fields(cls)}
+    extra = sorted(set(map(str, fields)) - names)
+    if extra:
+        raise fail(label(extra[0]), f'unknown key (expected {", ".join(sorted(names))})')
+
+
+def _servos(data: dict, fail) -> dict[str, ServoParams]:
+    """Each wheel's servo: ``actuator`` (both wheels' battery and dead zone) under ``servo.<wheel>``; an
+    error names the key it was given under."""
+    actuator = _mapping(data.get('actuator', {}), 'actuator', fail)
+    _known(actuator, ServoParams, lambda name: f'actuator.{name}', fail)
+    given = _mapping(data.get('servo', {}), 'servo', fail)
+    extra = sorted(map(str, set(given) - set(WHEELS)))
+    if extra:
+        raise fail(f'servo.{extra[0]}', 'unknown key (expected left, right)')
+    servos = {}
+    for w in WHEELS:
+        own = _mapping(given.get(w, {}), f'servo.{w}', fail)
+        servos[w] = _section({'servo': {**actuator, **own}}, 'servo', ServoParams, fail,
+                             label=lambda name, own=own, w=w: f'servo.{w}.{name}' if name in own or
+                             name not in actuator else f'actuator.{name}')
+    return servos
 
 
 def _loop(data: dict, servo: ServoParams, fail) -> LoopSpec:
