@@ -44,9 +44,6 @@ TOPICS = {
 PERIOD_TOPICS = ('/clock', '/odom', '/tf', '/joint_states', '/wheel_currents', '/sensor/schedule',
                  '/left_wheel/voltage_cmd', '/right_wheel/voltage_cmd', '/left_wheel/controller_state',
                  '/right_wheel/controller_state', '/sensor/energy')
-# Bags recorded before the feedback was a stamped DiagnosticArray (write_run(former_feedback=True)).
-FORMER_FEEDBACK = {'/pursuit/tracking': 'diagnostic_msgs/msg/DiagnosticStatus',
-                   '/sensor/energy': 'diagnostic_msgs/msg/DiagnosticStatus'}
 PUBLISHER = '/synthetic_graph'
 JOINTS = ['left_wheel_joint', 'right_wheel_joint']
 WHEEL_RADIUS = 0.05  # m
@@ -113,7 +110,7 @@ def write_run(
     custom_data: dict[str, str] | None = None,
     skip: Sequence[str] = (), t0: float = 1000.0, compression: str = 'none', energy_per_sample: float = 0.01,
     recv_delay_ns: int = 1_000_000, lose: Callable[[str, int], bool] = lambda topic, k: False,
-    outcome: str | None = None, former_feedback: bool = False,
+    outcome: str | None = None,
 ) -> int:
     """Write a run bag; return the number of messages. Receive times are stamps + ``recv_delay_ns``.
 
@@ -121,14 +118,11 @@ def write_run(
     normal, yaw = segment heading + ``heading_offset``; wheels get ``voltage(t)`` (V), ``current(t)`` (A).
     The bag carries the run-integrity record of a dr-ugv run (custom data, one node's /publish_counts, the
     /run_outcome: ``outcome``, default goal or duration_limit); a message for which ``lose(topic, k)`` is
-    counted as published but not written, as a recorder that lost it would. ``former_feedback``: the
-    tracking and energy feedback as the DiagnosticStatus of older bags (their stamp in ``stamp_s``).
+    counted as published but not written, as a recorder that lost it would.
     """
-    types = {**{t: m for t, (m, _) in TOPICS.items()}, **(FORMER_FEEDBACK if former_feedback else {})}
+    types = {t: m for t, (m, _) in TOPICS.items()}
 
     def feedback(t: float, name: str, values: dict[str, str]):
-        if former_feedback:
-            return status(name, {'stamp_s': repr(t), **values})
         return M['diagnostic_msgs/msg/DiagnosticArray'](header=header(t, ''), status=[status(name, values)])
     data = {'strategy': 'MBDR', 'N': str(N), 'scenario': 'synthetic', 'dead_zone_V': '0.5',
             'saturation_V': '6', 'period_ns': str(round(T * 1e9)),

@@ -142,7 +142,7 @@ def test_pursuit_settings_set_at_run_time_take_effect_and_bad_ones_are_refused_w
     assert not read_only.successful and 'read-only' in read_only.reason
     core = PurePursuit(load_path(resolve(DEFAULT_PATH)))
     core.update(0.0, 0.0, math.pi / 2)
-    core.params = PursuitParams(speed=0.02)
+    core.params = PursuitParams(desired_linear_vel=0.02)
     cmd = core.update(0.0, 0.01, math.pi / 2)
     assert refs[3].velocity == pytest.approx([cmd.wheel_left, cmd.wheel_right], abs=1e-12)
     assert cmd.v == pytest.approx(0.02)

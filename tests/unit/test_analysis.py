@@ -191,20 +191,6 @@ def test_figures_against_raw_messages(tmp_path: Path) -> None:
     assert r.sensor_samples == samples and r.sensor_energy_J == pytest.approx(energies[-1])
 
 
-def test_bags_with_the_former_feedback_messages_give_the_same_figures(tmp_path: Path) -> None:
-    # before the tracking and energy feedback became stamped DiagnosticArrays they were DiagnosticStatus
-    # with the stamp in a value; arrival times differ from the stamps so that placing by arrival would show
-    for former in (False, True):
-        write_run(tmp_path / str(former), L_PATH, duration_s=20.0, N=4, goal_at_s=15.0,
-                  recv_delay_ns=40_000_000, former_feedback=former)
-    new, old = (analyze(tmp_path / str(former)).report for former in (False, True))
-    with AnyReader([tmp_path / 'True']) as rd:
-        assert {c.topic: c.msgtype for c in rd.connections}['/pursuit/tracking'].endswith('DiagnosticStatus')
-    assert old.completion_time_s == new.completion_time_s == pytest.approx(15.0, abs=0.41)
-    assert {k: v for k, v in vars(old).items() if k != 'bag'} == {k: v for k, v in vars(new).items()
-                                                                  if k != 'bag'}
-
-
 def test_missing_topic_and_other_bags_still_reported(tmp_path: Path) -> None:
     good = tmp_path / 'good'
     write_run(good, L_PATH, duration_s=5.0)

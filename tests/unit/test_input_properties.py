@@ -158,7 +158,7 @@ def _numeric_leaves(data, key=()):
 BASE = yaml.safe_load(SCENARIO.read_text())
 LEAVES = _numeric_leaves(BASE) + [('servo', 'left', 'saturation'), ('actuator', 'resistance'),
                                   ('servo', 'right', 'back_emf'), ('pursuit', 'wheel_speed_limit'),
-                                  ('pursuit', 'goal_tolerance'), ('pursuit', 'rotate_speed')]
+                                  ('pursuit', 'goal_tolerance'), ('pursuit', 'rotate_to_heading_angular_vel')]
 PERIODS = 30
 
 

@@ -21,8 +21,8 @@ LINE = Polyline([(0.0, 0.0), (2.0, 0.0)])
 def test_defaults_are_consistent_with_the_paper_servo():
     # Eq. 12: 0.1276 rad/s per volt at 11.1 V is the wheel's steady-state ceiling.
     assert P.wheel_speed_limit < 0.1276 * 11.1
-    assert P.speed / P.wheel_radius < P.wheel_speed_limit
-    assert P.rotate_speed * P.wheel_separation / 2 / P.wheel_radius <= P.wheel_speed_limit
+    assert P.desired_linear_vel / P.wheel_radius < P.wheel_speed_limit
+    assert P.rotate_to_heading_angular_vel * P.wheel_separation / 2 / P.wheel_radius <= P.wheel_speed_limit
 
 
 @pytest.mark.parametrize('name', [f.name for f in dataclasses.fields(PursuitParams)])
@@ -48,8 +48,8 @@ def test_the_planner_the_simulator_and_the_front_end_accept_the_same_geometry(na
 
 
 @pytest.mark.parametrize('kwargs, name', [
-    ({'min_approach_speed': 0.05}, 'min_approach_speed'),
-    ({'speed': 0.05}, 'speed'),  # 0.05 / 0.035 = 1.43 rad/s > 1.2 rad/s
+    ({'min_approach_linear_velocity': 0.05}, 'min_approach_linear_velocity'),
+    ({'desired_linear_vel': 0.05}, 'desired_linear_vel'),  # 0.05 / 0.035 = 1.43 rad/s > 1.2 rad/s
     ({'rotate_exit_angle': 1.0}, 'rotate_exit_angle'),
     ({'rotate_enter_angle': 3.5}, 'rotate_enter_angle'),
 ])
@@ -127,7 +127,7 @@ def test_large_curvature_is_limited_by_a_common_factor():
     kappa = 2 * -0.1 / (0.15**2 + 0.1**2)
     assert max(abs(cmd.wheel_left), abs(cmd.wheel_right)) == pytest.approx(P.wheel_speed_limit)
     assert cmd.omega / cmd.v == pytest.approx(kappa)
-    assert cmd.v < P.speed
+    assert cmd.v < P.desired_linear_vel
 
 
 def test_lookahead_goes_round_a_corner_by_arc_length():
@@ -149,7 +149,8 @@ def test_lookahead_stops_at_a_cusp_until_it_is_reached():
     # further, straight behind the robot, so it turns in place.
     assert cmd.progress == pytest.approx(1.02) and cmd.segment == 1
     assert cmd.lookahead_point == pytest.approx((0.83, 0.0))
-    assert cmd.mode is Mode.ROTATE and cmd.v == 0.0 and abs(cmd.omega) == pytest.approx(P.rotate_speed)
+    assert cmd.mode is Mode.ROTATE and cmd.v == 0.0
+    assert abs(cmd.omega) == pytest.approx(P.rotate_to_heading_angular_vel)
     assert cmd.wheel_left == pytest.approx(-cmd.wheel_right)
 
 
@@ -193,7 +194,7 @@ def test_rotate_mode_has_hysteresis_and_a_proportional_rate():
     assert [m for m, _ in modes] == [Mode.TRACK, Mode.ROTATE, Mode.ROTATE, Mode.ROTATE, Mode.TRACK,
                                      Mode.TRACK, Mode.TRACK]
     pp.reset()
-    assert pp.update(0.5, 0.0, -1.1).omega == pytest.approx(P.rotate_speed)  # capped
+    assert pp.update(0.5, 0.0, -1.1).omega == pytest.approx(P.rotate_to_heading_angular_vel)  # capped
     assert pp.update(0.5, 0.0, -0.3).omega == pytest.approx(P.rotate_gain * 0.3)
     assert pp.update(0.5, 0.0, 0.3).omega == pytest.approx(-P.rotate_gain * 0.3)
 
@@ -294,20 +295,20 @@ def test_closed_loop_drives_the_whole_h_and_stops(n, tau):
     # most L/4 from the legs, and the robot's arc stays inside that chord.
     dense = np.array([path.point_at(s) for s in np.linspace(0.0, path.length, 6001)])
     dist = np.array([np.hypot(*(dense - p).T).min() for p in xy])
-    assert dist.max() < P.lookahead / 4
+    assert dist.max() < P.lookahead_dist / 4
     # The windowed projection is never nearer than the whole path (0.5 mm resampling error). While
     # driving it is the nearest point, except that a lagging wheel coasts on by min_approach_speed *
     # tau past the point where a cusp was reached, and progress never goes back to it.
     cross = np.abs([c.cross_track_error for c in cmds])
     assert np.all(cross >= dist - 5e-4)
-    assert np.all(cross[tracking] <= dist[tracking] + P.min_approach_speed * tau + 1e-9)
+    assert np.all(cross[tracking] <= dist[tracking] + P.min_approach_linear_velocity * tau + 1e-9)
 
     # Progress is monotone and moves at most one sample's travel plus a switch of nearest leg:
     # at a corner cut by d, or a cusp reached within cusp_tolerance, the nearest point moves by
     # at most twice that distance. A leap to another part of the H would be far longer.
     steps = np.diff(progress)
     assert np.all(steps >= 0.0)
-    assert steps.max() <= P.speed * n * 0.1 + 2 * max(P.cusp_tolerance, dist.max()) + 1e-9
+    assert steps.max() <= P.desired_linear_vel * n * 0.1 + 2 * max(P.cusp_tolerance, dist.max()) + 1e-9
 
     # Retraced legs: while tracking, the leg the progress point is on always points the way the
     # robot drives; the antiparallel leg through the same place would give a heading error of ~pi.

@@ -203,7 +203,7 @@ class _Pursuit:
             self.next_cusp[j[at_cusp]] += 1
             todo = todo[at_cusp]
         s, stop, L = self.s[idx], self._stop(idx), self.path.length
-        carrot = self._point_at(np.minimum(s + p_.lookahead, stop))
+        carrot = self._point_at(np.minimum(s + p_.lookahead_dist, stop))
         c, sn = np.cos(pose[:, 2]), np.sin(pose[:, 2])
         dx, dy = carrot[:, 0] - q[:, 0], carrot[:, 1] - q[:, 1]
         x_c, y_c = c * dx + sn * dy, -sn * dx + c * dy
@@ -222,10 +222,10 @@ class _Pursuit:
                         turn)
         d2 = x_c * x_c + y_c * y_c
         kappa = np.where(d2 > 0.0, 2.0 * y_c / np.where(d2 > 0.0, d2, 1.0), 0.0)
-        v_track = np.maximum(p_.min_approach_speed,
-                             p_.speed * np.minimum(1.0, (stop - s) / p_.approach_distance))
+        v_track = np.maximum(p_.min_approach_linear_velocity, p_.desired_linear_vel * np.minimum(
+            1.0, (stop - s) / p_.approach_velocity_scaling_dist))
         v = np.where(mode == self.TRACK, v_track, 0.0)
-        spin = turn * np.minimum(p_.rotate_speed, p_.rotate_gain * np.abs(alpha))
+        spin = turn * np.minimum(p_.rotate_to_heading_angular_vel, p_.rotate_gain * np.abs(alpha))
         omega = np.where(mode == self.TRACK, v_track * kappa, np.where(rotate, spin, 0.0))
         w = np.stack(wheel_speeds(v, omega, p_.wheel_radius, p_.wheel_separation), axis=1)
         peak = np.abs(w).max(axis=1)

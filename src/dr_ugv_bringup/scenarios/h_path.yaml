@@ -22,7 +22,7 @@ mbdr: {variant: model-matching}
 disturbance: {amplitude: 0.0, omega: 0.2, acts_on: output}  # d(t) = A sin(omega t) rad/s on the wheel
                                                            # speed (acts_on: measurement: a sensor error)
 sensor: {kind: periodic, p_loss: 0.0, burst_stay: 0.0, energy_per_sample: 3.9e-3, idle_power: 0.01}
-pursuit: {speed: 0.03, lookahead: 0.15}
+pursuit: {desired_linear_vel: 0.03, lookahead_dist: 0.15}   # m/s, m (Nav2 RPP's names)
 
 compare:                    # strategies x N x cases
   strategies: [fast, ic, mbdr]

@@ -78,13 +78,13 @@ def check(name: str, value: object, bounds: tuple[float, float], unit: str = '',
 
 def setting(default: Any, doc: str, bounds: tuple[float, float] | None = None, unit: str = '',
             low_open: bool = False, finite: bool = True, param: str = '',
-            choices: tuple[str, ...] = (), runtime: bool = False, deprecated: str = '') -> Any:
+            choices: tuple[str, ...] = (), runtime: bool = False) -> Any:
     """A dataclass field with its description, unit and accepted range or choices (its metadata); ``param``:
     the node parameter's name where it is not the field's; ``runtime``: the parameter may be set while the
-    node runs; ``deprecated``: the parameter's former name, still accepted (with a warning) for a release."""
+    node runs."""
     return dataclasses.field(default=default, metadata={
         'doc': doc, 'bounds': bounds, 'unit': unit, 'low_open': low_open, 'finite': finite, 'param': param,
-        'choices': choices, 'runtime': runtime, 'deprecated': deprecated})
+        'choices': choices, 'runtime': runtime})
 
 
 # The robot's geometry, one definition for the simulator, the planner and the velocity front end. The

@@ -28,10 +28,10 @@ import numpy as np
 
 from .drfreq import dr_freqresp
 from .lifting import spectral_radius
-from .loops import ANALYSIS_STRATEGIES, loop_parts, periodic_loop
+from .loops import loop_parts, periodic_loop
 
 __all__ = ['Margins', 'margins_from_mu', 'forbidden_band', 'equivalent_open_loop', 'Spec',
-           'StrategyQFT', 'open_loop', 'analyze_strategy', 'qft_analysis', 'GainScan', 'gain_scan',
+           'StrategyQFT', 'open_loop', 'analyze_strategy', 'GainScan', 'gain_scan',
            'nichols_phase', 'bound_phases']
 
 
@@ -138,11 +138,6 @@ def analyze_strategy(design, strategy: str, spec: Spec, omega: np.ndarray, gain:
     return StrategyQFT(strategy, omega, equivalent_open_loop(S_nom), equivalent_open_loop(S_real),
                        rho_nom, rho_real, 1 / np.abs(S_real) >= spec.mu,
                        1 / np.abs(S_real) >= 1 / spec.delta(omega))
-
-
-def qft_analysis(design, spec: Spec, omega: np.ndarray,
-                 strategies: tuple[str, ...] = ANALYSIS_STRATEGIES) -> dict[str, StrategyQFT]:
-    return {s: analyze_strategy(design, s, spec, omega) for s in strategies}
 
 
 @dataclass(frozen=True)

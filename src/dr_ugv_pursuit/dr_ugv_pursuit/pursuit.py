@@ -31,11 +31,9 @@ from .path import Polyline, Projection
 
 __all__ = ['Mode', 'PurePursuit', 'PursuitCommand', 'PursuitParams', 'approach_speed', 'curvature']
 
-def _positive(default: float, doc: str, unit: str, runtime: bool = True, rpp: tuple[str, str] = ('', '')):
-    """A positive setting; ``rpp``: (the name Nav2's Regulated Pure Pursuit gives the same setting, which is
-    the node parameter's; the parameter's former name, still accepted and deprecated)."""
-    return setting(default, doc, PHYSICAL, unit, low_open=True, runtime=runtime, param=rpp[0],
-                   deprecated=rpp[1])
+def _positive(default: float, doc: str, unit: str, runtime: bool = True):
+    """A positive setting (may be set while the planner runs, unless ``runtime`` is false)."""
+    return setting(default, doc, PHYSICAL, unit, low_open=True, runtime=runtime)
 
 
 @dataclass(frozen=True)
@@ -45,20 +43,21 @@ class PursuitParams:
     Defaults fit the paper's robot. Its wheels reach at most 0.1276 * 11.1 = 1.42 rad/s in steady
     state (eq. 12, full battery, no dead zone), so ``wheel_speed_limit`` = 1.2 rad/s keeps ~15 % of
     the battery for the wheel PI to reject disturbances. With r = 0.035 m the robot can then do at
-    most 0.042 m/s; ``speed`` = 0.03 m/s needs 0.86 rad/s per wheel when straight, which leaves room
-    for turns down to a radius of 0.19 m before the common factor slows the robot. At that speed
-    the robot moves 9 mm per sensor period (N = 3, T = 0.1 s), far less than ``lookahead`` = 0.15 m,
-    so the carrot moves smoothly between samples. ``rotate_speed`` = 0.4 rad/s turns the wheels at
-    the same 0.86 rad/s; ``rotate_gain`` * N*T = 0.3 < 1, so a sampled turn does not overshoot.
+    most 0.042 m/s; ``desired_linear_vel`` = 0.03 m/s needs 0.86 rad/s per wheel when straight, which
+    leaves room for turns down to a radius of 0.19 m before the common factor slows the robot. At that
+    speed the robot moves 9 mm per sensor period (N = 3, T = 0.1 s), far less than ``lookahead_dist`` =
+    0.15 m, so the carrot moves smoothly between samples. ``rotate_to_heading_angular_vel`` = 0.4 rad/s
+    turns the wheels at the same 0.86 rad/s; ``rotate_gain`` * N*T = 0.3 < 1, so a sampled turn does not
+    overshoot.
 
     Each field's meaning, unit and range are on the field. All but the robot's geometry may change while
     the planner runs (node parameters, from the next position sample on). Where Nav2's Regulated Pure
-    Pursuit has a parameter of the same meaning, the node parameter has its name.
+    Pursuit has a parameter of the same meaning, the field (the node parameter, the scenario key) has its
+    name.
     """
 
-    lookahead: float = _positive(0.15, 'arc length from the progress point to the carrot', 'm',
-                                 rpp=('lookahead_dist', 'lookahead'))
-    speed: float = _positive(0.03, 'nominal linear speed v', 'm/s', rpp=('desired_linear_vel', 'speed'))
+    lookahead_dist: float = _positive(0.15, 'arc length from the progress point to the carrot', 'm')
+    desired_linear_vel: float = _positive(0.03, 'nominal linear speed v', 'm/s')
     wheel_radius: float = wheel_radius_setting()
     wheel_separation: float = wheel_separation_setting()
     wheel_speed_limit: float = _positive(
@@ -67,24 +66,23 @@ class PursuitParams:
     cusp_tolerance: float = _positive(0.03, 'distance at which a reversal counts as reached', 'm')
     goal_tolerance: float = _positive(
         0.02, 'distance (and remaining length) at which the goal is reached', 'm')
-    approach_distance: float = _positive(0.10, 'length to the next stop below which v is scaled down', 'm',
-                                         rpp=('approach_velocity_scaling_dist', 'approach_distance'))
-    min_approach_speed: float = _positive(0.01, 'floor of the approach speed', 'm/s',
-                                          rpp=('min_approach_linear_velocity', 'min_approach_speed'))
+    approach_velocity_scaling_dist: float = _positive(
+        0.10, 'length to the next stop below which v is scaled down', 'm')
+    min_approach_linear_velocity: float = _positive(0.01, 'floor of the approach speed', 'm/s')
     rotate_enter_angle: float = _positive(1.0, 'carrot bearing above which the robot rotates in place', 'rad')
     rotate_exit_angle: float = _positive(0.15, 'bearing below which rotation in place ends', 'rad')
-    rotate_speed: float = _positive(0.4, 'largest angular speed rotating in place', 'rad/s',
-                                    rpp=('rotate_to_heading_angular_vel', 'rotate_speed'))
+    rotate_to_heading_angular_vel: float = _positive(0.4, 'largest angular speed rotating in place', 'rad/s')
     rotate_gain: float = _positive(1.0, 'proportional gain on the bearing while rotating', '1/s')
 
     def __post_init__(self):
         check_fields(self)
-        if self.min_approach_speed > self.speed:
-            raise ValueError(f'min_approach_speed must be <= speed ({self.speed} m/s), '
-                             f'got {self.min_approach_speed!r}')
-        if self.speed / self.wheel_radius > self.wheel_speed_limit:
-            raise ValueError(f'speed must be <= wheel_speed_limit * wheel_radius = '
-                             f'{self.wheel_speed_limit * self.wheel_radius:.4g} m/s, got {self.speed!r}')
+        if self.min_approach_linear_velocity > self.desired_linear_vel:
+            raise ValueError(f'min_approach_linear_velocity must be <= desired_linear_vel '
+                             f'({self.desired_linear_vel} m/s), got {self.min_approach_linear_velocity!r}')
+        if self.desired_linear_vel / self.wheel_radius > self.wheel_speed_limit:
+            raise ValueError(f'desired_linear_vel must be <= wheel_speed_limit * wheel_radius = '
+                             f'{self.wheel_speed_limit * self.wheel_radius:.4g} m/s, '
+                             f'got {self.desired_linear_vel!r}')
         if self.rotate_enter_angle > math.pi:
             raise ValueError(f'rotate_enter_angle must be <= pi rad, got {self.rotate_enter_angle!r}')
         if self.rotate_exit_angle >= self.rotate_enter_angle:
@@ -225,7 +223,7 @@ class PurePursuit:
         proj = self._advance(p)
         s = self._s
         stop = self._stop()
-        carrot = self.path.point_at(min(s + p_.lookahead, stop))
+        carrot = self.path.point_at(min(s + p_.lookahead_dist, stop))
         c, sn = math.cos(yaw), math.sin(yaw)
         dx, dy = carrot - p
         x_c, y_c = c * dx + sn * dy, -sn * dx + c * dy
@@ -247,9 +245,10 @@ class PurePursuit:
         elif self._mode is Mode.ROTATE:
             if abs(alpha) <= 0.5 * math.pi:
                 self._turn = 1.0 if alpha >= 0.0 else -1.0
-            v, omega = 0.0, self._turn * min(p_.rotate_speed, p_.rotate_gain * abs(alpha))
+            v, omega = 0.0, self._turn * min(p_.rotate_to_heading_angular_vel, p_.rotate_gain * abs(alpha))
         else:
-            v = approach_speed(p_.speed, stop - s, p_.approach_distance, p_.min_approach_speed)
+            v = approach_speed(p_.desired_linear_vel, stop - s, p_.approach_velocity_scaling_dist,
+                               p_.min_approach_linear_velocity)
             omega = v * curvature(x_c, y_c)
         w_l, w_r = wheel_speeds(v, omega, p_.wheel_radius, p_.wheel_separation)
         w_l, w_r, factor = limit_wheel_speeds(w_l, w_r, p_.wheel_speed_limit)

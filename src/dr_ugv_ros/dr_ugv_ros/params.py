@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Callable, Mapping, Sequence
 from contextlib import contextmanager
 from typing import Any
@@ -32,8 +33,7 @@ class Params:
     reads the value from the overrides (YAML ``--params-file`` or ``-p``) and raises :class:`ConfigError`
     with one message naming the parameter when the value is of the wrong type or out of range. A parameter
     is read-only unless declared ``runtime``; the node applies a runtime one through :meth:`on_set`, after
-    rclpy has checked its type and range against the same descriptor. A ``deprecated`` name is the
-    parameter's former one: still read, with a warning.
+    rclpy has checked its type and range against the same descriptor.
     """
 
     def __init__(self, node: Node):
@@ -42,66 +42,48 @@ class Params:
     def error(self, name: str, message: str) -> ConfigError:
         return ConfigError(self.node.get_name(), f"parameter '{name}': {message}", name)
 
-    def _renamed(self, old: str, name: str, default):
-        """The value given under the former name ``old`` (warned about), else ``default``."""
-        given = self.node._parameter_overrides.get(old)
-        if not old or given is None:
-            return default
-        new = self.node._parameter_overrides.get(name)
-        if new is not None and new.value != given.value:
-            raise self.error(old, f"the former name of '{name}', which is given too ({new.value!r}): "
-                                  f"give only '{name}'")
-        self.node.get_logger().warn(f"parameter '{old}' is deprecated: use '{name}' (the old name is "
-                                    'accepted until the next release)')
-        if type(given.value) is not type(default) and not (isinstance(default, float)
-                                                           and type(given.value) is int):
-            raise self.error(old, f'must be of the type of {default!r}, got {given.value!r}')
-        return float(given.value) if isinstance(default, float) else given.value
-
-    def _declare(self, name: str, default, descriptor: ParameterDescriptor, kind: str, runtime: bool = False,
-                 deprecated: str = ''):
+    def _declare(self, name: str, default, descriptor: ParameterDescriptor, kind: str, runtime: bool = False):
         descriptor.name = name
         descriptor.read_only = not runtime
         if runtime:
             descriptor.additional_constraints = ' '.join(
                 (descriptor.additional_constraints, 'may be set while the node runs')).strip()
-        default = self._renamed(deprecated, name, default)
         try:
             return self.node.declare_parameter(name, default, descriptor).value
         except InvalidParameterTypeException as err:
             raise self.error(name, f'must be {kind} ({descriptor.description}); {err}') from None
-        except InvalidParameterValueException:
-            given = self.node._parameter_overrides.get(name)
-            value = given.value if given is not None else default
-            raise self.error(name, f'{value!r} is out of range {_range_text(descriptor)} '
+        except InvalidParameterValueException as err:
+            # rclpy's message holds the value given: "Invalid parameter value (V) for parameter. Reason: ..."
+            given = re.search(r'Invalid parameter value \((.*)\) for parameter', str(err))
+            value = given.group(1) if given else str(err)
+            raise self.error(name, f'{value} is out of range {_range_text(descriptor)} '
                                    f'({descriptor.description})') from None
 
     def double(self, name: str, default: float, description: str, low: float = -math.inf,
-               high: float = math.inf, low_open: bool = False, finite: bool = True, runtime: bool = False,
-               deprecated: str = '') -> float:
+               high: float = math.inf, low_open: bool = False, finite: bool = True,
+               runtime: bool = False) -> float:
         """A double in [low, high] ((low, high] with ``low_open``); finite unless ``finite`` is False."""
         rng = [FloatingPointRange(from_value=float(low), to_value=float(high))] \
             if (low, high) != (-math.inf, math.inf) else []
         value = self._declare(name, float(default), ParameterDescriptor(
-            description=description, floating_point_range=rng), 'a double (write 3.0, not 3)', runtime,
-            deprecated)
+            description=description, floating_point_range=rng), 'a double (write 3.0, not 3)', runtime)
         if math.isnan(value) or (finite and math.isinf(value)):
             raise self.error(name, f'must be a finite number, got {value} ({description})')
         if low_open and value <= low:
             raise self.error(name, f'must be > {low}, got {value} ({description})')
         return value
 
-    def integer(self, name: str, default: int, description: str, low: int, high: int, runtime: bool = False,
-                deprecated: str = '') -> int:
+    def integer(self, name: str, default: int, description: str, low: int, high: int,
+                runtime: bool = False) -> int:
         return self._declare(name, int(default), ParameterDescriptor(
             description=description, integer_range=[IntegerRange(from_value=low, to_value=high, step=1)]),
-            'an integer', runtime, deprecated)
+            'an integer', runtime)
 
     def string(self, name: str, default: str, description: str, choices: Sequence[str] | None = None,
-               runtime: bool = False, deprecated: str = '') -> str:
+               runtime: bool = False) -> str:
         constraints = f'one of: {", ".join(choices)}' if choices else ''
         value = self._declare(name, default, ParameterDescriptor(
-            description=description, additional_constraints=constraints), 'a string', runtime, deprecated)
+            description=description, additional_constraints=constraints), 'a string', runtime)
         if choices and value not in choices:
             raise self.error(name, f'unknown value {value!r} (expected {constraints})')
         return value
@@ -132,7 +114,7 @@ class Params:
     def dataclass(self, cls: type, prefix: str = '', **given: Any) -> Any:
         """An instance of the core dataclass ``cls`` whose fields are parameters (``<prefix><field>``, or the
         name the field's metadata gives), each declared with the description, unit, default, range or
-        choices, runtime flag and former name of its field (limits.setting); the fields in ``given`` are not
+        choices and runtime flag of its field (limits.setting); the fields in ``given`` are not
         parameters. The dataclass's own checks name the parameter."""
         values = dict(given)
         for f in dataclasses.fields(cls):
@@ -142,8 +124,7 @@ class Params:
             name = prefix + param_name(f)
             doc = meta.get('doc', f.name) + (f", {meta['unit']}" if meta.get('unit') else '')
             low, high = meta.get('bounds') or (-math.inf, math.inf)
-            how = {'runtime': meta.get('runtime', False),
-                   'deprecated': prefix + meta['deprecated'] if meta.get('deprecated') else ''}
+            how = {'runtime': meta.get('runtime', False)}
             if f.type in ('int', int):
                 values[f.name] = self.integer(name, f.default, doc, int(low), int(high), **how)
             elif f.type in ('str', str):

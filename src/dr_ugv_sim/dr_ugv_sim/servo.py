@@ -20,13 +20,12 @@ import numpy as np
 
 from dr_ugv_control.actuator import Actuator
 from dr_ugv_control.limits import PHYSICAL, SERVO_GAIN, SERVO_TAU_S, check_fields, setting, within
+from dr_ugv_control.ugv import GAIN, TAU
 
 from .energy import armature_current, held_voltage_energy, mean_current
 
 __all__ = ['ServoParams', 'FirstOrderSegment', 'ServoStep', 'WheelServo']
 
-GAIN = 0.1276        # K, rad/s per V (eq. 12)
-TAU = 0.1235         # tau, s (eq. 12)
 BATTERY = 11.1       # 3-cell LiPo, nominal V (sec. 7)
 DEAD_ZONE = 0.5      # V, assumption (see ServoParams)
 RESISTANCE = 2.2     # ohm, assumption: Pololu 37D 12 V, 12 V / 5.5 A stall current

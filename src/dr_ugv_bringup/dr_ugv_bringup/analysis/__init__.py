@@ -21,10 +21,6 @@ give the same figures):
 * ``/<wheel>/voltage_cmd`` JointState (optional): command u(k) in ``effort`` (V), for the dead-zone and
   saturation times.
 
-Older bags carry both as a DiagnosticStatus, which has no header: a status is placed at its ``stamp_s``
-value (the sample time the node wrote into it); one without that key at the stamp of the last ``/odom``
-received before it (the simulator publishes the state at t_k first; the nodes answer it).
-
 Custom data of the bag (filled by the recorder): ``strategy`` (``fast``, ``IC``, ``MBDR``...), ``N``
 (integer, slow/fast period ratio), ``scenario`` (name), and optionally ``dead_zone_V`` and ``saturation_V``
 (actuator, V, as in dr_ugv_control.actuator: dead zone when |u| <= dead_zone, saturation when

@@ -36,8 +36,6 @@ WHEEL_SPEED_REF, SCHEDULE, SENSOR_ENERGY, TRACKING = (
 # The types the analysis decodes, from the interface table.
 TYPES = {t: BY_NAME[t].type for t in (ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS, WHEEL_SPEED_REF, SCHEDULE,
                                        SENSOR_ENERGY, TRACKING)}
-# Bags recorded before the feedback became a stamped DiagnosticArray carry a DiagnosticStatus there.
-FORMER_TYPES = dict.fromkeys((TRACKING, SENSOR_ENERGY), 'diagnostic_msgs/msg/DiagnosticStatus')
 REQUIRED = (ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS, WHEEL_SPEED_REF, TRACKING)
 VOLTAGE_CMD = re.compile(r'^/(\w+)/voltage_cmd$')
 GOAL_KEY, SAMPLES_KEY, ENERGY_KEY = 'goal_reached', 'samples', 'energy_J'
@@ -210,7 +208,7 @@ def _read_verified(path: str | os.PathLike[str], allow_incomplete: bool) \
     if missing:
         raise MissingTopicError(bag.path, f'missing topic {", ".join(missing)}')
     for t, info in bag.topics.items():
-        if t in TYPES and info.msgtype not in (TYPES[t], FORMER_TYPES.get(t)):
+        if t in TYPES and info.msgtype != TYPES[t]:
             raise MissingTopicError(bag.path, f'{t} has type {info.msgtype}, expected {TYPES[t]}')
     commands = {w: t for t, info in bag.topics.items()
                 if (m := VOLTAGE_CMD.match(t)) and info.msgtype == JOINT_STATE
@@ -239,13 +237,6 @@ class _Poses:
         self.xy = np.column_stack([odom['x'], odom['y']])
         self.yaw = np.arctan2(2 * (odom['qw'] * odom['qz'] + odom['qx'] * odom['qy']),
                               1 - 2 * (odom['qy'] ** 2 + odom['qz'] ** 2))
-        self._log = raw[ODOM].log_time_ns[order]
-        self._log_order = np.argsort(self._log, kind='stable')
-
-    def place(self, log_ns: np.ndarray) -> np.ndarray:
-        """Times (s) of header-less messages: stamp of the last /odom received before them."""
-        k = np.clip(np.searchsorted(self._log[self._log_order], log_ns, side='right') - 1, 0, None)
-        return self.t[self._log_order][k]
 
 
 def _path_xy(bag: Bag, raw: dict[str, RawMessages]) -> np.ndarray:
@@ -264,17 +255,22 @@ def _path_xy(bag: Bag, raw: dict[str, RawMessages]) -> np.ndarray:
     return path_xy
 
 
+def _stamps(bag: Bag, raw: dict[str, RawMessages], topic: str) -> np.ndarray:
+    """The header stamps (ns) of every message of ``topic``; CorruptBagError if one has none."""
+    r = raw[topic]
+    stamps = stamps_ns(r.buf, r.starts, r.lengths, bag.topics[topic].msgtype)
+    if not (stamps >= 0).all():
+        raise CorruptBagError(bag.path, f'{topic}: a message without a readable stamp')
+    return stamps
+
+
 def _end_of_run(dec: _Decoder, raw: dict[str, RawMessages], poses: _Poses) -> tuple[float, bool]:
     """The end of the window (s): the first goal_reached, else the last /odom stamp; and whether reached."""
     _, track_labels = dec(TRACKING, ())
     goal = np.array([str(lab['values'].get(GOAL_KEY, '')).strip().lower() in _TRUE for lab in track_labels],
                     dtype=bool)
-    # The feedback's stamp (older bags: its stamp_s value) is the sample's: exact, whatever the arrival
-    # order; a bag without it, by arrival.
-    r = raw[TRACKING]
-    stamps = stamps_ns(r.buf, r.starts, r.lengths, dec.bag.topics[TRACKING].msgtype)
-    stamped = len(stamps) and (stamps >= 0).all()
-    t_track = (stamps - poses.t0) * 1e-9 if stamped else poses.place(r.log_time_ns)
+    # the feedback's stamp is the sample's: exact, whatever the arrival order
+    t_track = (_stamps(dec.bag, raw, TRACKING) - poses.t0) * 1e-9
     reached = bool(goal.any())
     return (float(t_track[goal].min()) if reached else float(poses.t[-1])), reached
 
@@ -316,10 +312,9 @@ def _sensor(bag: Bag, raw: dict[str, RawMessages], verdict: Verdict, dec: _Decod
     """The sensor's cumulative energy series (times s, J), its samples and its energy at the end."""
     t_sens, e_sens, samples_diag = np.zeros(0), np.zeros(0), np.zeros(0)
     if SENSOR_ENERGY in bag.topics and len(raw[SENSOR_ENERGY]):
-        # the gate's cumulative count at the stamp it carries (stamp_s); bags without it: by arrival
+        # the gate's cumulative count at the stamp it carries
         stamped = verdict.stamps.get(SENSOR_ENERGY)
-        t_all = (stamped - poses.t0) * 1e-9 if stamped is not None and (stamped >= 0).all() \
-            else poses.place(raw[SENSOR_ENERGY].log_time_ns)
+        t_all = ((stamped if stamped is not None else _stamps(bag, raw, SENSOR_ENERGY)) - poses.t0) * 1e-9
         o = np.argsort(t_all, kind='stable')
         last = int(np.searchsorted(t_all[o], t_end + 1e-9, side='right'))
         if last:

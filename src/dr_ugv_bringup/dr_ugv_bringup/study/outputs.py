@@ -112,12 +112,6 @@ def plot_xte_ratio(rows: Sequence[dict[str, Any]], path: Path) -> dict[int, np.n
     return data
 
 
-def _by_N(rows, strategy: str, key: str, fn) -> tuple[np.ndarray, np.ndarray]:
-    sel = [r for r in rows if not r['question'] and r['strategy'] == strategy]
-    Ns = np.array(sorted({r['N'] for r in sel}))
-    return Ns, np.array([fn([r[key] for r in sel if r['N'] == N]) for N in Ns], dtype=float)
-
-
 def plot_stability(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, np.ndarray]:
     """Each draw's spectral radius (lifted loop, real plant) over N, per strategy, with the stability
     boundary rho = 1. Returns, per strategy, the drawn (N, rho) rows."""

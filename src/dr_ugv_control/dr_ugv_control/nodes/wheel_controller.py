@@ -43,6 +43,7 @@ from dr_ugv_control.limits import KP, ND, PERIOD_S, RATIO_N, TD_S, TI_S
 from dr_ugv_control.loopfile import DEFAULT_ND, LoopFileError
 from dr_ugv_control.strategies import STRATEGIES, make_strategy
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, LoopSupervisor
+from dr_ugv_control.ugv import EQ12
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
@@ -81,13 +82,13 @@ class WheelControllerNode(Node):
         N = p.integer('N', 3, 'the position sensor is read every N fast periods (slow period N T)', *RATIO_N)
         loop = {
             'T': T, 'N': N,
-            'plant': {'num': p.doubles('plant.num', [0.1276], 'process numerator, descending powers of s '
-                                                               '(eq. 12: 0.1276 rad/s per V)'),
-                      'den': p.doubles('plant.den', [0.1235, 1.0], 'process denominator (eq. 12)')},
-            'model': {'num': p.doubles('model.num', [0.1276], 'designer model numerator (default: eq. 12, '
-                                                               'no mismatch; the paper\'s mismatch: [0.2])'),
-                      'den': p.doubles('model.den', [0.1235, 1.0], 'designer model denominator (paper\'s '
-                                                                    'mismatch: [0.2, 1.0])')},
+            'plant': {'num': p.doubles('plant.num', EQ12['num'], 'process numerator, descending powers of s '
+                                                                  '(eq. 12: K rad/s per V)'),
+                      'den': p.doubles('plant.den', EQ12['den'], 'process denominator (eq. 12)')},
+            'model': {'num': p.doubles('model.num', EQ12['num'], 'designer model numerator (default: eq. '
+                                                                  '12, no mismatch; the paper\'s: [0.2])'),
+                      'den': p.doubles('model.den', EQ12['den'], 'designer model denominator (paper\'s '
+                                                                  'mismatch: [0.2, 1.0])')},
             'controller': {'kind': 'pid',
                            'Kp': p.double('pid.Kp', 6.0, 'PI gain Kp, V per rad/s (eq. 13)', -KP, KP),
                            'Ti': p.double('pid.Ti', 0.12, 'integral time Ti, s (.inf: none)', *TI_S,

@@ -92,7 +92,8 @@ class PurePursuitNode(Node):
         self.frame_id = path.frame_id
         subscription(self, '/sensor/pose', PoseStamped, self.on_pose)
         subscription(self, '/plan', Path, self.on_plan)
-        self.get_logger().info(f'following {path_file} ({path.length:.2f} m) at {params.speed} m/s')
+        self.get_logger().info(f'following {path_file} ({path.length:.2f} m) at '
+                               f'{params.desired_linear_vel} m/s')
 
     def _retune(self, changes: dict) -> None:
         self.pursuit.params = self.params.updated(self.pursuit.params, changes)

@@ -101,9 +101,8 @@ class DiffDriveSimNode(Node):
                                                                     'start of the H path)'))
             params = DiffDriveParams(period=T, left=servos['left'], right=servos['right'], geometry=geometry,
                                      initial_pose=pose, disturbance=disturbance, command_timeout=timeout)
-        self.odom_frame = p.string('odom_frame_id', 'odom', 'fixed frame (REP-105)', deprecated='odom_frame')
-        self.base_frame = p.string('base_frame_id', 'base_link', 'robot frame (REP-105)',
-                                   deprecated='base_frame')
+        self.odom_frame = p.string('odom_frame_id', 'odom', 'fixed frame (REP-105)')
+        self.base_frame = p.string('base_frame_id', 'base_link', 'robot frame (REP-105)')
         # The pose is exact (ground truth): a tiny variance rather than zeros, which many consumers read as
         # "unknown" (diff_drive_controller's parameters: x, y, z, roll, pitch, yaw)
         self.covariance = {}
