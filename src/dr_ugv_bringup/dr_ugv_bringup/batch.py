@@ -20,7 +20,7 @@ import numpy as np
 
 from dr_ugv_control.blocks import DiscreteTF
 from dr_ugv_control.cmd_vel import wheel_speeds
-from dr_ugv_control.supervisor import MAX_SAMPLE_AGE
+from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, restarts, sample_age, stale
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.path import _TIE
 from dr_ugv_ros.interfaces import WHEELS
@@ -110,10 +110,9 @@ class _Loops:
         self.start = np.where(self.start < 0, k, self.start)
         self.last_sample = np.where(has_y, k, self.last_sample)
         since = np.where(self.last_sample >= 0, self.last_sample, self.start)
-        age = (k - since) * self.period_ns * 1e-9
-        stale = age > MAX_SAMPLE_AGE
-        self.running &= ~stale
-        restart = ~self.running & ~stale & (k % self.N == 0)
+        too_old = stale(sample_age(k, since, self.period_ns), MAX_SAMPLE_AGE)
+        self.running &= ~too_old
+        restart = restarts(self.running, too_old, k, self.N)
         if restart.any():
             for block in (self.GR, self.model, self.G1, self.G2):
                 block.reset(restart)

@@ -7,12 +7,30 @@ periods of the fast grid, in integer nanoseconds as the nodes' stamps are (the l
 """
 from __future__ import annotations
 
+import numpy as np
+
 from .strategies import Strategy
 
-__all__ = ['MAX_SAMPLE_AGE', 'LoopSupervisor']
+__all__ = ['MAX_SAMPLE_AGE', 'LoopSupervisor', 'sample_age', 'stale', 'restarts']
 
 # s: the default of the wheel controller's max_sample_age, and of the offline run
 MAX_SAMPLE_AGE = 1.0
+
+
+# The rule, on scalars or on arrays of runs (the batched runner's): one definition for both.
+def sample_age(k, since, period_ns):
+    """The age (s) at period k of the newest sample, taken at period ``since`` (or the start)."""
+    return (k - since) * period_ns * 1e-9
+
+
+def stale(age, max_age):
+    """The sample is too old (``max_age`` 0: never)."""
+    return np.logical_and(max_age > 0, age > max_age)
+
+
+def restarts(running, is_stale, k, N):
+    """A stopped loop (re)starts on the slow grid (k mod N = 0) once its sample is fresh."""
+    return np.logical_and(np.logical_and(np.logical_not(running), np.logical_not(is_stale)), k % N == 0)
 
 
 class LoopSupervisor:
@@ -43,20 +61,20 @@ class LoopSupervisor:
             self.last_sample = k
         elif sampled:
             c['samples_missing'] += 1
-        age = (k - (self.last_sample if self.last_sample is not None else self.start)) * self.period_ns * 1e-9
-        stale = self.max_age > 0 and age > self.max_age
+        age = sample_age(k, self.last_sample if self.last_sample is not None else self.start, self.period_ns)
+        too_old = bool(stale(age, self.max_age))
         self.stopped_age = None
-        if self.running and stale:
+        if self.running and too_old:
             self.running = False
             c['stale'] += 1
             self.stopped_age = age
-        if not self.running and not stale and k % self.N == 0:
+        if restarts(self.running, too_old, k, self.N):
             c['restarts'] += c['periods'] > 0
             self.strategy.reset()
             self.running = True
         c['periods'] += 1
         if not self.running:
-            c['stale_periods'] += stale
+            c['stale_periods'] += too_old
             self.signals = {}
             return 0.0
         u = self.strategy.update(r, y)
