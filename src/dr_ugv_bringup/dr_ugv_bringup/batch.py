@@ -24,14 +24,12 @@ from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, restarts, sample_age, stal
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.path import _TIE
 from dr_ugv_ros.interfaces import WHEELS
-from dr_ugv_sim.kinematics import _GL_W, _GL_X
+from dr_ugv_sim.kinematics import quadrature
 
 from .offline import OfflineRun
 from .scenario import Scenario
 
 __all__ = ['run_batch']
-
-SUBSTEPS = 4        # as dr_ugv_sim.kinematics.integrate_wheels
 
 
 class _Blocks:
@@ -272,9 +270,8 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
     goal = np.zeros(B, bool)
     length = np.full(B, K)
     rows = np.zeros((K, B, 17))
-    h = T / SUBSTEPS
-    ts = ((np.arange(SUBSTEPS)[:, None] + (_GL_X[None, :] + 1) / 2) * h).ravel()      # (16,)
-    wq = np.tile(_GL_W * h / 2, SUBSTEPS)
+    ts, wq = quadrature(T)                  # as dr_ugv_sim.kinematics.integrate_wheels, flattened
+    ts, wq = ts.ravel(), np.broadcast_to(wq, (len(ts), wq.shape[1])).ravel()          # (16,)
     # the servos' per-period constants: exp(-t/tau) and expm1(-t/tau) at T and at the quadrature nodes
     decay_T, em1_T = np.exp(-T / tau), np.expm1(-T / tau)
     decay_q = np.exp(-ts[None, None, :] / tau[..., None])                              # (B, 2, 16)

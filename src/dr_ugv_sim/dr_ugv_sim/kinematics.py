@@ -28,10 +28,18 @@ import numpy as np
 from dr_ugv_control.limits import check_fields, wheel_radius_setting, wheel_separation_setting
 
 __all__ = ['Pose2D', 'DiffDriveGeometry', 'WheelTrajectory', 'integrate_twist', 'integrate_wheels',
-           'yaw_to_quaternion']
+           'quadrature', 'SUBSTEPS', 'yaw_to_quaternion']
 
 # Gauss-Legendre nodes and weights on [-1, 1], 4 points (exact for polynomials of degree 7).
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
+SUBSTEPS = 4        # sub-steps of a period: exact to rounding for T = 0.1 s and the eq. 12 servo (tests)
+
+
+def quadrature(dt: float, substeps: int = SUBSTEPS) -> tuple[np.ndarray, np.ndarray]:
+    """The nodes t (s, in [0, dt]) and weights of the composite 4-point Gauss-Legendre rule on ``substeps``
+    sub-steps, shaped (substeps, 4) and (1, 4): the integral of f over [0, dt] is sum(w * f(t))."""
+    h = dt / substeps
+    return (np.arange(substeps)[:, None] + (_GL_X[None, :] + 1) / 2) * h, _GL_W[None, :] * h / 2
 
 
 @dataclass(frozen=True)
@@ -91,7 +99,7 @@ def integrate_twist(pose: Pose2D, v: float, omega: float, dt: float) -> Pose2D:
 
 
 def integrate_wheels(pose: Pose2D, geometry: DiffDriveGeometry, left: WheelTrajectory, right: WheelTrajectory,
-                     dt: float, substeps: int = 4) -> Pose2D:
+                     dt: float, substeps: int = SUBSTEPS) -> Pose2D:
     """Pose after dt (s) when the wheel speeds follow ``left`` and ``right`` over [0, dt].
 
     Heading exact; position by composite 4-point Gauss-Legendre on ``substeps`` sub-steps (see module doc).
@@ -100,11 +108,9 @@ def integrate_wheels(pose: Pose2D, geometry: DiffDriveGeometry, left: WheelTraje
     if not (isinstance(substeps, int) and substeps >= 1):
         raise ValueError(f'substeps must be an integer >= 1, got {substeps!r}')
     r, b = geometry.wheel_radius, geometry.wheel_separation
-    h = dt / substeps
-    t = (np.arange(substeps)[:, None] + (_GL_X[None, :] + 1) / 2) * h
+    t, w = quadrature(dt, substeps)
     yaw = pose.yaw + r / b * (right.integral(t) - left.integral(t))
     v = r * (right.speed(t) + left.speed(t)) / 2
-    w = _GL_W[None, :] * h / 2
     yaw_end = pose.yaw + r / b * float(right.integral(dt) - left.integral(dt))
     return Pose2D(pose.x + float(np.sum(w * v * np.cos(yaw))), pose.y + float(np.sum(w * v * np.sin(yaw))),
                   yaw_end)
