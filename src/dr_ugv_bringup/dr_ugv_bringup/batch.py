@@ -19,10 +19,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from dr_ugv_control.blocks import DiscreteTF
-from dr_ugv_control.cmd_vel import wheel_speeds
+from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, restarts, sample_age, stale
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.path import _TIE
+from dr_ugv_pursuit.pursuit import approach_speed, curvature, rotation_rate
 from dr_ugv_ros.interfaces import WHEELS
 from dr_ugv_sim.kinematics import quadrature
 
@@ -217,19 +218,15 @@ class _Pursuit:
         rotate = mode == self.ROTATE
         turn = np.where(rotate & (np.abs(alpha) <= 0.5 * math.pi), np.where(alpha >= 0.0, 1.0, -1.0),
                         turn)
-        d2 = x_c * x_c + y_c * y_c
-        kappa = np.where(d2 > 0.0, 2.0 * y_c / np.where(d2 > 0.0, d2, 1.0), 0.0)
-        v_track = np.maximum(p_.min_approach_linear_velocity, p_.desired_linear_vel * np.minimum(
-            1.0, (stop - s) / p_.approach_velocity_scaling_dist))
+        v_track = approach_speed(p_.desired_linear_vel, stop - s, p_.approach_velocity_scaling_dist,
+                                 p_.min_approach_linear_velocity)
         v = np.where(mode == self.TRACK, v_track, 0.0)
-        spin = turn * np.minimum(p_.rotate_to_heading_angular_vel, p_.rotate_gain * np.abs(alpha))
-        omega = np.where(mode == self.TRACK, v_track * kappa, np.where(rotate, spin, 0.0))
-        w = np.stack(wheel_speeds(v, omega, p_.wheel_radius, p_.wheel_separation), axis=1)
-        peak = np.abs(w).max(axis=1)
-        limit = p_.wheel_speed_limit
-        factor = np.where(peak <= limit, 1.0, limit / np.where(peak > 0, peak, 1.0))
+        spin = rotation_rate(turn, alpha, p_.rotate_to_heading_angular_vel, p_.rotate_gain)
+        omega = np.where(mode == self.TRACK, v_track * curvature(x_c, y_c), np.where(rotate, spin, 0.0))
+        w_l, w_r, _ = limit_wheel_speeds(*wheel_speeds(v, omega, p_.wheel_radius, p_.wheel_separation),
+                                         p_.wheel_speed_limit)
         self.mode[idx], self.turn[idx] = mode, turn
-        return w * factor[:, None], mode == self.GOAL
+        return np.stack([w_l, w_r], axis=1), mode == self.GOAL
 
 
 def _params(scenarios: Sequence[Scenario], wheel: str, name: str) -> np.ndarray:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from .limits import PHYSICAL, check_fields, setting, wheel_radius_setting, wheel_separation_setting
 
 __all__ = ['CmdVelParams', 'CmdVelFrontEnd', 'WheelReference', 'wheel_speeds', 'limit_wheel_speeds']
@@ -24,14 +26,14 @@ def wheel_speeds(v: float, omega: float, wheel_radius: float, wheel_separation: 
     return (v - half) / wheel_radius, (v + half) / wheel_radius
 
 
-def limit_wheel_speeds(w_left: float, w_right: float, limit: float) -> tuple[float, float, float]:
-    """Scale both wheels by one factor so that neither exceeds ``limit`` (rad/s).
+def limit_wheel_speeds(w_left, w_right, limit):
+    """Scale both wheels by one factor so that neither exceeds ``limit`` (rad/s); scalars or arrays.
 
     Clipping each wheel on its own would change the ratio w_r/w_l, i.e. the curvature of the arc
     (ros2_controllers #470); a common factor keeps it. Returns (w_left, w_right, factor <= 1).
     """
-    peak = max(abs(w_left), abs(w_right))
-    factor = 1.0 if peak <= limit else limit / peak
+    peak = np.maximum(np.abs(w_left), np.abs(w_right))
+    factor = np.where(peak <= limit, 1.0, limit / np.where(peak > 0, peak, 1.0))[()]
     return w_left * factor, w_right * factor, factor
 
 

@@ -29,7 +29,8 @@ from dr_ugv_control.limits import (
 
 from .path import Polyline, Projection
 
-__all__ = ['Mode', 'PurePursuit', 'PursuitCommand', 'PursuitParams', 'approach_speed', 'curvature']
+__all__ = ['Mode', 'PurePursuit', 'PursuitCommand', 'PursuitParams', 'approach_speed', 'curvature',
+           'rotation_rate']
 
 def _positive(default: float, doc: str, unit: str, runtime: bool = True):
     """A positive setting (may be set while the planner runs, unless ``runtime`` is false)."""
@@ -126,22 +127,29 @@ class PursuitCommand:
         return self.mode is Mode.GOAL
 
 
-def curvature(x_c: float, y_c: float) -> float:
+# The rules below work on scalars and on arrays of runs alike (the batched runner's): one definition.
+def curvature(x_c, y_c):
     """Pure-pursuit curvature (1/m) of the arc from the robot to a carrot at (x_c, y_c) in base_link.
 
     kappa = 2 y_c / (x_c^2 + y_c^2): the circle tangent to the heading through the carrot.
     """
     d2 = x_c * x_c + y_c * y_c
-    return 2.0 * y_c / d2 if d2 > 0.0 else 0.0
+    return np.where(d2 > 0.0, 2.0 * y_c / np.where(d2 > 0.0, d2, 1.0), 0.0)[()]
 
 
-def approach_speed(speed: float, distance: float, approach_distance: float, min_speed: float) -> float:
+def approach_speed(speed, distance, approach_distance, min_speed):
     """Linear speed (m/s) at ``distance`` (m) of path left to the next stop.
 
     speed * distance / approach_distance inside approach_distance, floored at min_speed (Nav2 RPP
     ``approachVelocityConstraint``, driven by path length, not by the lookahead: PR #3047).
     """
-    return max(min_speed, speed * min(1.0, distance / approach_distance))
+    return np.maximum(min_speed, speed * np.minimum(1.0, distance / approach_distance))
+
+
+def rotation_rate(turn, alpha, max_rate, gain):
+    """Angular speed (rad/s) rotating in place toward the carrot at bearing ``alpha`` (rad), in the
+    direction ``turn`` (+1: left): proportional to the bearing, capped at ``max_rate``."""
+    return turn * np.minimum(max_rate, gain * np.abs(alpha))
 
 
 def _wrap(angle: float) -> float:
@@ -245,7 +253,7 @@ class PurePursuit:
         elif self._mode is Mode.ROTATE:
             if abs(alpha) <= 0.5 * math.pi:
                 self._turn = 1.0 if alpha >= 0.0 else -1.0
-            v, omega = 0.0, self._turn * min(p_.rotate_to_heading_angular_vel, p_.rotate_gain * abs(alpha))
+            v, omega = 0.0, rotation_rate(self._turn, alpha, p_.rotate_to_heading_angular_vel, p_.rotate_gain)
         else:
             v = approach_speed(p_.desired_linear_vel, stop - s, p_.approach_velocity_scaling_dist,
                                p_.min_approach_linear_velocity)
