@@ -22,7 +22,6 @@ from dr_ugv_control.blocks import DiscreteTF
 from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, restarts, sample_age, stale
 from dr_ugv_control.synthesis import design
-from dr_ugv_pursuit.path import _TIE
 from dr_ugv_pursuit.pursuit import approach_speed, curvature, rotation_rate
 from dr_ugv_ros.interfaces import WHEELS
 from dr_ugv_sim.kinematics import quadrature
@@ -151,34 +150,6 @@ class _Pursuit:
         self.next_cusp = np.zeros(B, dtype=np.int64)
         self.mode = np.zeros(B, dtype=np.int64)
         self.turn = np.ones(B)
-        pts = self.path.points
-        self.a, self.seg = pts[:-1], np.diff(pts, axis=0)
-        self.cum, self.len = self.path.cumulative_length, np.hypot(self.seg[:, 0], self.seg[:, 1])
-
-    def _point_at(self, s: np.ndarray) -> np.ndarray:
-        """Polyline.point_at, on arrays."""
-        s = np.clip(s, 0.0, self.path.length)
-        i = np.clip(np.searchsorted(self.cum, s, side='right') - 1, 0, len(self.len) - 1)
-        t = (s - self.cum[i]) / self.len[i]
-        return self.a[i] + t[:, None] * self.seg[i]
-
-    def _project_s(self, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """The arc length of Polyline.project(q, lo, hi), on arrays (q: (m, 2))."""
-        L = self.path.length
-        lo = np.clip(lo, 0.0, L)
-        hi = np.minimum(np.maximum(hi, lo), L)
-        t_lo = np.clip((lo[:, None] - self.cum[:-1]) / self.len, 0.0, 1.0)
-        t_hi = np.clip((hi[:, None] - self.cum[:-1]) / self.len, 0.0, 1.0)
-        inside = (self.cum[1:] >= lo[:, None]) & (self.cum[:-1] <= hi[:, None])
-        rel = q[:, None, :] - self.a[None]
-        t = (rel[..., 0] * self.seg[:, 0] + rel[..., 1] * self.seg[:, 1]) / self.len ** 2
-        t = np.clip(t, t_lo, t_hi)
-        feet = self.a[None] + t[..., None] * self.seg[None]
-        diff = q[:, None, :] - feet
-        dist = np.where(inside, np.hypot(diff[..., 0], diff[..., 1]), np.inf)
-        i = np.argmax(dist <= dist.min(axis=1, keepdims=True) + _TIE, axis=1)
-        rows = np.arange(len(q))
-        return self.cum[i] + t[rows, i] * self.len[i]
 
     def _stop(self, idx: np.ndarray) -> np.ndarray:
         return self.stops[np.minimum(self.next_cusp[idx], self.n_cusps)]
@@ -193,15 +164,15 @@ class _Pursuit:
             stop = self._stop(j)
             lo = np.where(first, 0.0, self.s[j])
             hi = np.where(first, stop, np.minimum(self.s[j] + p_.search_window, stop))
-            self.s[j] = self._project_s(q[todo], lo, hi)
-            at = self._point_at(stop)
+            self.s[j] = self.path.nearest(q[todo], lo, hi)[1]
+            at = self.path.points_at(stop)
             at_cusp = (self.next_cusp[j] < self.n_cusps) & (
                 np.hypot(q[todo, 0] - at[:, 0], q[todo, 1] - at[:, 1]) <= p_.cusp_tolerance)
             self.s[j[at_cusp]] = stop[at_cusp]
             self.next_cusp[j[at_cusp]] += 1
             todo = todo[at_cusp]
         s, stop, L = self.s[idx], self._stop(idx), self.path.length
-        carrot = self._point_at(np.minimum(s + p_.lookahead_dist, stop))
+        carrot = self.path.points_at(np.minimum(s + p_.lookahead_dist, stop))
         c, sn = np.cos(pose[:, 2]), np.sin(pose[:, 2])
         dx, dy = carrot[:, 0] - q[:, 0], carrot[:, 1] - q[:, 1]
         x_c, y_c = c * dx + sn * dy, -sn * dx + c * dy

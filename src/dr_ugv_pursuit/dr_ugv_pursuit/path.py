@@ -97,10 +97,14 @@ class Polyline:
 
     def point_at(self, s: float) -> np.ndarray:
         """Point (m) at arc length s, linear interpolation on its segment; s is clamped to the path."""
-        s = min(max(float(s), 0.0), self.length)
-        i = self.segment_at(s)
+        return self.points_at(np.array([float(s)]))[0]
+
+    def points_at(self, s: np.ndarray) -> np.ndarray:
+        """:meth:`point_at` of each arc length of the array ``s`` (m): shape (len(s), 2)."""
+        s = np.clip(s, 0.0, self.length)
+        i = np.clip(np.searchsorted(self._cum, s, side='right') - 1, 0, self.n_segments - 1)
         t = (s - self._cum[i]) / self._seg_len[i]
-        return self._points[i] + t * self._seg[i]
+        return self._points[i] + t[:, None] * self._seg[i]
 
     def heading(self, segment: int) -> float:
         """Direction (rad, atan2, from +x toward +y) of segment ``segment``."""
@@ -127,21 +131,32 @@ class Polyline:
         go to the smaller arc length, so of two legs that overlap the one driven first wins.
         """
         q = np.asarray(p, dtype=float)
-        lo = min(max(float(s_min), 0.0), self.length)
-        hi = self.length if s_max is None else min(max(float(s_max), lo), self.length)
-        # Per segment, the window as a range of the segment parameter t in [0, 1].
-        t_lo = np.clip((lo - self._cum[:-1]) / self._seg_len, 0.0, 1.0)
-        t_hi = np.clip((hi - self._cum[:-1]) / self._seg_len, 0.0, 1.0)
-        inside = (self._cum[1:] >= lo) & (self._cum[:-1] <= hi)
-        t = np.einsum('ij,ij->i', q - self._points[:-1], self._seg) / self._seg_len**2
-        t = np.clip(t, t_lo, t_hi)
-        feet = self._points[:-1] + t[:, None] * self._seg
-        dist = np.where(inside, np.hypot(*(q - feet).T), np.inf)
-        i = int(np.flatnonzero(dist <= dist.min() + _TIE)[0])
-        d = q - feet[i]
+        segment, s, foot, dist = self.nearest(q[None], np.array([float(s_min)]),
+                                              np.array([self.length if s_max is None else float(s_max)]))
+        i, d = int(segment[0]), q - foot[0]
         side = self._seg[i, 0] * d[1] - self._seg[i, 1] * d[0]
-        return Projection(point=feet[i], segment=i, s=float(self._cum[i] + t[i] * self._seg_len[i]),
-                          distance=float(dist[i]), cross_track=math.copysign(float(dist[i]), side))
+        return Projection(point=foot[0], segment=i, s=float(s[0]), distance=float(dist[0]),
+                          cross_track=math.copysign(float(dist[0]), side))
+
+    def nearest(self, q: np.ndarray, s_min: np.ndarray, s_max: np.ndarray) \
+            -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`project` of each point q[j] (m; q: (n, 2)) on the window [s_min[j], s_max[j]]: the segments,
+        arc lengths, feet (n, 2) and distances of the nearest points."""
+        lo = np.clip(s_min, 0.0, self.length)
+        hi = np.minimum(np.maximum(s_max, lo), self.length)
+        # Per segment, the window as a range of the segment parameter t in [0, 1].
+        t_lo = np.clip((lo[:, None] - self._cum[:-1]) / self._seg_len, 0.0, 1.0)
+        t_hi = np.clip((hi[:, None] - self._cum[:-1]) / self._seg_len, 0.0, 1.0)
+        inside = (self._cum[1:] >= lo[:, None]) & (self._cum[:-1] <= hi[:, None])
+        rel = q[:, None, :] - self._points[None, :-1]
+        t = (rel[..., 0] * self._seg[:, 0] + rel[..., 1] * self._seg[:, 1]) / self._seg_len ** 2
+        t = np.clip(t, t_lo, t_hi)
+        feet = self._points[None, :-1] + t[..., None] * self._seg[None]
+        diff = q[:, None, :] - feet
+        dist = np.where(inside, np.hypot(diff[..., 0], diff[..., 1]), np.inf)
+        i = np.argmax(dist <= dist.min(axis=1, keepdims=True) + _TIE, axis=1)
+        rows = np.arange(len(q))
+        return i, self._cum[i] + t[rows, i] * self._seg_len[i], feet[rows, i], dist[rows, i]
 
 
 def h_path(width: float = 1.0, height: float = 1.0, origin: tuple[float, float] = (0.0, 0.0),
