@@ -18,12 +18,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from dr_ugv_control.actuator import actuate, in_dead_zone, saturated
 from dr_ugv_control.blocks import DiscreteTF
 from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, restarts, sample_age, stale
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.pursuit import approach_speed, curvature, rotation_rate
 from dr_ugv_ros.interfaces import WHEELS
+from dr_ugv_sim.energy import held_voltage_energy, mean_current
 from dr_ugv_sim.kinematics import quadrature
 
 from .offline import OfflineRun
@@ -263,17 +265,16 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
             refs[idx], goal[idx] = pursuit.update(idx, pose[idx])
         u = np.stack([loops[j].step(k, refs[:, j], measured[:, j], sampled) for j in range(2)], axis=1)
         # the servos over [t_k, t_k+1): battery clip, dead zone, exact first-order step (servo.py)
-        v_term = np.clip(u, -sat, sat)
-        effective = np.where(np.abs(v_term) <= dz, 0.0, v_term - np.copysign(dz, v_term))
+        v_term, effective = actuate(u, sat, dz)
         target = gain * effective
         start = speed
         speed = target + (start - target) * decay_T
         increment = target * T - (start - target) * tau * em1_T
-        current = (v_term * T - kemf * increment) / (res * T)
+        current = mean_current(v_term, increment, T, res, kemf)
         counting = active[:, None]
-        energy += np.where(counting, v_term * current * T, 0.0)
-        n_sat += counting & (np.abs(u) > sat)
-        n_dead += counting & (np.abs(u) <= dz) & (dz > 0)
+        energy += np.where(counting, held_voltage_energy(v_term, increment, T, res, kemf), 0.0)
+        n_sat += counting & saturated(u, sat)
+        n_dead += counting & in_dead_zone(u, dz)
         # the pose along both wheels' exact speeds (kinematics.integrate_wheels), the disturbance included
         s_t = target[..., None] + (start - target)[..., None] * decay_q                # (B, 2, 16)
         i_t = target[..., None] * ts - (start - target)[..., None] * tau[..., None] * em1_q

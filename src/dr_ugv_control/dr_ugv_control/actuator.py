@@ -4,7 +4,26 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ['Actuator']
+import numpy as np
+
+__all__ = ['Actuator', 'actuate', 'saturated', 'in_dead_zone']
+
+
+def actuate(u, saturation, dead_zone):
+    """(terminal voltage, effective voltage) for command u (V): the battery clip to [-saturation,
+    saturation], then the dead zone; on scalars or arrays (of runs: the batched runner's)."""
+    v = np.minimum(np.maximum(u, -saturation), saturation)
+    return v, np.where(np.abs(v) <= dead_zone, 0.0, v - np.copysign(dead_zone, v))[()]
+
+
+def saturated(u, saturation):
+    """The command is clipped by the battery."""
+    return np.abs(u) > saturation
+
+
+def in_dead_zone(u, dead_zone):
+    """The command is inside a dead zone (of width > 0)."""
+    return np.logical_and(np.abs(u) <= dead_zone, dead_zone > 0)
 
 
 @dataclass(frozen=True)
@@ -26,14 +45,12 @@ class Actuator:
         if not 0 <= self.dead_zone < self.saturation:
             raise ValueError(f'dead_zone must be in [0, saturation), got {self.dead_zone}')
 
-    def saturated(self, u: float) -> bool:
-        return abs(u) > self.saturation
+    def saturated(self, u):
+        return saturated(u, self.saturation)
 
-    def in_dead_zone(self, u: float) -> bool:
-        return abs(u) <= self.dead_zone and self.dead_zone > 0
+    def in_dead_zone(self, u):
+        return in_dead_zone(u, self.dead_zone)
 
-    def __call__(self, u: float) -> float:
-        v = min(max(u, -self.saturation), self.saturation)
-        if abs(v) <= self.dead_zone:
-            return 0.0
-        return v - math.copysign(self.dead_zone, v)
+    def __call__(self, u):
+        """The effective voltage that moves the motor (V)."""
+        return actuate(u, self.saturation, self.dead_zone)[1]

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dr_ugv_control.actuator import Actuator
+from dr_ugv_control.actuator import Actuator, actuate
 from dr_ugv_control.limits import PHYSICAL, SERVO_GAIN, SERVO_TAU_S, check_fields, setting, within
 from dr_ugv_control.ugv import GAIN, TAU
 
@@ -129,7 +129,6 @@ class WheelServo:
         self.params = params
         self.period = float(period)
         self._actuator = params.actuator
-        self._battery = Actuator(saturation=params.saturation)
         self.reset()
 
     def reset(self, speed: float = 0.0, angle: float = 0.0) -> None:
@@ -162,8 +161,7 @@ class WheelServo:
         if not math.isfinite(u):
             raise ValueError(f'command u must be finite, got {u!r}')
         p = self.params
-        voltage = self._battery(u)
-        effective = self._actuator(u)
+        voltage, effective = (float(v) for v in actuate(u, p.saturation, p.dead_zone))
         segment = FirstOrderSegment(self.speed, p.gain * effective, p.tau)
         self._speed = float(segment.speed(self.period))
         increment = float(segment.integral(self.period))
@@ -172,7 +170,7 @@ class WheelServo:
         self.mean_current = float(mean_current(voltage, increment, self.period, p.resistance, p.back_emf))
         energy = float(held_voltage_energy(voltage, increment, self.period, p.resistance, p.back_emf))
         self.energy += energy
-        saturated, dead = self._actuator.saturated(u), self._actuator.in_dead_zone(u)
+        saturated, dead = bool(self._actuator.saturated(u)), bool(self._actuator.in_dead_zone(u))
         self._saturated += saturated
         self._dead += dead
         current = float(armature_current(voltage, self.speed, p.resistance, p.back_emf))

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from dr_ugv_control.actuator import in_dead_zone, saturated
 from dr_ugv_ros.interfaces import BY_NAME, WHEELS
 
 from ..bag import (
@@ -357,11 +358,11 @@ def _actuator_times(
         # in integer ns, exact: a float t's differences round differently with the run's length, and a run
         # a period longer gave another last digit (a loaded machine's run stops a period later, say)
         period = float(np.median(np.diff(cmd_ns[o]))) * 1e-9
-        u = np.abs(cmd['effort[0]'][o][t <= t_end + 1e-9])
+        u = cmd['effort[0]'][o][t <= t_end + 1e-9]
         if not math.isnan(dead_zone):
-            dz[w] = float(np.count_nonzero(u <= dead_zone) * period) if dead_zone > 0 else 0.0
+            dz[w] = float(np.count_nonzero(in_dead_zone(u, dead_zone)) * period)
         if not math.isnan(saturation):
-            sat[w] = float(np.count_nonzero(u > saturation) * period)
+            sat[w] = float(np.count_nonzero(saturated(u, saturation)) * period)
     return dz, sat
 
 
