@@ -25,7 +25,8 @@ from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, restarts, sample_age, stal
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.pursuit import approach_speed, curvature, rotation_rate
 from dr_ugv_ros.interfaces import WHEELS
-from dr_ugv_sim.energy import held_voltage_energy, mean_current
+from dr_ugv_sim.diff_drive import disturbance_angle, disturbance_at
+from dr_ugv_sim.energy import held_voltage_energy, mean_current, sensor_energy
 from dr_ugv_sim.kinematics import quadrature
 
 from .offline import OfflineRun
@@ -246,10 +247,9 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
     decay_T, em1_T = np.exp(-T / tau), np.expm1(-T / tau)
     decay_q = np.exp(-ts[None, None, :] / tau[..., None])                              # (B, 2, 16)
     em1_q = np.expm1(-ts[None, None, :] / tau[..., None])
-    safe_omega = np.where(omega == 0, 1.0, omega)
     for k in range(K):
         t = k * T
-        d = amp * np.sin(omega * t)                                # (B, 1)
+        d = disturbance_at(t, amp, omega)                          # (B, 1)
         true = np.where(moved, speed + d, speed)
         measured = np.where(moved, true, speed + d)
         # a run that has reached its goal goes on in the arrays, but counts nothing more
@@ -281,13 +281,9 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
         i_end = increment
         if (amp != 0).any():
             on = (moved & (amp != 0))[..., None]
-            dist_speed = amp[..., None] * np.sin(omega[..., None] * (t + ts))
-            dist_int = np.where(omega[..., None] == 0, 0.0, amp[..., None] / safe_omega[..., None] * (
-                np.cos(omega[..., None] * t) - np.cos(omega[..., None] * (t + ts))))
-            s_t = np.where(on, s_t + dist_speed, s_t)
-            i_t = np.where(on, i_t + dist_int, i_t)
-            dist_end = np.where(omega == 0, 0.0, amp / safe_omega * (
-                np.cos(omega * t) - np.cos(omega * (t + T))))
+            s_t = np.where(on, s_t + disturbance_at(t + ts, amp[..., None], omega[..., None]), s_t)
+            i_t = np.where(on, i_t + disturbance_angle(t, ts, amp[..., None], omega[..., None]), i_t)
+            dist_end = disturbance_angle(t, T, amp, omega)
             i_end = np.where(moved & (amp != 0), increment + dist_end, increment)
         yaw_q = pose[:, 2:3] + r_w / b_w * (i_t[:, 1] - i_t[:, 0])
         v_q = r_w * (s_t[:, 1] + s_t[:, 0]) / 2
@@ -305,7 +301,7 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
         if not active.any():
             break
     elapsed = np.where(np.isnan(first_t), 0.0, last_t - np.nan_to_num(first_t))
-    sensor = idle * elapsed + per_sample * (taken + lost)
+    sensor = sensor_energy(elapsed, taken + lost, per_sample, idle)
     return [_result(rows[:length[b], b], bool(goal[b]), energy[b].sum(), sensor[b],
                     (n_sat[b] * T).sum(), (n_dead[b] * T).sum()) for b in range(B)]
 

@@ -20,7 +20,8 @@ from dr_ugv_control.limits import FREQUENCY_RAD_S, WHEEL_SPEED_RAD_S, check_fiel
 from .kinematics import DiffDriveGeometry, Pose2D, integrate_wheels
 from .servo import FirstOrderSegment, ServoParams, WheelServo
 
-__all__ = ['OutputDisturbance', 'DiffDriveParams', 'WheelState', 'DriveState', 'DiffDriveSim', 'held_command']
+__all__ = ['OutputDisturbance', 'disturbance_at', 'disturbance_angle',
+           'DiffDriveParams', 'WheelState', 'DriveState', 'DiffDriveSim', 'held_command']
 
 
 @dataclass(frozen=True)
@@ -43,14 +44,23 @@ class OutputDisturbance:
 
     def __call__(self, t: float) -> float:
         """d(t), rad/s, t in s."""
-        return self.amplitude * math.sin(self.omega * t)
+        return float(disturbance_at(t, self.amplitude, self.omega))
 
     def integral(self, t0: float, t: np.ndarray) -> np.ndarray:
         """The angle d adds over [t0, t0 + t] (rad)."""
-        if self.omega == 0:
-            return np.zeros_like(np.asarray(t, dtype=float))
-        end = np.cos(self.omega * (t0 + np.asarray(t, dtype=float)))
-        return self.amplitude / self.omega * (math.cos(self.omega * t0) - end)
+        return disturbance_angle(t0, t, self.amplitude, self.omega)
+
+
+# d(t) and its integral on scalars or arrays (of runs: the batched runner's), one definition.
+def disturbance_at(t, amplitude, omega):
+    """A sin(omega t) (rad/s)."""
+    return amplitude * np.sin(omega * t)
+
+
+def disturbance_angle(t0, t, amplitude, omega):
+    """The integral of A sin(omega tau) over [t0, t0 + t] (rad); 0 for omega = 0."""
+    safe = np.where(omega == 0, 1.0, omega)
+    return np.where(omega == 0, 0.0, amplitude / safe * (np.cos(omega * t0) - np.cos(omega * (t0 + t))))
 
 
 @dataclass(frozen=True)
@@ -62,8 +72,8 @@ class DisturbedSegment:
     t0: float
 
     def speed(self, t: np.ndarray) -> np.ndarray:
-        return self.segment.speed(t) + self.disturbance.amplitude * np.sin(
-            self.disturbance.omega * (self.t0 + np.asarray(t, dtype=float)))
+        return self.segment.speed(t) + disturbance_at(self.t0 + np.asarray(t, dtype=float),
+                                                      self.disturbance.amplitude, self.disturbance.omega)
 
     def integral(self, t: np.ndarray) -> np.ndarray:
         return self.segment.integral(t) + self.disturbance.integral(self.t0, t)
