@@ -28,6 +28,7 @@ from dr_ugv_ros.interfaces import WHEELS
 from dr_ugv_sim.diff_drive import disturbance_angle, disturbance_at
 from dr_ugv_sim.energy import held_voltage_energy, mean_current, sensor_energy
 from dr_ugv_sim.kinematics import quadrature
+from dr_ugv_sim.servo import first_order_angle, first_order_speed
 
 from .offline import OfflineRun
 from .scenario import Scenario
@@ -268,16 +269,16 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
         v_term, effective = actuate(u, sat, dz)
         target = gain * effective
         start = speed
-        speed = target + (start - target) * decay_T
-        increment = target * T - (start - target) * tau * em1_T
+        speed = first_order_speed(start, target, decay_T)
+        increment = first_order_angle(start, target, tau, T, em1_T)
         current = mean_current(v_term, increment, T, res, kemf)
         counting = active[:, None]
         energy += np.where(counting, held_voltage_energy(v_term, increment, T, res, kemf), 0.0)
         n_sat += counting & saturated(u, sat)
         n_dead += counting & in_dead_zone(u, dz)
         # the pose along both wheels' exact speeds (kinematics.integrate_wheels), the disturbance included
-        s_t = target[..., None] + (start - target)[..., None] * decay_q                # (B, 2, 16)
-        i_t = target[..., None] * ts - (start - target)[..., None] * tau[..., None] * em1_q
+        s_t = first_order_speed(start[..., None], target[..., None], decay_q)             # (B, 2, 16)
+        i_t = first_order_angle(start[..., None], target[..., None], tau[..., None], ts, em1_q)
         i_end = increment
         if (amp != 0).any():
             on = (moved & (amp != 0))[..., None]

@@ -24,7 +24,8 @@ from dr_ugv_control.ugv import GAIN, TAU
 
 from .energy import armature_current, held_voltage_energy, mean_current
 
-__all__ = ['ServoParams', 'FirstOrderSegment', 'ServoStep', 'WheelServo']
+__all__ = ['ServoParams', 'FirstOrderSegment', 'first_order_speed', 'first_order_angle', 'ServoStep',
+           'WheelServo']
 
 BATTERY = 11.1       # 3-cell LiPo, nominal V (sec. 7)
 DEAD_ZONE = 0.5      # V, assumption (see ServoParams)
@@ -81,15 +82,25 @@ class FirstOrderSegment:
 
     def speed(self, t: float | np.ndarray) -> float | np.ndarray:
         """w(t), rad/s."""
-        return self.target + (self.start - self.target) * np.exp(-np.asarray(t, dtype=float) / self.tau)
+        return first_order_speed(self.start, self.target, np.exp(-np.asarray(t, dtype=float) / self.tau))
 
     def integral(self, t: float | np.ndarray) -> float | np.ndarray:
-        """The angle travelled, integral of w over [0, t] (rad).
-
-        target t + (start - target) tau (1 - exp(-t/tau)), with expm1 for precision at small t.
-        """
+        """The angle travelled, integral of w over [0, t] (rad)."""
         t = np.asarray(t, dtype=float)
-        return self.target * t - (self.start - self.target) * self.tau * np.expm1(-t / self.tau)
+        return first_order_angle(self.start, self.target, self.tau, t, np.expm1(-t / self.tau))
+
+
+# The segment's two formulas, given exp(-t/tau) and expm1(-t/tau): on scalars or arrays, so that the batched
+# runner, which computes those once per run, uses the same rule.
+def first_order_speed(start, target, decay):
+    """w(t) = target + (start - target) exp(-t/tau), with ``decay`` = exp(-t/tau)."""
+    return target + (start - target) * decay
+
+
+def first_order_angle(start, target, tau, t, em1):
+    """The integral of w over [0, t]: target t - (start - target) tau expm1(-t/tau) (expm1 for precision at
+    small t), with ``em1`` = expm1(-t/tau)."""
+    return target * t - (start - target) * tau * em1
 
 
 @dataclass(frozen=True)
