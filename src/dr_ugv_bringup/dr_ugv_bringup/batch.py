@@ -27,7 +27,7 @@ from dr_ugv_pursuit.pursuit import approach_speed, curvature, rotation_rate
 from dr_ugv_ros.interfaces import WHEELS
 from dr_ugv_sim.diff_drive import disturbance_angle, disturbance_at
 from dr_ugv_sim.energy import held_voltage_energy, mean_current, sensor_energy
-from dr_ugv_sim.kinematics import quadrature
+from dr_ugv_sim.kinematics import advance_pose, quadrature
 from dr_ugv_sim.servo import first_order_angle, first_order_speed
 
 from .offline import OfflineRun
@@ -218,7 +218,6 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
                          'pursuit settings')
     B, T = len(scenarios), first.T
     K = int(round(first.duration_limit / T))
-    r_w, b_w = first.geometry.wheel_radius, first.geometry.wheel_separation
     gain, tau, sat, dz, res, kemf = (np.stack([_params(scenarios, w, n) for w in WHEELS], axis=1)
                                      for n in ('gain', 'tau', 'saturation', 'dead_zone', 'resistance',
                                                'back_emf'))
@@ -286,16 +285,14 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
             i_t = np.where(on, i_t + disturbance_angle(t, ts, amp[..., None], omega[..., None]), i_t)
             dist_end = disturbance_angle(t, T, amp, omega)
             i_end = np.where(moved & (amp != 0), increment + dist_end, increment)
-        yaw_q = pose[:, 2:3] + r_w / b_w * (i_t[:, 1] - i_t[:, 0])
-        v_q = r_w * (s_t[:, 1] + s_t[:, 0]) / 2
         rows[k, :, 0] = t
         rows[k, :, 1:4] = pose
         rows[k, :, 4:6], rows[k, :, 6:8], rows[k, :, 8:10], rows[k, :, 10:12] = true, measured, refs, u
         rows[k, :, 12:14], rows[k, :, 14:16] = current, v_term
         rows[k, :, 16] = sampled
-        pose = np.stack([pose[:, 0] + np.sum(wq * v_q * np.cos(yaw_q), axis=1),
-                         pose[:, 1] + np.sum(wq * v_q * np.sin(yaw_q), axis=1),
-                         pose[:, 2] + r_w / b_w * (i_end[:, 1] - i_end[:, 0])], axis=1)
+        pose = np.stack(advance_pose(pose[:, 0], pose[:, 1], pose[:, 2], (s_t[:, 0], s_t[:, 1]),
+                                     (i_t[:, 0], i_t[:, 1]), (i_end[:, 0], i_end[:, 1]), wq, first.geometry),
+                        axis=1)
         done = active & goal
         length[done] = k + 1
         active &= ~goal

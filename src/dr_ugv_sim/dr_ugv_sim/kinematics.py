@@ -28,7 +28,7 @@ import numpy as np
 from dr_ugv_control.limits import check_fields, wheel_radius_setting, wheel_separation_setting
 
 __all__ = ['Pose2D', 'DiffDriveGeometry', 'WheelTrajectory', 'integrate_twist', 'integrate_wheels',
-           'quadrature', 'SUBSTEPS', 'yaw_to_quaternion']
+           'advance_pose', 'quadrature', 'SUBSTEPS', 'yaw_to_quaternion']
 
 # Gauss-Legendre nodes and weights on [-1, 1], 4 points (exact for polynomials of degree 7).
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
@@ -107,13 +107,24 @@ def integrate_wheels(pose: Pose2D, geometry: DiffDriveGeometry, left: WheelTraje
     """
     if not (isinstance(substeps, int) and substeps >= 1):
         raise ValueError(f'substeps must be an integer >= 1, got {substeps!r}')
-    r, b = geometry.wheel_radius, geometry.wheel_separation
     t, w = quadrature(dt, substeps)
-    yaw = pose.yaw + r / b * (right.integral(t) - left.integral(t))
-    v = r * (right.speed(t) + left.speed(t)) / 2
-    yaw_end = pose.yaw + r / b * float(right.integral(dt) - left.integral(dt))
-    return Pose2D(pose.x + float(np.sum(w * v * np.cos(yaw))), pose.y + float(np.sum(w * v * np.sin(yaw))),
-                  yaw_end)
+    t, w = t.ravel(), np.broadcast_to(w, t.shape).ravel()
+    x, y, yaw = advance_pose(pose.x, pose.y, pose.yaw, (left.speed(t), right.speed(t)),
+                             (left.integral(t), right.integral(t)),
+                             (float(left.integral(dt)), float(right.integral(dt))), w, geometry)
+    return Pose2D(float(x), float(y), float(yaw))
+
+
+def advance_pose(x, y, yaw, speeds, angles, ends, weights, geometry: DiffDriveGeometry):
+    """The pose after a period that starts at (x, y, yaw), given the (left, right) wheels' ``speeds``
+    (rad/s) and ``angles`` travelled (rad) at the quadrature nodes (the last axis), their angles at the
+    period's end ``ends`` and the nodes' ``weights``: the heading exact, the position by the quadrature.
+    On one pose or on arrays of them (the batched runner's)."""
+    r, b = geometry.wheel_radius, geometry.wheel_separation
+    yaw_q = np.asarray(yaw)[..., None] + r / b * (angles[1] - angles[0])
+    v = r * (speeds[1] + speeds[0]) / 2
+    return (x + np.sum(weights * v * np.cos(yaw_q), axis=-1),
+            y + np.sum(weights * v * np.sin(yaw_q), axis=-1), yaw + r / b * (ends[1] - ends[0]))
 
 
 def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
