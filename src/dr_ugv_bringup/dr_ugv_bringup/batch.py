@@ -23,7 +23,16 @@ from dr_ugv_control.blocks import DiscreteTF
 from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, restarts, sample_age, stale
 from dr_ugv_control.synthesis import design
-from dr_ugv_pursuit.pursuit import approach_speed, curvature, rotation_rate
+from dr_ugv_pursuit.pursuit import (
+    GOAL,
+    ROTATE,
+    TRACK,
+    approach_speed,
+    at_goal,
+    curvature,
+    next_mode,
+    rotation_rate,
+)
 from dr_ugv_ros.interfaces import WHEELS
 from dr_ugv_sim.diff_drive import disturbance_angle, disturbance_at
 from dr_ugv_sim.energy import held_voltage_energy, mean_current, sensor_energy
@@ -144,15 +153,13 @@ class _Pursuit:
     """dr_ugv_pursuit.pursuit.PurePursuit of every run on one path with one set of settings: its state
     (progress s, next cusp, mode, turn) as arrays, :meth:`update` on the runs sampled now."""
 
-    TRACK, ROTATE, GOAL = 0, 1, 2
-
     def __init__(self, scenario: Scenario, B: int):
         self.path, self.p = scenario.path, scenario.pursuit
         self.stops = np.r_[self.path.cusps(), self.path.length]   # PurePursuit's stops: the cusps, the end
         self.n_cusps = len(self.stops) - 1
         self.s = np.full(B, np.nan)                  # NaN: before the first sample
         self.next_cusp = np.zeros(B, dtype=np.int64)
-        self.mode = np.zeros(B, dtype=np.int64)
+        self.mode = np.full(B, TRACK, dtype=np.int64)
         self.turn = np.ones(B)
 
     def _stop(self, idx: np.ndarray) -> np.ndarray:
@@ -181,27 +188,20 @@ class _Pursuit:
         dx, dy = carrot[:, 0] - q[:, 0], carrot[:, 1] - q[:, 1]
         x_c, y_c = c * dx + sn * dy, -sn * dx + c * dy
         alpha = np.array([math.atan2(a, b) for a, b in zip(y_c, x_c, strict=True)])   # np's rounds otherwise
-        mode, turn = self.mode[idx], self.turn[idx]
         ex, ey = self.path.points[-1, 0] - q[:, 0], self.path.points[-1, 1] - q[:, 1]
-        near = np.array([math.hypot(a, b) for a, b in zip(ex, ey, strict=True)]) <= p_.goal_tolerance
-        at_end = (L - s <= p_.goal_tolerance) & (stop == L) & (near | (c * ex + sn * ey <= 0.0))
-        mode = np.where(at_end, self.GOAL, mode)
-        enter = (mode == self.TRACK) & (np.abs(alpha) > p_.rotate_enter_angle)
-        leave = (mode == self.ROTATE) & (np.abs(alpha) < p_.rotate_exit_angle)
-        turn = np.where(enter, np.where(alpha >= 0.0, 1.0, -1.0), turn)
-        mode = np.where(enter, self.ROTATE, np.where(leave, self.TRACK, mode))
-        rotate = mode == self.ROTATE
-        turn = np.where(rotate & (np.abs(alpha) <= 0.5 * math.pi), np.where(alpha >= 0.0, 1.0, -1.0),
-                        turn)
+        to_end = np.array([math.hypot(a, b) for a, b in zip(ex, ey, strict=True)])  # as the planner's
+        mode, turn = next_mode(self.mode[idx], self.turn[idx], alpha,
+                               at_goal(L - s, stop == L, to_end, c * ex + sn * ey, p_.goal_tolerance), p_)
+        rotate = mode == ROTATE
         v_track = approach_speed(p_.desired_linear_vel, stop - s, p_.approach_velocity_scaling_dist,
                                  p_.min_approach_linear_velocity)
-        v = np.where(mode == self.TRACK, v_track, 0.0)
+        v = np.where(mode == TRACK, v_track, 0.0)
         spin = rotation_rate(turn, alpha, p_.rotate_to_heading_angular_vel, p_.rotate_gain)
-        omega = np.where(mode == self.TRACK, v_track * curvature(x_c, y_c), np.where(rotate, spin, 0.0))
+        omega = np.where(mode == TRACK, v_track * curvature(x_c, y_c), np.where(rotate, spin, 0.0))
         w_l, w_r, _ = limit_wheel_speeds(*wheel_speeds(v, omega, p_.wheel_radius, p_.wheel_separation),
                                          p_.wheel_speed_limit)
         self.mode[idx], self.turn[idx] = mode, turn
-        return np.stack([w_l, w_r], axis=1), mode == self.GOAL
+        return np.stack([w_l, w_r], axis=1), mode == GOAL
 
 
 def _params(scenarios: Sequence[Scenario], wheel: str, name: str) -> np.ndarray:

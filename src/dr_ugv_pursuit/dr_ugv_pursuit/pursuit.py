@@ -29,8 +29,8 @@ from dr_ugv_control.limits import (
 
 from .path import Polyline, Projection
 
-__all__ = ['Mode', 'PurePursuit', 'PursuitCommand', 'PursuitParams', 'approach_speed', 'curvature',
-           'rotation_rate']
+__all__ = ['Mode', 'PurePursuit', 'PursuitCommand', 'PursuitParams', 'approach_speed', 'at_goal',
+           'curvature', 'next_mode', 'rotation_rate', 'MODES']
 
 def _positive(default: float, doc: str, unit: str, runtime: bool = True):
     """A positive setting (may be set while the planner runs, unless ``runtime`` is false)."""
@@ -97,6 +97,11 @@ class Mode(enum.Enum):
     GOAL = 'goal'
 
 
+# The modes by index, as the rules on arrays (next_mode) carry them.
+MODES = (Mode.TRACK, Mode.ROTATE, Mode.GOAL)
+TRACK, ROTATE, GOAL = range(3)
+
+
 @dataclass(frozen=True)
 class PursuitCommand:
     """One planner output, for one position sample.
@@ -144,6 +149,27 @@ def approach_speed(speed, distance, approach_distance, min_speed):
     ``approachVelocityConstraint``, driven by path length, not by the lookahead: PR #3047).
     """
     return np.maximum(min_speed, speed * np.minimum(1.0, distance / approach_distance))
+
+
+def at_goal(remaining, last_stop, distance_to_end, end_ahead, tolerance):
+    """The goal is reached: the remaining length (m) to the end, the last stop (``last_stop``), is within
+    ``tolerance`` and so is the distance to the end, or the end is no longer ahead (``end_ahead`` <= 0, m
+    along the heading: an overshoot)."""
+    return np.logical_and(np.logical_and(remaining <= tolerance, last_stop),
+                          np.logical_or(distance_to_end <= tolerance, end_ahead <= 0.0))
+
+
+def next_mode(mode, turn, alpha, reached, params: PursuitParams):
+    """The mode (an index of :data:`MODES`) and turn direction (+1: left) after a sample whose carrot is
+    at bearing ``alpha`` (rad), ``reached``: :func:`at_goal` (see :class:`PurePursuit` for the rules)."""
+    side = np.where(alpha >= 0.0, 1.0, -1.0)
+    mode = np.where(reached, GOAL, mode)
+    enter = np.logical_and(mode == TRACK, np.abs(alpha) > params.rotate_enter_angle)
+    leave = np.logical_and(mode == ROTATE, np.abs(alpha) < params.rotate_exit_angle)
+    turn = np.where(enter, side, turn)
+    mode = np.where(enter, ROTATE, np.where(leave, TRACK, mode))
+    turn = np.where(np.logical_and(mode == ROTATE, np.abs(alpha) <= 0.5 * math.pi), side, turn)
+    return mode[()], turn[()]
 
 
 def rotation_rate(turn, alpha, max_rate, gain):
@@ -238,21 +264,15 @@ class PurePursuit:
         alpha = math.atan2(y_c, x_c)
         remaining = self.path.length - s
 
-        if remaining <= p_.goal_tolerance and stop == self.path.length:
-            ex, ey = self.path.points[-1] - p
-            if math.hypot(ex, ey) <= p_.goal_tolerance or c * ex + sn * ey <= 0.0:
-                self._mode = Mode.GOAL
-        if self._mode is Mode.TRACK and abs(alpha) > p_.rotate_enter_angle:
-            self._mode = Mode.ROTATE
-            self._turn = 1.0 if alpha >= 0.0 else -1.0
-        elif self._mode is Mode.ROTATE and abs(alpha) < p_.rotate_exit_angle:
-            self._mode = Mode.TRACK
+        ex, ey = self.path.points[-1] - p
+        at_end = at_goal(remaining, stop == self.path.length, math.hypot(ex, ey), c * ex + sn * ey,
+                         p_.goal_tolerance)
+        code, turn = next_mode(MODES.index(self._mode), self._turn, alpha, at_end, p_)
+        self._mode, self._turn = MODES[int(code)], float(turn)
 
         if self._mode is Mode.GOAL:
             v = omega = 0.0
         elif self._mode is Mode.ROTATE:
-            if abs(alpha) <= 0.5 * math.pi:
-                self._turn = 1.0 if alpha >= 0.0 else -1.0
             v, omega = 0.0, rotation_rate(self._turn, alpha, p_.rotate_to_heading_angular_vel, p_.rotate_gain)
         else:
             v = approach_speed(p_.desired_linear_vel, stop - s, p_.approach_velocity_scaling_dist,
