@@ -101,8 +101,8 @@ class Polyline:
 
     def points_at(self, s: np.ndarray) -> np.ndarray:
         """:meth:`point_at` of each arc length of the array ``s`` (m): shape (len(s), 2)."""
-        s = np.clip(s, 0.0, self.length)
-        i = np.clip(np.searchsorted(self._cum, s, side='right') - 1, 0, self.n_segments - 1)
+        s = np.minimum(np.maximum(s, 0.0), self.length)
+        i = np.minimum(np.maximum(np.searchsorted(self._cum, s, side='right') - 1, 0), self.n_segments - 1)
         t = (s - self._cum[i]) / self._seg_len[i]
         return self._points[i] + t[:, None] * self._seg[i]
 
@@ -142,21 +142,25 @@ class Polyline:
             -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`project` of each point q[j] (m; q: (n, 2)) on the window [s_min[j], s_max[j]]: the segments,
         arc lengths, feet (n, 2) and distances of the nearest points."""
-        lo = np.clip(s_min, 0.0, self.length)
+        lo = np.minimum(np.maximum(s_min, 0.0), self.length)
         hi = np.minimum(np.maximum(s_max, lo), self.length)
         # Per segment, the window as a range of the segment parameter t in [0, 1].
-        t_lo = np.clip((lo[:, None] - self._cum[:-1]) / self._seg_len, 0.0, 1.0)
-        t_hi = np.clip((hi[:, None] - self._cum[:-1]) / self._seg_len, 0.0, 1.0)
+        t_lo = _clip01((lo[:, None] - self._cum[:-1]) / self._seg_len)
+        t_hi = _clip01((hi[:, None] - self._cum[:-1]) / self._seg_len)
         inside = (self._cum[1:] >= lo[:, None]) & (self._cum[:-1] <= hi[:, None])
         rel = q[:, None, :] - self._points[None, :-1]
         t = (rel[..., 0] * self._seg[:, 0] + rel[..., 1] * self._seg[:, 1]) / self._seg_len ** 2
-        t = np.clip(t, t_lo, t_hi)
+        t = np.minimum(np.maximum(t, t_lo), t_hi)
         feet = self._points[None, :-1] + t[..., None] * self._seg[None]
         diff = q[:, None, :] - feet
         dist = np.where(inside, np.hypot(diff[..., 0], diff[..., 1]), np.inf)
         i = np.argmax(dist <= dist.min(axis=1, keepdims=True) + _TIE, axis=1)
         rows = np.arange(len(q))
         return i, self._cum[i] + t[rows, i] * self._seg_len[i], feet[rows, i], dist[rows, i]
+
+
+def _clip01(x: np.ndarray) -> np.ndarray:
+    return np.minimum(np.maximum(x, 0.0), 1.0)      # np.clip's values, without its overhead
 
 
 def h_path(width: float = 1.0, height: float = 1.0, origin: tuple[float, float] = (0.0, 0.0),

@@ -59,8 +59,8 @@ def disturbance_at(t, amplitude, omega):
 
 def disturbance_angle(t0, t, amplitude, omega):
     """The integral of A sin(omega tau) over [t0, t0 + t] (rad); 0 for omega = 0."""
-    safe = np.where(omega == 0, 1.0, omega)
-    return np.where(omega == 0, 0.0, amplitude / safe * (np.cos(omega * t0) - np.cos(omega * (t0 + t))))
+    still = omega == 0
+    return np.where(still, 0.0, amplitude / (omega + still) * (np.cos(omega * t0) - np.cos(omega * (t0 + t))))
 
 
 @dataclass(frozen=True)
