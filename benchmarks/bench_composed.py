@@ -59,7 +59,7 @@ def composed(scn, bag: Path, duration: float) -> float:
         nodes = []
         for spec in specs:
             command = spec.command(use_sim_time=True, overrides_file=spec.write_overrides(tmp))
-            nodes.append(hosted_class(spec.executable)[0](cli_args=command[1:]))
+            nodes.append(hosted_class(spec.package, spec.executable)[0](cli_args=command[1:]))
             if spec.executable != 'recorder':     # the recorder waits for each node's report publisher
                 PublishCounts().attach(nodes[-1])
         sim = nodes[1]

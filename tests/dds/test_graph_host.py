@@ -8,6 +8,7 @@ import pytest
 from dr_ugv_bringup.graph import Graph
 from dr_ugv_bringup.nodes.graph_host import node_class
 from dr_ugv_bringup.stack import NODE_TABLE, stack
+from dr_ugv_ros import node
 
 EXECUTABLES = sorted({(pkg, exe) for _, pkg, exe, _ in NODE_TABLE} | {('dr_ugv_bringup', 'recorder')})
 
@@ -22,9 +23,9 @@ def test_the_host_builds_the_node_class_its_executable_runs(package, executable,
     def run_node(factory, args=None, report_counts=True):
         ran.update(factory=factory, report=report_counts)
         return 0
-    monkeypatch.setattr(module, 'run_node', run_node)         # what the executable's main would run
-    module.main([])
-    assert node_class(executable) == (ran['factory'], ran['report'])
+    monkeypatch.setattr(node, 'run_node', run_node)         # what the executable's main would run
+    getattr(module, entry.value.split(':')[1])([])
+    assert node_class(package, executable) == (ran['factory'], ran['report'])
 
 
 def test_a_hosted_graph_is_one_graph_host_process_whose_nodes_stop_cleanly():

@@ -192,8 +192,8 @@ class Graph:
 
     def _spawn_host(self) -> None:
         err = tempfile.TemporaryFile(mode='w+')
-        commands = {spec.name: (spec.executable, spec.command(self.use_sim_time,
-                                                             spec.write_overrides(self.tmp.name)))
+        commands = {spec.name: (spec.package, spec.executable,
+                                spec.command(self.use_sim_time, spec.write_overrides(self.tmp.name)))
                     for spec in self.specs}
         setup = functools.partial(lockstep_child, None) if self.lockstep else die_with_parent
         self.host = Host(commands, Path(self.tmp.name), self.env(), setup, err, self.held)

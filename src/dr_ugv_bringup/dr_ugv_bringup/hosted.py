@@ -19,14 +19,14 @@ __all__ = ['Host', 'HostedNode']
 
 
 class Host:
-    """The graph_host process of the nodes ``commands`` (name -> (executable, command line)); it inherits
-    the descriptors ``held`` (a domain claim's lock)."""
+    """The graph_host process of the nodes ``commands`` (name -> (package, executable, command line)); it
+    inherits the descriptors ``held`` (a domain claim's lock)."""
 
-    def __init__(self, commands: dict[str, tuple[str, list[str]]], folder: Path, env: dict[str, str],
+    def __init__(self, commands: dict[str, tuple[str, str, list[str]]], folder: Path, env: dict[str, str],
                  preexec_fn: Callable[[], None], stderr, held: tuple[int, ...] = ()):
         nodes = folder / 'hosted_nodes.json'
-        nodes.write_text(json.dumps([{'name': name, 'executable': exe, 'command': command}
-                                     for name, (exe, command) in commands.items()]))
+        nodes.write_text(json.dumps([{'name': name, 'package': package, 'executable': exe, 'command': command}
+                                     for name, (package, exe, command) in commands.items()]))
         self.proc = subprocess.Popen([str(executable('dr_ugv_bringup', 'graph_host')), str(nodes)], env=env,
                                      preexec_fn=preexec_fn, pass_fds=held, stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE,

@@ -32,7 +32,8 @@ from .interfaces import BY_NAME, HELD_REPORTS, PUBLISH_COUNTS
 from .params import ConfigError
 
 __all__ = ['LeanExecutor', 'PublishCounts', 'StartRefused', 'StopSignal', 'build_node', 'follow_no_clock',
-           'freeze_start_up', 'run_node', 'serve_node', 'EX_TEMPFAIL', 'REPORT_WAIT_S', 'TEARDOWN_S']
+           'freeze_start_up', 'node_main', 'run_node', 'serve_node', 'EX_TEMPFAIL', 'REPORT_WAIT_S',
+           'TEARDOWN_S']
 
 TEARDOWN_S = 5.0
 # At most this long (s) for the recorder to confirm it holds what a stopping node published.
@@ -262,6 +263,15 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, report_
         built[0].get_logger().error(str(err))
         return EX_TEMPFAIL
     return 0
+
+
+def node_main(cls: type[Node], report_counts: bool = True) -> Callable[[list[str] | None], int]:
+    """A node executable's ``main`` (its console script's): :func:`run_node` of ``cls``. The function carries
+    ``node_class`` and ``report_counts``, so that a graph_host builds what the executable would."""
+    def main(args: list[str] | None = None) -> int:
+        return run_node(cls, args, report_counts)
+    main.node_class, main.report_counts = cls, report_counts
+    return main
 
 
 def build_node(factory: Callable[[], Node], context: rclpy.Context | None = None) \

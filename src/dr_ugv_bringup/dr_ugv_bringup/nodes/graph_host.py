@@ -7,23 +7,23 @@ codes as :func:`~dr_ugv_ros.node.run_node`. Why: two lockstep graphs of six proc
 on two cores, advance at about a third of the speed of two such hosts (benchmarks/bench_composed.py); a
 period is a chain of hand-offs, and between processes each one is a wake-up on another CPU.
 
-Usage: ``graph_host NODES.json``, a list of ``{"name", "executable", "command"}`` (the command line the
-node's own process would get). Standard input takes ``stop NAME`` lines: that node's stop, as SIGINT is to
-its process; SIGINT and SIGTERM stop every node. Standard output gets ``exit NAME CODE`` as each node ends
-(0; 1: an exception, its traceback on stderr; 2: a bad parameter, at start-up; 75: it refused to start
-its work, see :class:`~dr_ugv_ros.node.StartRefused`). The host exits once every
-node has ended.
+Usage: ``graph_host NODES.json``, a list of ``{"name", "package", "executable", "command"}`` (the command
+line the node's own process would get; the node class is the one its package's console script runs).
+Standard input takes ``stop NAME`` lines: that node's stop, as SIGINT is to its process; SIGINT and
+SIGTERM stop every node. Standard output gets ``exit NAME CODE`` as each node ends (0; 1: an exception,
+its traceback on stderr; 2: a bad parameter, at start-up; 75: it refused to start its work, see
+:class:`~dr_ugv_ros.node.StartRefused`). The host exits once every node has ended.
 """
 from __future__ import annotations
 
 import faulthandler
 import functools
-import importlib
 import json
 import signal
 import sys
 import threading
 import traceback
+from importlib.metadata import entry_points
 from pathlib import Path
 
 import rclpy
@@ -31,21 +31,16 @@ from rclpy.signals import SignalHandlerOptions
 
 from dr_ugv_ros.node import EX_TEMPFAIL, StartRefused, build_node, freeze_start_up, serve_node
 
-__all__ = ['NODE_CLASSES', 'main', 'node_class']
+__all__ = ['main', 'node_class']
 
-# The node class behind each executable (its console script's run_node), and whether it reports its counts.
-NODE_CLASSES = {'diff_drive_sim': ('dr_ugv_sim.nodes.diff_drive_sim:DiffDriveSimNode', True),
-                'sensor_gate': ('dr_ugv_sim.nodes.sensor_gate:SensorGateNode', True),
-                'pure_pursuit': ('dr_ugv_pursuit.nodes.planner:PurePursuitNode', True),
-                'wheel_controller': ('dr_ugv_control.nodes.wheel_controller:WheelControllerNode', True),
-                'cmd_vel_bridge': ('dr_ugv_control.nodes.cmd_vel_bridge:CmdVelBridgeNode', True),
-                'recorder': ('dr_ugv_bringup.nodes.recorder:Recorder', False)}
-
-
-def node_class(executable: str):
-    path, report = NODE_CLASSES[executable]
-    module, name = path.split(':')
-    return getattr(importlib.import_module(module), name), report
+def node_class(package: str, executable: str):
+    """The node class that ``package``'s console script ``executable`` runs (its main is made by
+    dr_ugv_ros.node.node_main), and whether it reports its counts: read from the installed entry points."""
+    for entry in entry_points(group='console_scripts', name=executable):
+        if entry.dist is not None and entry.dist.name.replace('-', '_') == package:
+            main = entry.load()
+            return main.node_class, main.report_counts
+    raise LookupError(f'{package} installs no console script {executable!r}')
 
 
 class _Stop:
@@ -66,7 +61,7 @@ class Host:
         name = entry['name']
         context = rclpy.Context()
         rclpy.init(args=entry['command'], context=context, signal_handler_options=SignalHandlerOptions.NO)
-        cls, report = node_class(entry['executable'])
+        cls, report = node_class(entry['package'], entry['executable'])
         built = build_node(functools.partial(cls, context=context), context)
         if built is None:       # a bad parameter, said on stderr
             self.said(f'exit {name} 2')

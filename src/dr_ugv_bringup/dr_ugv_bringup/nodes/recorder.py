@@ -53,7 +53,7 @@ from dr_ugv_bringup.verify import count_mismatches, published_totals
 from dr_ugv_control.limits import PERIOD_S
 from dr_ugv_ros.endpoints import publisher
 from dr_ugv_ros.interfaces import HELD_REPORTS, PUBLISH_COUNTS, resolved
-from dr_ugv_ros.node import follow_no_clock, run_node
+from dr_ugv_ros.node import follow_no_clock, node_main
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock
 
@@ -349,10 +349,9 @@ class Recorder(Node):
             self.marker.destroy_node()
 
 
-def main(args: list[str] | None = None) -> int:
-    # The recorder reports no publish counts of its own: what it publishes (progress, held reports) is not
-    # recorded, and it would wait for its own confirmation.
-    return run_node(Recorder, args, report_counts=False)
+# The recorder reports no publish counts of its own: what it publishes (progress, held reports) is not
+# recorded, and it would wait for its own confirmation.
+main = node_main(Recorder, report_counts=False)
 
 
 if __name__ == '__main__':

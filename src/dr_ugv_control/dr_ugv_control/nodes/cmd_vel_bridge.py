@@ -20,7 +20,7 @@ from dr_ugv_control.limits import PERIOD_S
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.interfaces import WHEELS
-from dr_ugv_ros.node import run_node
+from dr_ugv_ros.node import node_main
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock
 
@@ -88,8 +88,7 @@ class CmdVelBridgeNode(Node):
         self.counters.tick(ref.k)
 
 
-def main(args: list[str] | None = None) -> int:
-    return run_node(CmdVelBridgeNode, args)
+main = node_main(CmdVelBridgeNode)
 
 
 if __name__ == '__main__':

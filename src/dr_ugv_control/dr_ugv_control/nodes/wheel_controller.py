@@ -48,7 +48,7 @@ from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.interfaces import WHEELS
-from dr_ugv_ros.node import follow_no_clock, run_node
+from dr_ugv_ros.node import follow_no_clock, node_main
 from dr_ugv_ros.params import ConfigError, Params
 from dr_ugv_ros.periods import PeriodClock
 
@@ -244,8 +244,7 @@ def _needs_no_ref(k: int, have: dict) -> tuple[str, ...]:
     return ('sample',) if have['schedule'] else ()
 
 
-def main(args: list[str] | None = None) -> int:
-    return run_node(WheelControllerNode, args)
+main = node_main(WheelControllerNode)
 
 
 if __name__ == '__main__':

@@ -45,7 +45,7 @@ from dr_ugv_ros.convert import quaternion_to_yaw
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
-from dr_ugv_ros.node import run_node
+from dr_ugv_ros.node import node_main
 from dr_ugv_ros.params import ConfigError, Params
 from dr_ugv_ros.periods import PeriodClock
 
@@ -181,8 +181,7 @@ class PurePursuitNode(Node):
         self.pub_ref.publish(ref)
 
 
-def main(args: list[str] | None = None) -> int:
-    return run_node(PurePursuitNode, args)
+main = node_main(PurePursuitNode)
 
 
 if __name__ == '__main__':

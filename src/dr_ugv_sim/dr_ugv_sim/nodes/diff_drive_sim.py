@@ -52,7 +52,7 @@ from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.interfaces import DEPTH, PROGRESS, WHEELS
-from dr_ugv_ros.node import StartRefused, follow_no_clock, run_node
+from dr_ugv_ros.node import StartRefused, follow_no_clock, node_main
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock
 from dr_ugv_sim.diff_drive import DiffDriveParams, DiffDriveSim, OutputDisturbance, held_command
@@ -278,8 +278,7 @@ class DiffDriveSimNode(Node):
                                    f'{sim_s / wall:.1f}x real time')
 
 
-def main(args: list[str] | None = None) -> int:
-    return run_node(DiffDriveSimNode, args)
+main = node_main(DiffDriveSimNode)
 
 
 if __name__ == '__main__':

@@ -26,7 +26,7 @@ from sensor_msgs.msg import JointState, TimeReference
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
-from dr_ugv_ros.node import follow_no_clock, run_node
+from dr_ugv_ros.node import follow_no_clock, node_main
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock
 from dr_ugv_sim.gate import GateParams, SensorGate
@@ -109,8 +109,7 @@ class SensorGateNode(Node):
                                        'rejected_nonfinite': g.rejected_nonfinite, 'energy_J': g.energy})
 
 
-def main(args: list[str] | None = None) -> int:
-    return run_node(SensorGateNode, args)
+main = node_main(SensorGateNode)
 
 
 if __name__ == '__main__':
