@@ -12,38 +12,26 @@ import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
 from dr_ugv_bringup.bag import BagWriter, qos_profile
+from dr_ugv_ros.interfaces import BY_NAME, PUBLISH_COUNTS, RUN_OUTCOME, WHEELS
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 M = TS.types
 SENSOR_QOS = [qos_profile(5)]
 RELIABLE = [qos_profile(10)]
 LATCHED = [qos_profile(1, durability='transient_local')]
-TOPICS = {
-    '/clock': ('rosgraph_msgs/msg/Clock', RELIABLE),
-    '/odom': ('nav_msgs/msg/Odometry', SENSOR_QOS),
-    '/tf': ('tf2_msgs/msg/TFMessage', [qos_profile(100)]),
-    '/joint_states': ('sensor_msgs/msg/JointState', SENSOR_QOS),
-    '/wheel_currents': ('sensor_msgs/msg/JointState', SENSOR_QOS),
-    '/sensor/pose': ('geometry_msgs/msg/PoseStamped', SENSOR_QOS),
-    '/sensor/wheel_speeds': ('sensor_msgs/msg/JointState', SENSOR_QOS),
-    '/sensor/schedule': ('sensor_msgs/msg/TimeReference', RELIABLE),
-    '/wheel_speed_ref': ('sensor_msgs/msg/JointState', RELIABLE),
-    '/left_wheel/voltage_cmd': ('sensor_msgs/msg/JointState', RELIABLE),
-    '/right_wheel/voltage_cmd': ('sensor_msgs/msg/JointState', RELIABLE),
-    '/left_wheel/controller_state': ('sensor_msgs/msg/JointState', RELIABLE),
-    '/right_wheel/controller_state': ('sensor_msgs/msg/JointState', RELIABLE),
-    '/path': ('nav_msgs/msg/Path', LATCHED),
-    '/pursuit/lookahead_point': ('geometry_msgs/msg/PointStamped', RELIABLE),
-    '/pursuit/tracking': ('diagnostic_msgs/msg/DiagnosticArray', RELIABLE),
-    '/sensor/energy': ('diagnostic_msgs/msg/DiagnosticArray', RELIABLE),
-    '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray', RELIABLE),
-    '/publish_counts': ('diagnostic_msgs/msg/DiagnosticArray', LATCHED),
-    '/run_outcome': ('diagnostic_msgs/msg/DiagnosticStatus', LATCHED),
-}
+# The recorded topics, named and typed as the interface table has them; the QoS each was offered with.
+QOS = {**dict.fromkeys(('/odom', '/joint_states', '/wheel_currents', '/sensor/pose', '/sensor/wheel_speeds'),
+                       SENSOR_QOS),
+       **dict.fromkeys(('/path', PUBLISH_COUNTS, RUN_OUTCOME), LATCHED), '/tf': [qos_profile(100)]}
+NAMES = ('/clock', '/odom', '/tf', '/joint_states', '/wheel_currents', '/sensor/pose', '/sensor/wheel_speeds',
+         '/sensor/schedule', '/wheel_speed_ref', *(f'/{w}/voltage_cmd' for w in WHEELS),
+         *(f'/{w}/controller_state' for w in WHEELS), '/path', '/pursuit/lookahead_point',
+         '/pursuit/tracking', '/sensor/energy', '/diagnostics', PUBLISH_COUNTS, RUN_OUTCOME)
+TOPICS = {name: (BY_NAME[name].type, QOS.get(name, RELIABLE)) for name in NAMES}
 # One message per period, all from the first period to the last.
 PERIOD_TOPICS = ('/clock', '/odom', '/tf', '/joint_states', '/wheel_currents', '/sensor/schedule',
-                 '/left_wheel/voltage_cmd', '/right_wheel/voltage_cmd', '/left_wheel/controller_state',
-                 '/right_wheel/controller_state', '/sensor/energy')
+                 *(f'/{w}/voltage_cmd' for w in WHEELS), *(f'/{w}/controller_state' for w in WHEELS),
+                 '/sensor/energy')
 PUBLISHER = '/synthetic_graph'
 JOINTS = ['left_wheel_joint', 'right_wheel_joint']
 WHEEL_RADIUS = 0.05  # m
@@ -182,10 +170,10 @@ def write_run(
                     'cross_track_error_m': f'{offset(tr):.6f}',
                     'heading_error_rad': f'{heading_offset:.6f}',
                     'goal_reached': 'true' if reached else 'false'}))
-            for side in ('left', 'right'):
-                put(f'/{side}_wheel/voltage_cmd', t,
+            for side in WHEELS:
+                put(f'/{side}/voltage_cmd', t,
                     joint_state(t, [f'{side}_wheel_joint'], (), (), [voltage(tr)]))
-                put(f'/{side}_wheel/controller_state', t, joint_state(
+                put(f'/{side}/controller_state', t, joint_state(
                     t, ['e', 'u_fb', 'u_ff'], (), (), [float(v) for v in rng.normal(0, 1, 3)]))
             put('/sensor/energy', t, feedback(t, 'sensor_gate', {
                 'samples': str(samples), 'energy_J': repr(samples * energy_per_sample)}))
