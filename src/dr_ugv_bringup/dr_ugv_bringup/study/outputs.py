@@ -182,6 +182,15 @@ def _share(pairs, cond) -> tuple[int, float]:
 def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
     """report.md: where MBDR beats IC, where not and why, and the two questions, with numbers."""
     pairs = paired(rows)
+    lines = (_where_mbdr_wins(pairs, name) + _where_ic_wins(pairs) + _energy_table(rows) + _question1(rows)
+             + _question2(rows))
+    path = out / 'report.md'
+    path.write_text('\n'.join(lines) + '\n')
+    return path
+
+
+def _where_mbdr_wins(pairs: list, name: str) -> list[str]:
+    """The share of draws where MBDR tracks better, by the conditions present."""
     model_error = lambda r: abs(math.log(r['gain_ratio'])) > math.log(1.2) \
         or abs(math.log(r['tau_ratio'])) > math.log(1.2)                              # noqa: E731
     losses = lambda r: r['loss'] > 0.05                                               # noqa: E731
@@ -198,6 +207,12 @@ def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
                         ('none of them', lambda r: not (losses(r) or disturbed(r) or model_error(r)))):
         n, share = _share(pairs, cond)
         lines.append(f'| {label} | {n} | {"-" if math.isnan(share) else f"{100 * share:.0f} %"} |')
+    return lines
+
+
+def _where_ic_wins(pairs: list) -> list[str]:
+    """What the draws where IC tracks as well or better have in common."""
+    lines: list[str] = []
     fails = [(ic, mb) for ic, mb in pairs if _ratio(ic, mb) <= 1]
     if fails:
         unstable_mb = sum(1 for ic, mb in fails if mb['stable'] is not True)
@@ -209,6 +224,12 @@ def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
                       f'{saturated}; '
                       f'median N {np.median([ic["N"] for ic, _ in fails]):.0f} against '
                       f'{np.median([ic["N"] for ic, _ in pairs]):.0f} over all draws.']
+    return lines
+
+
+def _energy_table(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Median energy saved and tracking, against the same draw's fast loop at N = 1."""
+    lines: list[str] = []
     saved = energy_saved(rows)
     if saved:
         lines += ['', '## Energy against tracking (vs the same draw\'s fast loop at N = 1, medians)', '',
@@ -220,6 +241,12 @@ def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
                                                                             'xte_ratio'))
             lines.append(f"| {s} | {_cell(100 * sensor, '.0f', ' %')} | {_cell(100 * total, '.0f', ' %')} | "
                          f"{_cell(xte, '.2f', '×')} |")
+    return lines
+
+
+def _question1(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Question (1): the paper's d(t) = 2 sin(0.2 t), N = 3, with and without saturation."""
+    lines: list[str] = []
     lines += ['', '## (1) The paper\'s d(t) = 2 sin(0.2 t), N = 3, with and without saturation', '',
               '| saturation | strategy | goal | xte RMS (m) | time saturated (s) |', '|---|---|---|---|---|']
     for r in sorted((r for r in rows if r['question'] == 'q1'), key=lambda r: (not r['saturation'],
@@ -236,6 +263,12 @@ def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
         times = f'is {ratio:.2g}×' if math.isfinite(ratio) else 'has no ratio to (one of them is 0) that of'
         lines += ['', f'In the linear regime IC\'s cross-track error {times} MBDR\'s '
                       f'({ic["xte_rms_m"]:.3g} m against {mb["xte_rms_m"]:.3g} m): {verdict}']
+    return lines
+
+
+def _question2(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Question (2): the sensor share that a 27 % power cut from N = 1 to 3 implies."""
+    lines: list[str] = []
     lines += ['', '## (2) "27 % less power from N = 1 to 3"', '']
     q2 = {(r['N'], r['strategy']): r for r in rows if r['question'] == 'q2'}
     for s in ('mbdr', 'ic'):
@@ -256,6 +289,4 @@ def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
         else:
             lines.append(f'- {s.upper()}: motor {m1:.0f} J at N = 1, {m3:.0f} J at N = 3: the motors alone '
                          'grow by more than any sensor share can save; no share gives a 27 % cut.')
-    path = out / 'report.md'
-    path.write_text('\n'.join(lines) + '\n')
-    return path
+    return lines
