@@ -208,6 +208,58 @@ def _params(scenarios: Sequence[Scenario], wheel: str, name: str) -> np.ndarray:
     return np.array([getattr(s.servos[wheel], name) for s in scenarios], dtype=float)
 
 
+class _Servos:
+    """Both wheel servos of every run (dr_ugv_sim.servo, .diff_drive): their per-run constants and state
+    (speed, energy, periods saturated and in the dead zone)."""
+
+    def __init__(self, scenarios: Sequence[Scenario], T: float):
+        B = len(scenarios)
+        self.T = T
+        self.gain, self.tau, self.sat, self.dz, self.res, self.kemf = (
+            np.stack([_params(scenarios, w, n) for w in WHEELS], axis=1)
+            for n in ('gain', 'tau', 'saturation', 'dead_zone', 'resistance', 'back_emf'))
+        self.amp = np.array([s.disturbance.amplitude for s in scenarios])[:, None]
+        self.omega = np.array([s.disturbance.omega for s in scenarios])[:, None]
+        self.moved = np.array([s.disturbance.acts_on == 'output' for s in scenarios])[:, None]
+        ts, wq = quadrature(T)                  # as dr_ugv_sim.kinematics.integrate_wheels, flattened
+        self.ts, self.wq = ts.ravel(), np.broadcast_to(wq, (len(ts), wq.shape[1])).ravel()     # (16,)
+        # exp(-t/tau) and expm1(-t/tau) at T and at the quadrature nodes, once per run
+        self.decay_T, self.em1_T = np.exp(-T / self.tau), np.expm1(-T / self.tau)
+        self.decay_q = np.exp(-self.ts[None, None, :] / self.tau[..., None])                 # (B, 2, 16)
+        self.em1_q = np.expm1(-self.ts[None, None, :] / self.tau[..., None])
+        self.speed, self.energy = np.zeros((B, 2)), np.zeros((B, 2))
+        self.n_sat, self.n_dead = np.zeros((B, 2)), np.zeros((B, 2))
+
+    def wheels(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The true and the measured wheel speeds at t (the output disturbance on both or on the sensor)."""
+        d = disturbance_at(t, self.amp, self.omega)                # (B, 1)
+        true = np.where(self.moved, self.speed + d, self.speed)
+        return true, np.where(self.moved, true, self.speed + d)
+
+    def step(self, u: np.ndarray, t: float, counting: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Hold u over [t, t + T): the mean currents, the terminal voltages, and the wheels' speeds and angles
+        at the quadrature nodes and their angles at the end (the disturbance included), for the pose."""
+        T, amp, omega, moved = self.T, self.amp, self.omega, self.moved
+        v_term, effective = actuate(u, self.sat, self.dz)
+        target, start = self.gain * effective, self.speed
+        self.speed = first_order_speed(start, target, self.decay_T)
+        increment = first_order_angle(start, target, self.tau, T, self.em1_T)
+        current = mean_current(v_term, increment, T, self.res, self.kemf)
+        counting = counting[:, None]
+        self.energy += np.where(counting, held_voltage_energy(v_term, increment, T, self.res, self.kemf), 0.0)
+        self.n_sat += counting & saturated(u, self.sat)
+        self.n_dead += counting & in_dead_zone(u, self.dz)
+        s_t = first_order_speed(start[..., None], target[..., None], self.decay_q)             # (B, 2, 16)
+        i_t = first_order_angle(start[..., None], target[..., None], self.tau[..., None], self.ts, self.em1_q)
+        i_end = increment
+        if (amp != 0).any():
+            on = (moved & (amp != 0))[..., None]
+            s_t = np.where(on, s_t + disturbance_at(t + self.ts, amp[..., None], omega[..., None]), s_t)
+            i_t = np.where(on, i_t + disturbance_angle(t, self.ts, amp[..., None], omega[..., None]), i_t)
+            i_end = np.where(moved & (amp != 0), increment + disturbance_angle(t, T, amp, omega), increment)
+        return current, v_term, s_t, i_t, i_end
+
+
 def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
     """:func:`.offline.run_offline` of each scenario, computed together."""
     first = scenarios[0]
@@ -218,90 +270,49 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
                          'pursuit settings')
     B, T = len(scenarios), first.T
     K = int(round(first.duration_limit / T))
-    gain, tau, sat, dz, res, kemf = (np.stack([_params(scenarios, w, n) for w in WHEELS], axis=1)
-                                     for n in ('gain', 'tau', 'saturation', 'dead_zone', 'resistance',
-                                               'back_emf'))
-    amp = np.array([s.disturbance.amplitude for s in scenarios])[:, None]
-    omega = np.array([s.disturbance.omega for s in scenarios])[:, None]
-    moved = np.array([s.disturbance.acts_on == 'output' for s in scenarios])[:, None]
     avail = np.stack([s.sensor.pattern().mask(K) for s in scenarios])
     N = np.array([s.N for s in scenarios])
-    idle = np.array([s.sensor.idle_power for s in scenarios])
-    per_sample = np.array([s.sensor.energy_per_sample for s in scenarios])
-    pursuit = _Pursuit(first, B)
+    pursuit, servos = _Pursuit(first, B), _Servos(scenarios, T)
     loops = [_Loops(scenarios, w) for w in WHEELS]
-
     pose = np.array([[first.initial_pose.x, first.initial_pose.y, first.initial_pose.yaw]] * B)
-    speed, energy = np.zeros((B, 2)), np.zeros((B, 2))
-    n_sat, n_dead = np.zeros((B, 2)), np.zeros((B, 2))
     refs = np.zeros((B, 2))
     taken, lost = np.zeros(B), np.zeros(B)
     first_t, last_t = np.full(B, np.nan), np.zeros(B)
-    active = np.ones(B, bool)
-    goal = np.zeros(B, bool)
+    active, goal = np.ones(B, bool), np.zeros(B, bool)
     length = np.full(B, K)
     rows = np.zeros((K, B, 17))
-    ts, wq = quadrature(T)                  # as dr_ugv_sim.kinematics.integrate_wheels, flattened
-    ts, wq = ts.ravel(), np.broadcast_to(wq, (len(ts), wq.shape[1])).ravel()          # (16,)
-    # the servos' per-period constants: exp(-t/tau) and expm1(-t/tau) at T and at the quadrature nodes
-    decay_T, em1_T = np.exp(-T / tau), np.expm1(-T / tau)
-    decay_q = np.exp(-ts[None, None, :] / tau[..., None])                              # (B, 2, 16)
-    em1_q = np.expm1(-ts[None, None, :] / tau[..., None])
     for k in range(K):
         t = k * T
-        d = disturbance_at(t, amp, omega)                          # (B, 1)
-        true = np.where(moved, speed + d, speed)
-        measured = np.where(moved, true, speed + d)
-        # a run that has reached its goal goes on in the arrays, but counts nothing more
+        true, measured = servos.wheels(t)
+        # the gate (dr_ugv_sim.gate); a run that has reached its goal goes on in the arrays, counting nothing
         finite = active & np.isfinite(pose).all(axis=1) & np.isfinite(measured).all(axis=1)
         sampled = finite & avail[:, k]
-        scheduled = finite & (k % N == 0)
         taken += sampled
-        lost += scheduled & ~avail[:, k]
+        lost += finite & (k % N == 0) & ~avail[:, k]
         first_t = np.where(finite & np.isnan(first_t), t, first_t)
         last_t = np.where(finite, t, last_t)
         idx = np.flatnonzero(sampled)
         if len(idx):
             refs[idx], goal[idx] = pursuit.update(idx, pose[idx])
         u = np.stack([loops[j].step(k, refs[:, j], measured[:, j], sampled) for j in range(2)], axis=1)
-        # the servos over [t_k, t_k+1): battery clip, dead zone, exact first-order step (servo.py)
-        v_term, effective = actuate(u, sat, dz)
-        target = gain * effective
-        start = speed
-        speed = first_order_speed(start, target, decay_T)
-        increment = first_order_angle(start, target, tau, T, em1_T)
-        current = mean_current(v_term, increment, T, res, kemf)
-        counting = active[:, None]
-        energy += np.where(counting, held_voltage_energy(v_term, increment, T, res, kemf), 0.0)
-        n_sat += counting & saturated(u, sat)
-        n_dead += counting & in_dead_zone(u, dz)
-        # the pose along both wheels' exact speeds (kinematics.integrate_wheels), the disturbance included
-        s_t = first_order_speed(start[..., None], target[..., None], decay_q)             # (B, 2, 16)
-        i_t = first_order_angle(start[..., None], target[..., None], tau[..., None], ts, em1_q)
-        i_end = increment
-        if (amp != 0).any():
-            on = (moved & (amp != 0))[..., None]
-            s_t = np.where(on, s_t + disturbance_at(t + ts, amp[..., None], omega[..., None]), s_t)
-            i_t = np.where(on, i_t + disturbance_angle(t, ts, amp[..., None], omega[..., None]), i_t)
-            dist_end = disturbance_angle(t, T, amp, omega)
-            i_end = np.where(moved & (amp != 0), increment + dist_end, increment)
+        current, v_term, s_t, i_t, i_end = servos.step(u, t, active)
         rows[k, :, 0] = t
         rows[k, :, 1:4] = pose
         rows[k, :, 4:6], rows[k, :, 6:8], rows[k, :, 8:10], rows[k, :, 10:12] = true, measured, refs, u
         rows[k, :, 12:14], rows[k, :, 14:16] = current, v_term
         rows[k, :, 16] = sampled
         pose = np.stack(advance_pose(pose[:, 0], pose[:, 1], pose[:, 2], (s_t[:, 0], s_t[:, 1]),
-                                     (i_t[:, 0], i_t[:, 1]), (i_end[:, 0], i_end[:, 1]), wq, first.geometry),
-                        axis=1)
-        done = active & goal
-        length[done] = k + 1
+                                     (i_t[:, 0], i_t[:, 1]), (i_end[:, 0], i_end[:, 1]), servos.wq,
+                                     first.geometry), axis=1)
+        length[active & goal] = k + 1
         active &= ~goal
         if not active.any():
             break
     elapsed = np.where(np.isnan(first_t), 0.0, last_t - np.nan_to_num(first_t))
-    sensor = sensor_energy(elapsed, taken + lost, per_sample, idle)
-    return [_result(rows[:length[b], b], bool(goal[b]), energy[b].sum(), sensor[b],
-                    (n_sat[b] * T).sum(), (n_dead[b] * T).sum()) for b in range(B)]
+    sensor = sensor_energy(elapsed, taken + lost, np.array([s.sensor.energy_per_sample for s in scenarios]),
+                           np.array([s.sensor.idle_power for s in scenarios]))
+    return [_result(rows[:length[b], b], bool(goal[b]), servos.energy[b].sum(), sensor[b],
+                    (servos.n_sat[b] * T).sum(), (servos.n_dead[b] * T).sum()) for b in range(B)]
 
 
 def _result(a: np.ndarray, goal: bool, motor: float, sensor: float, saturated: float,

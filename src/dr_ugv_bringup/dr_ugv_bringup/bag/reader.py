@@ -216,16 +216,14 @@ def _scan_file(
     collected: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]],
 ) -> list[bytes]:
     """Collect (starts, lengths, log times) of wanted messages of one MCAP file; return decompressed chunks.
-
-    Offsets are into the concatenation of all files and decompressed chunks, ``base`` being this file's.
-    """
+    Offsets are into the concatenation of all files and decompressed chunks, ``base`` being this file's."""
     _check_integrity(buf, f)
     channels = _summary_channels(buf, f)
     wanted = {c for c, t in channels.items() if t in wanted_topics}
     extra: list[bytes] = []
     extra_base = base + len(buf)
     chunk: tuple[str, int, int, int] | None = None
-    indexes: list[tuple[int, int, int]] = []
+    indexes: list[tuple[int, int, int]] = []        # (channel, begin, end) of the chunk's message indexes
     indexed: dict[str, list[tuple[np.ndarray, int]]] = {}  # topic -> (log time, offset) pairs, chunk offset
 
     def records_of(ch: tuple[str, int, int, int]) -> tuple[bytes | memoryview, int]:
@@ -259,8 +257,7 @@ def _scan_file(
     summary_start = struct.unpack_from('<Q', buf, len(buf) - FOOTER_LEN + 9)[0] or len(buf) - FOOTER_LEN
     for op, b, e in records(buf, len(MAGIC), summary_start):
         if op == MESSAGE_INDEX and chunk is not None:
-            (cid,) = struct.unpack_from('<H', buf, b)
-            indexes.append((cid, b, e))
+            indexes.append((struct.unpack_from('<H', buf, b)[0], b, e))
             continue
         finish_chunk()
         chunk, indexes = None, []
@@ -272,22 +269,30 @@ def _scan_file(
             break
     finish_chunk()
     if indexed:
-        whole = np.frombuffer(buf if not extra else buf + b''.join(extra), dtype=np.uint8)
-        for topic, parts in indexed.items():
-            at = np.concatenate([p[:, 1].astype(np.int64) + (off - base) for p, off in parts])
-            if np.any(whole[at] != MESSAGE):
-                raise ValueError('message index does not point at a message record')
-            fields = whole[at[:, None] + np.arange(9, 23)]
-            channel = np.ascontiguousarray(fields[:, :2]).view('<u2').ravel()
-            logged = np.ascontiguousarray(fields[:, 6:14]).view('<u8').ravel().astype(np.int64)
-            ids = [c for c, t in channels.items() if t == topic]
-            if not np.isin(channel, ids).all() or np.any(logged != np.concatenate(
-                    [p[:, 0] for p, _ in parts]).astype(np.int64)):
-                raise ValueError('message index does not match the messages it points at')
-            length = whole[at[:, None] + np.arange(1, 9)].view('<u8').ravel().astype(np.int64)
-            log_time = np.concatenate([p[:, 0] for p, _ in parts]).astype(np.int64)
-            collected[topic].append((at + base + MSG_HEAD, length - MSG_FIELDS, log_time))
+        _collect_indexed(buf + b''.join(extra) if extra else buf, base, indexed, channels, collected)
     return extra
+
+
+def _collect_indexed(whole_buf: bytes, base: int, indexed: dict[str, list[tuple[np.ndarray, int]]],
+                     channels: dict[int, str],
+                     collected: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]) -> None:
+    """The messages the chunks' message indexes point at, each checked to be a message record of the
+    index's channel and log time; ``whole_buf``: the file and its decompressed chunks, as offsets count."""
+    whole = np.frombuffer(whole_buf, dtype=np.uint8)
+    for topic, parts in indexed.items():
+        at = np.concatenate([p[:, 1].astype(np.int64) + (off - base) for p, off in parts])
+        if np.any(whole[at] != MESSAGE):
+            raise ValueError('message index does not point at a message record')
+        fields = whole[at[:, None] + np.arange(9, 23)]
+        channel = np.ascontiguousarray(fields[:, :2]).view('<u2').ravel()
+        logged = np.ascontiguousarray(fields[:, 6:14]).view('<u8').ravel().astype(np.int64)
+        ids = [c for c, t in channels.items() if t == topic]
+        if not np.isin(channel, ids).all() or np.any(logged != np.concatenate(
+                [p[:, 0] for p, _ in parts]).astype(np.int64)):
+            raise ValueError('message index does not match the messages it points at')
+        length = whole[at[:, None] + np.arange(1, 9)].view('<u8').ravel().astype(np.int64)
+        log_time = np.concatenate([p[:, 0] for p, _ in parts]).astype(np.int64)
+        collected[topic].append((at + base + MSG_HEAD, length - MSG_FIELDS, log_time))
 
 
 def _scan_records(

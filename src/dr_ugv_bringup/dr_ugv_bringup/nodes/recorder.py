@@ -165,32 +165,43 @@ class Recorder(Node):
                                  'node can publish it without tf2_msgs)')
         if not output:       # as `ros2 bag record`: a new folder named for the time, here under bags/
             output = time.strftime('bags/dr_ugv_%Y_%m_%d-%H_%M_%S')
-        if not topic_entries:     # the stack's topics, one message per period on most
-            topic_entries, durable = recorded_topics()
-            period_topics = [t for t in PERIOD_TOPICS if t in {e.split(':')[0] for e in topic_entries}]
-        try:
-            self.topics = parse_topics(topic_entries)
-        except ValueError as exc:
-            raise p.error('topics', str(exc)) from None
-        unknown = sorted((set(durable) | set(period_topics)) - set(self.topics))
-        if unknown:
-            raise p.error('durable_topics' if unknown[0] in durable else 'period_topics',
-                          f"{unknown[0]} is not in 'topics'")
-        try:
-            expected = parse_expected(expect, self.topics)
-        except ValueError as exc:
-            raise p.error('expect_publishers', str(exc)) from None
-        if PUBLISH_COUNTS not in self.topics and self.expect_reports:
-            raise p.error('expect_reports', f"{PUBLISH_COUNTS} must be in 'topics'")
         # the names are the stack's; under a namespace the topics are there (and so named in the bag)
         namespace = self.get_namespace()
         self.here = lambda name: resolved(name, namespace)
-        self.topics = {self.here(n): t for n, t in self.topics.items()}
-        self.expected = {self.here(n): count for n, count in expected.items()}
-        durable, period_topics = [self.here(n) for n in durable], [self.here(n) for n in period_topics]
+        durable, period_topics = self._topics(p, topic_entries, durable, period_topics, expect)
         if namespace != '/':
             custom.append(f'namespace={namespace}')
         self.grid = PeriodClock(period)
+        self._open_bag(p, output, custom, tf_from_odom)
+        self.progress = PeriodProgress(period_topics, first if first >= 0 else None)
+        self.latest_ns = 0                       # newest stamp seen: the log time of a stamp-less message
+        self.reports: dict[str, dict[str, int]] = {}    # node -> topic -> messages it published
+        self.failed_node = ''                    # named by a /run_outcome 'aborted'
+        self.last_arrival = time.monotonic()
+        self.declared: set[str] = set()          # topics declared in the bag (at their first message)
+        self.held: set[str] = set()             # reporting nodes whose reported messages are all here
+        self.published_k = -1
+        self.marker = None
+        self._polls = 0
+        self._endpoints(durable, flush_period)
+        self.get_logger().info(f'recording {len(self.topics)} topics to {output}')
+
+    def _endpoints(self, durable: list[str], flush_period: float) -> None:
+        """A subscription per recorded topic, the progress and held-report publishers, the timers."""
+        self._subs = [self.create_subscription(message_class(t), name, self._callback(name, t),
+                                               RECORD_QOS[name in durable], raw=True)
+                      for name, t in self.topics.items()]
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(flush_period, self.bag.flush, clock=steady)
+        self.pub_progress = publisher(self, PROGRESS, TimeReference)
+        self.pub_held = publisher(self, HELD_REPORTS, DiagnosticStatus)
+        if self.progress.next:
+            self.create_timer(PROGRESS_POLL, self._publish_progress, clock=steady)
+        if self.ready_node:
+            self._poll = self.create_timer(0.02, self._announce_when_matched, clock=steady)
+
+    def _open_bag(self, p: Params, output: str, custom: list[str], tf_from_odom: bool) -> None:
+        """The bag folder ``output`` with its custom data, and /tf from /odom when asked and possible."""
         try:
             custom_data = parse_custom_data(custom)
         except ValueError as exc:
@@ -205,28 +216,31 @@ class Recorder(Node):
         if self.tf_from_odom:
             self.bag.add_topic(self.tf_topic, TF_TYPE)
             self.bag.custom_data['tf'] = 'from /odom, by the recorder'
-        self.progress = PeriodProgress(period_topics, first if first >= 0 else None)
-        self.latest_ns = 0                       # newest stamp seen: the log time of a stamp-less message
-        self.reports: dict[str, dict[str, int]] = {}    # node -> topic -> messages it published
-        self.failed_node = ''                    # named by a /run_outcome 'aborted'
-        self.last_arrival = time.monotonic()
-        self.declared: set[str] = set()          # topics declared in the bag (at their first message)
-        self._subs = [self.create_subscription(message_class(t), name, self._callback(name, t),
-                                               RECORD_QOS[name in durable], raw=True)
-                      for name, t in self.topics.items()]
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(flush_period, self.bag.flush, clock=steady)
-        self.pub_progress = publisher(self, PROGRESS, TimeReference)
-        self.pub_held = publisher(self, HELD_REPORTS, DiagnosticStatus)
-        self.held: set[str] = set()             # reporting nodes whose reported messages are all here
-        self.published_k = -1
-        if self.progress.next:
-            self.create_timer(PROGRESS_POLL, self._publish_progress, clock=steady)
-        self.marker = None
-        self._polls = 0
-        if self.ready_node:
-            self._poll = self.create_timer(0.02, self._announce_when_matched, clock=steady)
-        self.get_logger().info(f'recording {len(self.topics)} topics to {output}')
+
+    def _topics(self, p: Params, entries: list[str], durable: list[str], period_topics: list[str],
+                expect: list[str]) -> tuple[list[str], list[str]]:
+        """Check the topic parameters; set ``topics`` and ``expected`` (resolved under the namespace) and give
+        the durable and period topics, resolved."""
+        if not entries:     # the stack's topics, one message per period on most
+            entries, durable = recorded_topics()
+            period_topics = [t for t in PERIOD_TOPICS if t in {e.split(':')[0] for e in entries}]
+        try:
+            topics = parse_topics(entries)
+        except ValueError as exc:
+            raise p.error('topics', str(exc)) from None
+        unknown = sorted((set(durable) | set(period_topics)) - set(topics))
+        if unknown:
+            raise p.error('durable_topics' if unknown[0] in durable else 'period_topics',
+                          f"{unknown[0]} is not in 'topics'")
+        try:
+            expected = parse_expected(expect, topics)
+        except ValueError as exc:
+            raise p.error('expect_publishers', str(exc)) from None
+        if PUBLISH_COUNTS not in topics and self.expect_reports:
+            raise p.error('expect_reports', f"{PUBLISH_COUNTS} must be in 'topics'")
+        self.topics = {self.here(n): t for n, t in topics.items()}
+        self.expected = {self.here(n): count for n, count in expected.items()}
+        return [self.here(n) for n in durable], [self.here(n) for n in period_topics]
 
     def _announce_when_matched(self) -> None:
         subs = dict(zip(self.topics, self._subs, strict=True))

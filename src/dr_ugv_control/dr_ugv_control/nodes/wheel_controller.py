@@ -80,27 +80,7 @@ class WheelControllerNode(Node):
                             STRATEGIES)
         T = p.double('period', 0.1, 'fast (control) period T, s', *PERIOD_S)
         N = p.integer('N', 3, 'the position sensor is read every N fast periods (slow period N T)', *RATIO_N)
-        loop = {
-            'T': T, 'N': N,
-            'plant': {'num': p.doubles('plant.num', EQ12['num'], 'process numerator, descending powers of s '
-                                                                  '(eq. 12: K rad/s per V)'),
-                      'den': p.doubles('plant.den', EQ12['den'], 'process denominator (eq. 12)')},
-            'model': {'num': p.doubles('model.num', EQ12['num'], 'designer model numerator (default: eq. '
-                                                                  '12, no mismatch; the paper\'s: [0.2])'),
-                      'den': p.doubles('model.den', EQ12['den'], 'designer model denominator (paper\'s '
-                                                                  'mismatch: [0.2, 1.0])')},
-            'controller': {'kind': 'pid',
-                           'Kp': p.double('pid.Kp', 6.0, 'PI gain Kp, V per rad/s (eq. 13)', -KP, KP),
-                           'Ti': p.double('pid.Ti', 0.12, 'integral time Ti, s (.inf: none)', *TI_S,
-                                          finite=False),
-                           'Td': p.double('pid.Td', 0.0, 'derivative time Td, s', *TD_S),
-                           'Nd': p.double('pid.Nd', DEFAULT_ND, 'derivative filter: the derivative acts '
-                                          'through 1/(1 + s Td/Nd) (.inf: none)', *ND, low_open=True,
-                                          finite=False)},
-            'mbdr': {'variant': p.string('mbdr.variant', 'model-matching', 'MBDR G2 design',
-                                         ('model-matching', 'ripple-free')),
-                     'resample': p.string('mbdr.resample', 'log', 'M^NT from M^T', ('log', 'hold'))},
-        }
+        loop = self._loop_parameters(p, T, N)
         controllers_file = p.string('controllers_file', '', 'discrete controllers (dr-ugv design '
                                     '--controllers-out); empty: synthesised from plant, model, pid, mbdr')
         self.max_age = p.double('max_sample_age', MAX_SAMPLE_AGE, 'newest valid sample older than this (s) '
@@ -125,7 +105,12 @@ class WheelControllerNode(Node):
         self.signal_names = ['r', 'y', 'u', 'running', *probe.signals]
         self.clock_ = PeriodClock(T)
         self.r = 0.0
-        self.counters = Counters(self, self.clock_, diag, [
+        self._endpoints(wheel, diag)
+        self.get_logger().info(f'{strategy} controller for {self.joint}: T = {T} s, N = {N}')
+
+    def _endpoints(self, wheel: str, diagnostics_period: float) -> None:
+        """The counters, the period inputs, the publishers and the subscriptions."""
+        self.counters = Counters(self, self.clock_, diagnostics_period, [
             'periods', 'samples_used', 'samples_missing', 'incomplete', 'skipped', 'rejected_nonfinite',
             'rejected_out_of_order', 'rejected_off_grid', 'repeated', 'stale', 'stale_periods', 'restarts'])
         # the schedule starts the sequence of periods (a reference may come before it)
@@ -136,7 +121,31 @@ class WheelControllerNode(Node):
         subscription(self, '/sensor/schedule', TimeReference, self.on_schedule)
         subscription(self, '/sensor/wheel_speeds', JointState, self.on_sample)
         subscription(self, '/wheel_speed_ref', JointState, self.on_reference)
-        self.get_logger().info(f'{strategy} controller for {self.joint}: T = {T} s, N = {N}')
+
+    @staticmethod
+    def _loop_parameters(p: Params, T: float, N: int) -> dict:
+        """The loop (a loop file's mapping) from the plant, model, pid and mbdr parameters."""
+        return {
+            'T': T, 'N': N,
+            'plant': {'num': p.doubles('plant.num', EQ12['num'], 'process numerator, descending powers of s '
+                                                                  '(eq. 12: K rad/s per V)'),
+                      'den': p.doubles('plant.den', EQ12['den'], 'process denominator (eq. 12)')},
+            'model': {'num': p.doubles('model.num', EQ12['num'], 'designer model numerator (default: eq. '
+                                                                  '12, no mismatch; the paper\'s: [0.2])'),
+                      'den': p.doubles('model.den', EQ12['den'], 'designer model denominator (paper\'s '
+                                                                  'mismatch: [0.2, 1.0])')},
+            'controller': {'kind': 'pid',
+                           'Kp': p.double('pid.Kp', 6.0, 'PI gain Kp, V per rad/s (eq. 13)', -KP, KP),
+                           'Ti': p.double('pid.Ti', 0.12, 'integral time Ti, s (.inf: none)', *TI_S,
+                                          finite=False),
+                           'Td': p.double('pid.Td', 0.0, 'derivative time Td, s', *TD_S),
+                           'Nd': p.double('pid.Nd', DEFAULT_ND, 'derivative filter: the derivative acts '
+                                          'through 1/(1 + s Td/Nd) (.inf: none)', *ND, low_open=True,
+                                          finite=False)},
+            'mbdr': {'variant': p.string('mbdr.variant', 'model-matching', 'MBDR G2 design',
+                                         ('model-matching', 'ripple-free')),
+                     'resample': p.string('mbdr.resample', 'log', 'M^NT from M^T', ('log', 'hold'))},
+        }
 
     @staticmethod
     def _load(p: Params, path: str, T: float, N: int) -> Controllers:

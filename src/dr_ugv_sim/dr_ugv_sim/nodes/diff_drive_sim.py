@@ -87,20 +87,7 @@ class DiffDriveSimNode(Node):
         self.duration = p.double('duration', 0.0, 'stop after this simulated time, s (0: never)', *DURATION_S)
         timeout = p.double('command_timeout', 0.5, 'real time: a command older than this (s) gives 0 V '
                                                    '(0 disables)', 0.0, 3600.0)
-        servos = {}
-        for w in WHEELS:
-            back_emf = p.double(f'{w}.back_emf', 0.0, 'back-EMF constant k_e, V s/rad (0: 1/gain, the '
-                                                      'loss-free motor)', *PHYSICAL)
-            servos[w] = p.dataclass(ServoParams, f'{w}.', back_emf=back_emf or None)
-        geometry = p.dataclass(DiffDriveGeometry)
-        disturbance = p.dataclass(OutputDisturbance, 'disturbance.')
-        with p.core("'initial_pose.*'"):
-            pose = Pose2D(p.double('initial_pose.x', 0.0, 'initial x in odom, m'),
-                          p.double('initial_pose.y', 0.0, 'initial y in odom, m'),
-                          p.double('initial_pose.yaw', math.pi / 2, 'initial yaw in odom, rad (pi/2: +y, the '
-                                                                    'start of the H path)'))
-            params = DiffDriveParams(period=T, left=servos['left'], right=servos['right'], geometry=geometry,
-                                     initial_pose=pose, disturbance=disturbance, command_timeout=timeout)
+        params = self._robot(p, T, timeout)
         self.odom_frame = p.string('odom_frame_id', 'odom', 'fixed frame (REP-105)')
         self.base_frame = p.string('base_frame_id', 'base_link', 'robot frame (REP-105)')
         # The pose is exact (ground truth): a tiny variance rather than zeros, which many consumers read as
@@ -122,7 +109,37 @@ class DiffDriveSimNode(Node):
         self.k0 = 0                        # absolute period index of the simulator's k = 0
         self.K = round(self.duration / T) if self.duration > 0 else None
         self.latest: dict[str, tuple[float, int | None]] = {w: (0.0, None) for w in WHEELS}
-        self.counters = Counters(self, self.clock_, diag, [
+        self._endpoints(diag)
+        self.started = False
+        self.ready_polls = 0
+        self.wall: list[float] = []
+        if self.lockstep:
+            self.poll = self.create_timer(0.02, self.try_start, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        else:
+            self.create_timer(T, self.on_timer)
+        self.get_logger().info(f"{'lockstep' if self.lockstep else 'real-time'} simulation, T = {T} s")
+
+    @staticmethod
+    def _robot(p: Params, T: float, timeout: float) -> DiffDriveParams:
+        """The simulated robot from the parameters: the servos, the geometry, the disturbance, the start."""
+        servos = {}
+        for w in WHEELS:
+            back_emf = p.double(f'{w}.back_emf', 0.0, 'back-EMF constant k_e, V s/rad (0: 1/gain, the '
+                                                      'loss-free motor)', *PHYSICAL)
+            servos[w] = p.dataclass(ServoParams, f'{w}.', back_emf=back_emf or None)
+        geometry = p.dataclass(DiffDriveGeometry)
+        disturbance = p.dataclass(OutputDisturbance, 'disturbance.')
+        with p.core("'initial_pose.*'"):
+            pose = Pose2D(p.double('initial_pose.x', 0.0, 'initial x in odom, m'),
+                          p.double('initial_pose.y', 0.0, 'initial y in odom, m'),
+                          p.double('initial_pose.yaw', math.pi / 2, 'initial yaw in odom, rad (pi/2: +y, the '
+                                                                    'start of the H path)'))
+            return DiffDriveParams(period=T, left=servos['left'], right=servos['right'], geometry=geometry,
+                                   initial_pose=pose, disturbance=disturbance, command_timeout=timeout)
+
+    def _endpoints(self, diagnostics_period: float) -> None:
+        """The counters, the command buffers, the publishers and the subscriptions."""
+        self.counters = Counters(self, self.clock_, diagnostics_period, [
             'periods', 'rejected_nonfinite', 'rejected_out_of_order', 'rejected_off_grid', 'repeated',
             'stale_commands'])
         # the commands of each wheel, by period: in lockstep from period k0 on (see on_timer for real time)
@@ -140,14 +157,6 @@ class DiffDriveSimNode(Node):
         self.recorded = -1          # the recorder holds every message of the periods up to this one
         if self.lockstep and self.window:
             subscription(self, PROGRESS, TimeReference, self.on_progress)
-        self.started = False
-        self.ready_polls = 0
-        self.wall: list[float] = []
-        if self.lockstep:
-            self.poll = self.create_timer(0.02, self.try_start, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        else:
-            self.create_timer(T, self.on_timer)
-        self.get_logger().info(f"{'lockstep' if self.lockstep else 'real-time'} simulation, T = {T} s")
 
     # -- lockstep ----------------------------------------------------------------------------------
     def try_start(self) -> None:
