@@ -1,6 +1,6 @@
-"""The interface table is the one definition: the README's topic table is generated from it, the recorder's
-per-period topics and the analysis's types are its entries (the running graph is checked against it in
-tests/dds/test_nodes_lockstep.py)."""
+"""The interface table is the one definition: the topic table of docs/guide.md is generated from it, the
+recorder's per-period topics and the analysis's types are its entries (the running graph is checked
+against it in tests/dds/test_nodes_lockstep.py)."""
 import re
 
 from dr_ugv_bringup.analysis import TYPES
@@ -9,10 +9,10 @@ from dr_ugv_ros.interfaces import BY_NAME, TOPICS, markdown_table, publishers
 from conftest import ROOT
 
 
-def test_the_readme_topic_table_is_the_interface_table():
-    readme = (ROOT / 'README.md').read_text()
+def test_the_guides_topic_table_is_the_interface_table():
+    readme = (ROOT / 'docs' / 'guide.md').read_text()
     block = re.search(r'<!-- topics:[^\n]*-->\n(.*?)\n<!-- end of topics -->', readme, re.S)
-    assert block, 'README: the generated topic table is missing'
+    assert block, 'docs/guide.md: the generated topic table is missing'
     assert block.group(1) == markdown_table()
 
 

@@ -2,7 +2,7 @@
 package of this workspace, a rosdistro key for Jazzy (rosdep/jazzy_keys_used.txt, each checked against
 rosdistro's full list, ../shared/reference/rosdep_jazzy_keys.txt, from its rosdep/base.yaml, python.yaml and
 jazzy/distribution.yaml), or one that this repository's rosdep source defines (rosdep/dr_ugv.yaml, added
-as the README says), which never shadows rosdistro's."""
+as docs/guide.md says), which never shadows rosdistro's."""
 import importlib.metadata
 import xml.etree.ElementTree as ET
 
@@ -44,7 +44,7 @@ def test_the_keys_we_take_from_rosdistro_are_rosdistros_and_ours_are_not():
     rosdistro = listed(ROSDISTRO)
     assert listed(USED) - rosdistro == set()
     assert set(yaml.safe_load(OURS.read_text())) & rosdistro == set()       # never shadows a rosdistro key
-    # the keys the README's rosdep line once stopped on are indeed not rosdistro's
+    # the keys the guide's rosdep line once stopped on are indeed not rosdistro's
     assert {'python3-dask', 'python3-mcap-pip', 'python3-control-pip'} & rosdistro == set()
 
 

@@ -1,9 +1,9 @@
 """The stack's ROS interface, one table: every topic with its type, QoS, publishers, rate and meaning.
 
 The nodes' publishers, the process graph and its start checks, the recorder's topic list, the bag
-verification and analysis and the README's topic table all come from :data:`TOPICS` (a test checks each
-against it; a DDS test checks the running graph's publishers). No ROS import: the table is plain data,
-read by code that must not wait for rclpy (``dr-ugv --help``, the bag analysis).
+verification and analysis and the topic table of docs/guide.md all come from :data:`TOPICS` (a test checks
+each against it; a DDS test checks the running graph's publishers). No ROS import: the table is plain
+data, read by code that must not wait for rclpy (``dr-ugv --help``, the bag analysis).
 
 Names: every topic but /clock is relative in the nodes (``odom``, ``cmd_vel``, …), so that
 ``-r __ns:=/robot1`` puts a whole stack under one namespace; the table names each as in the root namespace.
@@ -199,7 +199,7 @@ def graph_qos_overrides(node: str, namespace: str = '') -> dict[str, Any]:
 
 
 def markdown_table() -> str:
-    """The README's topic table."""
+    """The topic table of docs/guide.md."""
     rows = ['| topic | type | from | what | offered | read as | when |', '|---|---|---|---|---|---|---|']
     for t in TOPICS:
         who = 'every node' if EVERY_NODE in t.publishers else ', '.join(t.publishers) or 'runner'
