@@ -6,7 +6,7 @@
 name: paper_claim
 scenario: package://dr_ugv_bringup/scenarios/h_path.yaml
 sampling: random
-samples: 150                    # x 3 runs: about 5 minutes on 2 cores
+samples: 150                    # x 3 runs, and the two questions: about 20 s on 2 cores
 seed: 1
 strategies: [ic, mbdr]
 reference: fast
