@@ -1,5 +1,7 @@
 """The batched runner (dr_ugv_bringup.batch) gives each run of a batch what the single-run offline runner
-gives it, to 1e-9, on random points of every strategy, loss pattern, disturbance and saturation."""
+gives it, bit for bit (both call the same rules; where the batch still has its own, the wheel loops, it
+rounds as the single run does), on random points of every strategy, loss pattern, disturbance and
+saturation."""
 import numpy as np
 import pytest
 
@@ -42,10 +44,10 @@ def test_each_run_of_a_batch_is_the_single_run(base, seed):
         want = run_offline(scn)
         assert len(got.t) == len(want.t) and got.goal_reached == want.goal_reached, scn.strategy
         for field in FIELDS:
-            np.testing.assert_allclose(getattr(got, field), getattr(want, field), rtol=0, atol=1e-9,
-                                       err_msg=f'{field} of {scn.strategy}, N = {scn.N}')
+            np.testing.assert_array_equal(getattr(got, field), getattr(want, field),
+                                          err_msg=f'{field} of {scn.strategy}, N = {scn.N}')
         for field in ('motor_energy', 'sensor_energy', 'time_saturated', 'time_dead_zone'):
-            assert getattr(got, field) == pytest.approx(getattr(want, field), rel=0, abs=1e-9), field
+            assert getattr(got, field) == getattr(want, field), field
 
 
 def test_runs_that_reach_the_goal_stop_there_and_the_rest_go_on(base):
