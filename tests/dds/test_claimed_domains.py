@@ -2,6 +2,7 @@
 its own DDS domain, so each bag holds its own graph only and gives the figures of the same run alone. The
 two-run case has pids equal mod 10, which shared one domain when domains were derived from the pid."""
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -67,12 +68,12 @@ def test_runs_started_at_once_never_share_a_domain_and_give_the_figures_of_a_run
         assert figures(bag) == reference, bag
 
 
-def test_a_domain_another_graph_is_on_is_refused_before_t0_and_the_run_moves_to_a_fresh_one(
-        tmp_path, monkeypatch):
+def test_a_domain_another_graph_is_on_is_refused_and_the_run_moves_to_a_fresh_one(tmp_path, monkeypatch):
     """Another graph on the domain a run was given (a plain rclpy node of a name this graph does not have;
-    a second `recorder`, as another run of this stack would bring): the simulator refuses period 0 with one
-    line naming the intruder, and the run, started again on a freshly claimed domain, gives the figures of
-    the same run alone. The first claim is the test's own domain, with the neighbour on it."""
+    a second `recorder`, as another run of this stack would bring): the simulator refuses the domain with
+    one line naming the intruder as soon as discovery shows it (before t_0, or while the run goes on), and
+    the run, started again on a freshly claimed domain, gives the figures of the same run alone. The first
+    claim is the test's own domain, with the neighbour on it."""
     from neighbours import ForeignNode
 
     from dr_ugv_bringup import runner
@@ -80,7 +81,7 @@ def test_a_domain_another_graph_is_on_is_refused_before_t0_and_the_run_moves_to_
     from dr_ugv_bringup.graph import domain_id
     from dr_ugv_bringup.runner import run_scenario
 
-    make = small_h(tmp_path, name='small_h', duration_limit=4.0)
+    make = small_h(tmp_path, name='small_h', duration_limit=60.0)     # long enough to meet the neighbour
     alone = run_scenario(make(), tmp_path / 'alone')
     real, given = runner.claim_domain, []
 
@@ -93,7 +94,7 @@ def test_a_domain_another_graph_is_on_is_refused_before_t0_and_the_run_moves_to_
         with ForeignNode(intruder):
             result = run_scenario(make(), tmp_path / intruder)
         assert result.outcome == alone.outcome and len(given) == 2
-        assert f'another graph shares DDS domain {domain_id()} before t_0: its node(s) {intruder} (' \
-            in result.retried
+        assert re.search(f'another graph shares DDS domain {domain_id()} (before t_0|during the run): its '
+                         f'node\\(s\\) {intruder} \\(', result.retried), result.retried
         assert (tmp_path / f'{intruder}.first-attempt').is_dir()
         assert figures(tmp_path / intruder) == figures(tmp_path / 'alone')

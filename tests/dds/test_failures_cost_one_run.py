@@ -65,7 +65,7 @@ def test_a_start_that_stalls_is_tried_once_more_on_a_fresh_domain(tmp_path, monk
             bag.mkdir()
             (bag / 'metadata.yaml').write_text('first attempt')
             bag.with_name(f'{bag.name}.diff_drive_sim.log').write_text('its log')
-            raise RunError('the lockstep graph stalled at period -1 for 30 s', before_start=True)
+            raise RunError('the lockstep graph stalled at period -1 for 30 s', retry=True)
         return real(scn, bag, *args)
     monkeypatch.setattr(runner, '_run', stalls_once)
     scn = small_h(tmp_path, name='small_h', duration_limit=5.0)()
@@ -82,7 +82,7 @@ def test_a_node_that_fails_before_period_0_is_not_tried_again(tmp_path, monkeypa
 
     def node_fails(scn, bag, *args):
         calls.append(bag)
-        raise RunError("pure_pursuit exited with 2: parameter 'path_file' ...", before_start=False)
+        raise RunError("pure_pursuit exited with 2: parameter 'path_file' ...", retry=False)
     monkeypatch.setattr(runner, '_run', node_fails)
     scn = small_h(tmp_path, name='small_h')()
     with pytest.raises(RunError, match='exited with 2'):

@@ -67,12 +67,13 @@ PROGRESS_EVERY = 0.5
 
 class RunError(RuntimeError):
     """A run that could not complete; the message names the node and says what it reported.
-    ``before_start``: the graph never reached period 0 (the recorder held none) because it stalled or its
-    graph_host died, not because a node failed on its own."""
+    ``retry``: worth one more try on a fresh domain: the graph never reached period 0 (the recorder held
+    none) because it stalled or its graph_host died, not because a node failed on its own; or the simulator
+    found another graph on the domain (exit 75)."""
 
-    def __init__(self, message: str, before_start: bool = False):
+    def __init__(self, message: str, retry: bool = False):
         super().__init__(message)
-        self.before_start = before_start
+        self.retry = retry
 
 
 @dataclass(frozen=True)
@@ -177,7 +178,7 @@ def run_scenario(scn: Scenario, bag: Path, realtime: bool = False, duration: flo
                 return replace(_run(scn, bag, realtime, duration, recorder_window, Path(controllers),
                                     progress or (lambda t: None), hosted, namespace, domain), retried=first)
             except RunError as err:
-                if first or not err.before_start:
+                if first or not err.retry:
                     raise
                 # a graph that never reached period 0: once more, on a fresh domain; the first bag is kept
                 first = f'{err} (its files: {set_aside(bag, "first-attempt")}*)'
@@ -262,11 +263,11 @@ def _run(scn: Scenario, bag: Path, realtime: bool, duration: float | None, recor
         kept = 'it holds the run up to the fault, marked aborted' if (bag / 'metadata.yaml').is_file() \
             else 'it was not closed; try dr-ugv bag salvage'
         # a graph that stalled before period 0, or whose graph_host died then, or whose simulator found
-        # another graph on its domain (EX_TEMPFAIL): tried once more; a node that failed on its own (a
-        # refused parameter would be refused again; a kill came from outside) is not
+        # another graph on its domain (EX_TEMPFAIL, at any time): tried once more; a node that failed on its
+        # own (a refused parameter would be refused again; a kill came from outside) is not
         host_died = graph.host is not None and graph.host.proc.returncode not in (0, None)
-        raise RunError(f'{outcome.error} (the bag {bag}: {kept})', before_start=held < 0 and (
-            outcome.code == EX_TEMPFAIL or (not outcome.node or host_died) and outcome.code != 2))
+        raise RunError(f'{outcome.error} (the bag {bag}: {kept})', retry=outcome.code == EX_TEMPFAIL
+                       or held < 0 and (not outcome.node or host_died) and outcome.code != 2)
     if not (bag / 'metadata.yaml').is_file():
         raise RunError(f'recorder: the bag {bag} was not closed '
                        f'({error_line(results["recorder"].stderr, results["recorder"].returncode)}); '

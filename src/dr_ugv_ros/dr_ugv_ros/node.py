@@ -31,7 +31,7 @@ from .endpoints import publisher, subscription
 from .interfaces import BY_NAME, HELD_REPORTS, PUBLISH_COUNTS
 from .params import ConfigError
 
-__all__ = ['LeanExecutor', 'PublishCounts', 'StartRefused', 'StopSignal', 'build_node', 'follow_no_clock',
+__all__ = ['LeanExecutor', 'PublishCounts', 'RetryElsewhere', 'StopSignal', 'build_node', 'follow_no_clock',
            'freeze_start_up', 'node_main', 'run_node', 'serve_node', 'EX_TEMPFAIL', 'REPORT_WAIT_S',
            'TEARDOWN_S']
 
@@ -42,10 +42,10 @@ REPORT_WAIT_S = 5.0
 EX_TEMPFAIL = 75
 
 
-class StartRefused(RuntimeError):
-    """Raised from a node's callback before its work began: it cannot begin here (say, another graph shares
-    its DDS domain). The node is stopped and torn down in order; its process exits with :data:`EX_TEMPFAIL`
-    after one ERROR line with the message."""
+class RetryElsewhere(RuntimeError):
+    """Raised from a node's callback: its work cannot be done here (say, another graph shares its DDS
+    domain), and may be done elsewhere. The node is stopped and torn down in order; its process exits with
+    :data:`EX_TEMPFAIL` after one ERROR line with the message."""
 
 
 def follow_no_clock(node: Node, why: str) -> None:
@@ -246,7 +246,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, report_
     """init, build the node, spin until SIGINT/SIGTERM, clean up; the exit code for ``sys.exit``.
 
     A :class:`ConfigError` at start-up is logged as one FATAL line naming the parameter (exit code 2), a
-    :class:`StartRefused` as one ERROR line (exit code :data:`EX_TEMPFAIL`).
+    :class:`RetryElsewhere` as one ERROR line (exit code :data:`EX_TEMPFAIL`).
     SIGINT and SIGTERM are a :class:`StopSignal`: the spin ends between callbacks, a clean exit (code 0).
     Then :func:`serve_node`'s stop sequence: drain, report, tear down.
     """
@@ -259,7 +259,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, report_
     freeze_start_up()
     try:
         serve_node(*built, stop, report_counts)
-    except StartRefused as err:
+    except RetryElsewhere as err:
         built[0].get_logger().error(str(err))
         return EX_TEMPFAIL
     return 0

@@ -12,7 +12,7 @@ line the node's own process would get; the node class is the one its package's c
 Standard input takes ``stop NAME`` lines: that node's stop, as SIGINT is to its process; SIGINT and
 SIGTERM stop every node. Standard output gets ``exit NAME CODE`` as each node ends (0; 1: an exception,
 its traceback on stderr; 2: a bad parameter, at start-up; 75: it refused to start its work, see
-:class:`~dr_ugv_ros.node.StartRefused`). The host exits once every node has ended.
+:class:`~dr_ugv_ros.node.RetryElsewhere`). The host exits once every node has ended.
 """
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ from pathlib import Path
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 
-from dr_ugv_ros.node import EX_TEMPFAIL, StartRefused, build_node, freeze_start_up, serve_node
+from dr_ugv_ros.node import EX_TEMPFAIL, RetryElsewhere, build_node, freeze_start_up, serve_node
 
 __all__ = ['main', 'node_class']
 
@@ -73,7 +73,7 @@ class Host:
         code = 0
         try:
             serve_node(node, counts, stop, report)
-        except StartRefused as err:
+        except RetryElsewhere as err:
             sys.stderr.write(f'[ERROR] [{name}]: {err}\n')
             code = EX_TEMPFAIL
         except Exception:       # what would end the node's process: its traceback, exit code 1

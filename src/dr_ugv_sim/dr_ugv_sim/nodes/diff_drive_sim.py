@@ -14,7 +14,7 @@ stamped with the period they were computed for.
 * lockstep (default): before t_0 the node waits (a steady-clock poll, outside the simulation) until both
   command topics have a publisher, ``/wheel_encoders`` and ``/odom`` each have ``wait_for_subscribers``
   subscriptions and the nodes ``wait_for_nodes`` are discovered, for 0.2 s in a row (with ``only_nodes``
-  it refuses to start, exit 75, while a node of another graph is on the domain); then it publishes
+  it exits 75 when a node of another graph is seen on the domain, before t_0 or later); then it publishes
   period 0 and integrates [t_k, t_k+1) as soon as both commands stamped t_k are in, then publishes
   period k+1. A NaN/inf command counts and applies 0 V for that period.
   With ``recorder_window`` W > 0 it also waits, before publishing period k, until the recorder's
@@ -52,7 +52,7 @@ from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.interfaces import DEPTH, PROGRESS, WHEELS
-from dr_ugv_ros.node import StartRefused, follow_no_clock, node_main
+from dr_ugv_ros.node import RetryElsewhere, follow_no_clock, node_main
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock
 from dr_ugv_sim.diff_drive import DiffDriveParams, DiffDriveSim, OutputDisturbance, held_command
@@ -62,6 +62,7 @@ from dr_ugv_sim.servo import ServoParams
 __all__ = ['DiffDriveSimNode', 'main']
 
 SETTLE_POLLS = 10     # x 20 ms
+ALONE_CHECK_S = 0.25  # s of wall time between checks for another graph on the domain, once running
 
 
 class DiffDriveSimNode(Node):
@@ -80,7 +81,7 @@ class DiffDriveSimNode(Node):
         self.wait_nodes = p.strings('wait_for_nodes', 'lockstep: nodes to discover before t_0')
         self.only_nodes = Counter(p.strings(
             'only_nodes', 'lockstep: the names of every node of the graph (empty: not checked); any other '
-            'node, or one of these twice, on the domain before t_0 is another graph there: it exits 75'))
+            'node, or one of these twice, on the domain is another graph there: it exits 75'))
         self.window = p.integer('recorder_window', 0, 'lockstep: publish period k only once the recorder '
                                 'holds every message of period k - window (its /recorder/progress); 0: no '
                                 'recorder in the loop', 0, DEPTH // 2)
@@ -163,17 +164,24 @@ class DiffDriveSimNode(Node):
         ready = all(self.count_publishers(self.resolve_topic_name(f'{w}/voltage_cmd')) for w in WHEELS) and \
             all(pub.get_subscription_count() >= self.wait_subs for pub in (self.pub_enc, self.pub_odom)) and \
             set(self.wait_nodes) <= set(self.get_node_names())
-        if self.only_nodes and (foreign := Counter(self.get_node_names()) - self.only_nodes):
-            raise StartRefused(f'another graph shares DDS domain {self.context.get_domain_id()} before t_0: '
-                               f'its node(s) {", ".join(sorted(foreign))} (this graph has '
-                               f'{", ".join(sorted(self.only_nodes))})')
+        self.check_alone('before t_0')
         # ready on SETTLE_POLLS polls in a row: endpoints match a little after their nodes are seen
         self.ready_polls = self.ready_polls + 1 if ready else 0
         if self.ready_polls >= SETTLE_POLLS and not self.started:
             self.poll.cancel()
+            if self.only_nodes:     # discovery may show another graph later: checked as the run goes on
+                self.create_timer(ALONE_CHECK_S, lambda: self.check_alone('during the run'),
+                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
             self.started = True
             self.wall.append(time.perf_counter())
             self.publish_state()
+
+    def check_alone(self, when: str) -> None:
+        """With ``only_nodes``: RetryElsewhere (exit 75) while a node of another graph is on the domain."""
+        if self.only_nodes and (foreign := Counter(self.get_node_names()) - self.only_nodes):
+            raise RetryElsewhere(f'another graph shares DDS domain {self.context.get_domain_id()} {when}: '
+                                 f'its node(s) {", ".join(sorted(foreign))} (this graph has '
+                                 f'{", ".join(sorted(self.only_nodes))})')
 
     def on_command(self, wheel: str, msg: JointState) -> None:
         given = float(msg.effort[0]) if msg.effort else math.nan
