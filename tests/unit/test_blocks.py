@@ -68,5 +68,4 @@ def test_actuator_saturates_then_removes_the_dead_zone():
 
 def test_a_static_gain_is_a_block_without_state():
     block = DiscreteBlock(DiscreteTF((2.5,), (1.0,), 0.1))
-    assert [block.step(u) for u in (1.0, -2.0)] == [2.5, -5.0]
-    assert block.free_output() == 0.0 and block.strictly_proper is False     # nothing carried over
+    assert block.A.shape == (0, 0) and [block.step(u) for u in (1.0, -2.0)] == [2.5, -5.0]

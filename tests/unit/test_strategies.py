@@ -139,9 +139,9 @@ def test_missing_samples_do_what_the_docs_say():
     assert ic.signals['y_used'] == ic.signals['y_model'] != 0.4
     assert isinstance(mbdr, MBDR)
     mbdr.update(1.0, None)
-    g1_out, v = mbdr.bank.G1.free_output().copy(), mbdr.v    # G1's state, through its output (order 1)
+    x_slow, v = mbdr.slow.x.copy(), mbdr.v
     mbdr.update(1.0, None)                      # k = 3: the slow sample is lost
-    np.testing.assert_array_equal(mbdr.bank.G1.free_output(), g1_out)
+    np.testing.assert_array_equal(mbdr.slow.x, x_slow)
     assert mbdr.v == v and mbdr.missing == 1     # only the slow-grid sample was needed
     mbdr.update(1.0, 0.9)                       # off the slow grid: not used
     assert mbdr.ignored == 1 and mbdr.v == v

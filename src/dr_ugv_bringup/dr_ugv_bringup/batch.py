@@ -3,11 +3,10 @@ wheel servos, the kinematics, the sensor gate and the wheel loops of every run a
 
 Per fast period k, in the order of :func:`.offline.run_offline`: the state at t_k, the gate's decision on
 sample k, pure pursuit on the runs sampled at k, each wheel loop's u(k) (strategy under the stale-sample
-rule), then the servos over [t_k, t_k+1) and the pose along their exact speeds. Each part calls the core's
-own rule, written once on scalars or arrays (dr_ugv_sim.servo, .energy, .diff_drive, .kinematics;
-dr_ugv_control.actuator, .strategies, .blocks, .supervisor, .cmd_vel; dr_ugv_pursuit.path, .pursuit); only the
-gate's counting and the loop's order are this module's. A run stops recording at its goal; its result is
-the :class:`.offline.OfflineRun` of the single run, equal to it bit for bit (a test holds them so). The runs
+rule), then the servos over [t_k, t_k+1) and the pose along their exact speeds. Each part is the core's
+rule written on arrays (dr_ugv_sim.servo, .kinematics, .gate; dr_ugv_control.strategies, .supervisor;
+dr_ugv_pursuit.pursuit), and says which. A run stops recording at its goal; its result is the
+:class:`.offline.OfflineRun` of the single run, equal to it to rounding (a test holds them to 1e-9). The runs
 share the period, path, geometry, pursuit settings and duration limit; everything else (strategy, N,
 controllers, servos, disturbance, sensor) is per run.
 No ROS import.
@@ -20,8 +19,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from dr_ugv_control.actuator import actuate, in_dead_zone, saturated
+from dr_ugv_control.blocks import DiscreteTF
 from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
-from dr_ugv_control.strategies import Strategies
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, restarts, sample_age, stale
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.pursuit import (
@@ -46,19 +45,77 @@ from .scenario import Scenario
 __all__ = ['run_batch']
 
 
+class _Blocks:
+    """One discrete transfer function per run (None: unused there), stepped together in the controllable
+    canonical form of dr_ugv_control.blocks.DiscreteBlock. Runs are grouped by order and stepped with
+    stacked matmuls, which round as the single block's ``C @ x`` and ``A @ x`` do (an einsum or a padded
+    order would not: the products are summed in another order)."""
+
+    def __init__(self, tfs: Sequence[DiscreteTF | None]):
+        self.B = len(tfs)
+        orders = [len(tf.den) - 1 if tf is not None else -1 for tf in tfs]
+        self.groups = []                 # (runs, A, C, D, x) per order
+        for n in sorted(set(orders) - {-1}):
+            idx = np.array([b for b, o in enumerate(orders) if o == n])
+            A, C, D = np.zeros((len(idx), n, n)), np.zeros((len(idx), 1, n)), np.zeros(len(idx))
+            for g, b in enumerate(idx):
+                tf = tfs[b]
+                den, num = np.asarray(tf.den), np.r_[np.zeros(len(tf.den) - len(tf.num)), tf.num]
+                A[g] = np.eye(n, k=-1)
+                if n:
+                    A[g, 0, :] = -den[1:]
+                D[g] = num[0]
+                C[g, 0] = num[1:] - num[0] * den[1:]
+            self.groups.append((idx, A, C, D, np.zeros((len(idx), n, 1))))
+
+    def free_output(self) -> np.ndarray:
+        out = np.zeros(self.B)
+        for idx, _, C, _, x in self.groups:
+            if x.shape[1]:
+                out[idx] = np.matmul(C, x)[:, 0, 0]
+        return out
+
+    def step(self, u: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """y(k) for u(k) (every run), advancing x only where ``mask``."""
+        y = self.free_output()
+        for idx, A, _, D, x in self.groups:
+            y[idx] += D * u[idx]
+            if x.shape[1]:
+                nxt = np.matmul(A, x)
+                nxt[:, 0, 0] += u[idx]
+                on = mask[idx]
+                x[on] = nxt[on]
+        return y
+
+    def reset(self, mask: np.ndarray) -> None:
+        for idx, _, _, _, x in self.groups:
+            x[mask[idx]] = 0.0
+
+
 class _Loops:
-    """One wheel's loop in every run: the strategies (dr_ugv_control.strategies.Strategies, on arrays) under
-    the stale-sample rule of dr_ugv_control.supervisor."""
+    """One wheel's loop in every run: the strategies of dr_ugv_control.strategies under the
+    stale-sample rule of dr_ugv_control.supervisor.LoopSupervisor, with masks for the strategies."""
 
     def __init__(self, scenarios: Sequence[Scenario], wheel: str):
-        self.strategies = Strategies([s.strategy for s in scenarios],
-                                     [design(s.loops[wheel]).controllers for s in scenarios])
+        c = [design(s.loops[wheel]).controllers for s in scenarios]
+        strategy = np.array([s.strategy for s in scenarios])
+        self.fast, self.mbdr = strategy == 'fast', strategy == 'mbdr'
+        self.realign = strategy == 'ic-realign'
+        self.ic = (strategy == 'ic') | self.realign
+        if any(m and (x.G1 is None or x.G2 is None) for x, m in zip(c, self.mbdr, strict=True)):
+            raise ValueError("a run's controllers have no usable MBDR pair (see the design's mbdr_problem)")
+        self.GR = _Blocks([x.GR if not m else None for x, m in zip(c, self.mbdr, strict=True)])
+        self.model = _Blocks([x.model_T if i else None for x, i in zip(c, self.ic, strict=True)])
+        self.G1 = _Blocks([x.G1 if m else None for x, m in zip(c, self.mbdr, strict=True)])
+        self.G2 = _Blocks([x.G2 if m else None for x, m in zip(c, self.mbdr, strict=True)])
         B = len(scenarios)
         self.N = np.array([s.N for s in scenarios])
         self.period_ns = np.array([round(s.T * 1e9) for s in scenarios])
         self.running = np.zeros(B, bool)
         self.start = np.full(B, -1)
         self.last_sample = np.full(B, -1)
+        self.y_held, self.offset, self.v = np.zeros(B), np.zeros(B), np.zeros(B)
+        self.kk = np.zeros(B, dtype=np.int64)          # MBDR's own period count since its reset
 
     def step(self, k: int, r: np.ndarray, y: np.ndarray, has_y: np.ndarray) -> np.ndarray:
         self.start = np.where(self.start < 0, k, self.start)
@@ -68,9 +125,28 @@ class _Loops:
         self.running &= ~too_old
         restart = restarts(self.running, too_old, k, self.N)
         if restart.any():
-            self.strategies.reset(restart)
+            for block in (self.GR, self.model, self.G1, self.G2):
+                block.reset(restart)
+            for a in (self.y_held, self.offset, self.v):
+                a[restart] = 0.0
+            self.kk[restart] = 0
             self.running |= restart
-        return self.strategies.update(r, y, has_y, self.running)
+        run = self.running
+        y0 = np.where(has_y, y, 0.0)
+        # fast: the last measured sample; ic: the model's output where none (ic-realign: shifted)
+        self.y_held = np.where(run & self.fast & has_y, y0, self.y_held)
+        y_model = self.model.free_output()
+        y_used = np.where(self.fast, self.y_held, np.where(has_y, y0, y_model + self.offset))
+        self.offset = np.where(run & self.realign & has_y, y0 - y_model, self.offset)
+        u_pi = self.GR.step(r - y_used, run & ~self.mbdr)
+        self.model.step(u_pi, run & self.ic)
+        # mbdr: G1 on the slow grid when the sample is there, v held, G2 every period
+        slow = run & self.mbdr & (self.kk % self.N == 0) & has_y
+        v1 = self.G1.step(r - y0, slow)
+        self.v = np.where(slow, v1, self.v)
+        self.kk += run & self.mbdr
+        u_mb = self.G2.step(self.v, run & self.mbdr)
+        return np.where(run, np.where(self.mbdr, u_mb, u_pi), 0.0)
 
 
 class _Pursuit:

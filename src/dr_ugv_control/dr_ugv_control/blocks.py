@@ -8,12 +8,11 @@ that a node that is handed its coefficients starts without it (the synthesis, :m
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['DiscreteTF', 'DiscreteBlock', 'DiscreteBlocks']
+__all__ = ['DiscreteTF', 'DiscreteBlock']
 
 
 @dataclass(frozen=True)
@@ -42,63 +41,25 @@ class DiscreteTF:
         return {'num': list(self.num), 'den': list(self.den), 'dt': self.dt}
 
 
-class DiscreteBlocks:
-    """One discrete transfer function per run (None: unused there), each with its state, stepped together:
-    x(k+1) = A x(k) + B u(k), y(k) = C x(k) + D u(k) in the controllable canonical form (the realization
-    scipy's tf2ss gives). Runs are grouped by order and stepped with stacked matmuls (an einsum or a padded
-    order would sum the products in another order, and round otherwise). :class:`DiscreteBlock` is one
-    run's."""
-
-    def __init__(self, tfs: Sequence[DiscreteTF | None]):
-        self.B = len(tfs)
-        orders = [len(tf.den) - 1 if tf is not None else -1 for tf in tfs]
-        self.groups = []                 # (runs, A, C, D, x) per order
-        for n in sorted(set(orders) - {-1}):
-            idx = np.array([b for b, o in enumerate(orders) if o == n])
-            A, C, D = np.zeros((len(idx), n, n)), np.zeros((len(idx), 1, n)), np.zeros(len(idx))
-            for g, b in enumerate(idx):
-                tf = tfs[b]
-                den, num = np.asarray(tf.den), np.r_[np.zeros(len(tf.den) - len(tf.num)), tf.num]
-                A[g] = np.eye(n, k=-1)
-                if n:
-                    A[g, 0, :] = -den[1:]
-                D[g] = num[0]
-                C[g, 0] = num[1:] - num[0] * den[1:]
-            self.groups.append((idx, A, C, D, np.zeros((len(idx), n, 1))))
-
-    def free_output(self) -> np.ndarray:
-        out = np.zeros(self.B)
-        for idx, _, C, _, x in self.groups:
-            if x.shape[1]:
-                out[idx] = np.matmul(C, x)[:, 0, 0]
-        return out
-
-    def step(self, u: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        """y(k) for u(k) (every run), advancing x only where ``mask``."""
-        y = self.free_output()
-        for idx, A, _, D, x in self.groups:
-            y[idx] += D * u[idx]
-            if x.shape[1]:
-                nxt = np.matmul(A, x)
-                nxt[:, 0, 0] += u[idx]
-                on = mask[idx]
-                x[on] = nxt[on]
-        return y
-
-    def reset(self, mask: np.ndarray) -> None:
-        for idx, _, _, _, x in self.groups:
-            x[mask[idx]] = 0.0
-
-
 class DiscreteBlock:
-    """A :class:`DiscreteTF` with state, stepped once per sample: :class:`DiscreteBlocks` of one run."""
+    """A :class:`DiscreteTF` with state, stepped once per sample.
 
-    ONE = np.ones(1, bool)
+    x(k+1) = A x(k) + B u(k),  y(k) = C x(k) + D u(k), in the controllable canonical form (the realization
+    scipy's tf2ss gives).
+    """
 
     def __init__(self, tf: DiscreteTF):
+        den = np.asarray(tf.den)
+        num = np.r_[np.zeros(len(den) - len(tf.num)), tf.num]
+        n = len(den) - 1
         self.dt = tf.dt
-        self.blocks = DiscreteBlocks([tf])
-        self.D = float(tf.num[0]) if len(tf.num) == len(tf.den) else 0.0
+        self.A = np.eye(n, k=-1)
+        if n:                      # n = 0: a static gain, y = D u
+            self.A[0, :] = -den[1:]
+        self.B = np.eye(n)[0] if n else np.zeros(0)
+        self.D = float(num[0])
+        self.C = num[1:] - self.D * den[1:]
+        self.x = np.zeros(n)
 
     @property
     def strictly_proper(self) -> bool:
@@ -106,12 +67,14 @@ class DiscreteBlock:
 
     def free_output(self) -> float:
         """C x(k): the output at sample k that does not depend on u(k) (all of it when D = 0)."""
-        return float(self.blocks.free_output()[0])
+        return float(self.C @ self.x)
 
     def step(self, u: float) -> float:
         """Return y(k) for input u(k) and advance the state to x(k+1)."""
-        return float(self.blocks.step(np.array([u], dtype=float), self.ONE)[0])
+        y = float(self.C @ self.x) + self.D * u
+        self.x = self.A @ self.x + self.B * u
+        return y
 
     def reset(self) -> None:
         """Set the state to zero."""
-        self.blocks.reset(self.ONE)
+        self.x = np.zeros(self.A.shape[0])
