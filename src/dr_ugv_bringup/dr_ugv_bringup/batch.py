@@ -221,8 +221,7 @@ class _Servos:
         self.amp = np.array([s.disturbance.amplitude for s in scenarios])[:, None]
         self.omega = np.array([s.disturbance.omega for s in scenarios])[:, None]
         self.moved = np.array([s.disturbance.acts_on == 'output' for s in scenarios])[:, None]
-        ts, wq = quadrature(T)                  # as dr_ugv_sim.kinematics.integrate_wheels, flattened
-        self.ts, self.wq = ts.ravel(), np.broadcast_to(wq, (len(ts), wq.shape[1])).ravel()     # (16,)
+        self.ts, self.wq = quadrature(T)        # as dr_ugv_sim.kinematics.integrate_wheels: (16,) each
         # exp(-t/tau) and expm1(-t/tau) at T and at the quadrature nodes, once per run
         self.decay_T, self.em1_T = np.exp(-T / self.tau), np.expm1(-T / self.tau)
         self.decay_q = np.exp(-self.ts[None, None, :] / self.tau[..., None])                 # (B, 2, 16)

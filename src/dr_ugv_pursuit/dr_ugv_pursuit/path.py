@@ -92,8 +92,11 @@ class Polyline:
 
         A vertex belongs to the segment that starts there; the end belongs to the last segment.
         """
-        i = int(np.searchsorted(self._cum, s, side='right')) - 1
-        return min(max(i, 0), self.n_segments - 1)
+        return int(self._segments_at(np.asarray(float(s))))
+
+    def _segments_at(self, s: np.ndarray) -> np.ndarray:
+        """:meth:`segment_at` of each arc length of ``s``."""
+        return np.minimum(np.maximum(np.searchsorted(self._cum, s, side='right') - 1, 0), self.n_segments - 1)
 
     def point_at(self, s: float) -> np.ndarray:
         """Point (m) at arc length s, linear interpolation on its segment; s is clamped to the path."""
@@ -102,7 +105,7 @@ class Polyline:
     def points_at(self, s: np.ndarray) -> np.ndarray:
         """:meth:`point_at` of each arc length of the array ``s`` (m): shape (len(s), 2)."""
         s = np.minimum(np.maximum(s, 0.0), self.length)
-        i = np.minimum(np.maximum(np.searchsorted(self._cum, s, side='right') - 1, 0), self.n_segments - 1)
+        i = self._segments_at(s)
         t = (s - self._cum[i]) / self._seg_len[i]
         return self._points[i] + t[:, None] * self._seg[i]
 

@@ -36,10 +36,11 @@ SUBSTEPS = 4        # sub-steps of a period: exact to rounding for T = 0.1 s and
 
 
 def quadrature(dt: float, substeps: int = SUBSTEPS) -> tuple[np.ndarray, np.ndarray]:
-    """The nodes t (s, in [0, dt]) and weights of the composite 4-point Gauss-Legendre rule on ``substeps``
-    sub-steps, shaped (substeps, 4) and (1, 4): the integral of f over [0, dt] is sum(w * f(t))."""
+    """The nodes t (s, in [0, dt], in order) and weights of the composite 4-point Gauss-Legendre rule on
+    ``substeps`` sub-steps, 4 * substeps of each: the integral of f over [0, dt] is sum(w * f(t))."""
     h = dt / substeps
-    return (np.arange(substeps)[:, None] + (_GL_X[None, :] + 1) / 2) * h, _GL_W[None, :] * h / 2
+    t = (np.arange(substeps)[:, None] + (_GL_X[None, :] + 1) / 2) * h
+    return t.ravel(), np.tile(_GL_W * h / 2, substeps)
 
 
 @dataclass(frozen=True)
@@ -108,7 +109,6 @@ def integrate_wheels(pose: Pose2D, geometry: DiffDriveGeometry, left: WheelTraje
     if not (isinstance(substeps, int) and substeps >= 1):
         raise ValueError(f'substeps must be an integer >= 1, got {substeps!r}')
     t, w = quadrature(dt, substeps)
-    t, w = t.ravel(), np.broadcast_to(w, t.shape).ravel()
     x, y, yaw = advance_pose(pose.x, pose.y, pose.yaw, (left.speed(t), right.speed(t)),
                              (left.integral(t), right.integral(t)),
                              (float(left.integral(dt)), float(right.integral(dt))), w, geometry)
