@@ -19,7 +19,7 @@ from typing import Any
 import yaml
 
 from dr_ugv_control.errors import InputError
-from dr_ugv_control.limits import DURATION_S, SEED, within
+from dr_ugv_control.limits import DURATION_S, SEED, blamed_field, within
 from dr_ugv_control.loopfile import LoopFileError, LoopSpec, parse_loop
 from dr_ugv_control.share import resolve
 from dr_ugv_control.strategies import STRATEGIES
@@ -195,8 +195,8 @@ def _section(data: dict, key: str, cls, fail, label=None):
     try:
         return cls(**fields)
     except (TypeError, ValueError) as exc:
-        field = next((f for f in sorted(fields, key=len, reverse=True) if str(exc).startswith(f'{f} ')), None)
-        raise fail(label(field) if field else key, str(exc)) from None
+        field = blamed_field(exc, cls) if isinstance(exc, ValueError) else None
+        raise fail(label(field.name) if field else key, str(exc)) from None
 
 
 def _known(fields: dict, cls, label, fail) -> None:

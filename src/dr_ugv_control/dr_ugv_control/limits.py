@@ -13,7 +13,8 @@ from typing import Any
 __all__ = ['PERIOD_S', 'RATIO_N', 'DURATION_S', 'SEED', 'COEFFICIENT', 'KP', 'TI_S', 'TD_S', 'ND',
            'SERVO_GAIN', 'SERVO_TAU_S', 'PHYSICAL', 'LOSS_P', 'WHEEL_M', 'MAX_STEPS', 'QFT_MAX_N',
            'POSITION_M', 'PATH_SIZE_M', 'MIN_SEGMENT_M', 'SIGNAL', 'FREQUENCY_RAD_S',
-           'WHEEL_SPEED_RAD_S', 'TINY', 'finite_number', 'within', 'check', 'setting', 'check_fields']
+           'WHEEL_SPEED_RAD_S', 'TINY', 'finite_number', 'within', 'check', 'setting', 'check_fields',
+           'blamed_field']
 
 PERIOD_S = (1e-4, 10.0)          # the fast period T, s
 RATIO_N = (1, 1000)              # N: the output is measured every N T
@@ -106,3 +107,11 @@ def check_fields(obj: Any) -> None:
         bounds = f.metadata.get('bounds')
         if bounds is not None:
             check(f.name, getattr(obj, f.name), bounds, f.metadata['unit'], f.metadata['low_open'])
+
+
+def blamed_field(err: ValueError, cls: type) -> dataclasses.Field | None:
+    """The field of the dataclass ``cls`` that its refusal ``err`` names (its message starts with the name,
+    as :func:`check`'s do; the longest such name: p_loss, not p), or None."""
+    text = str(err)
+    blamed = [f for f in dataclasses.fields(cls) if text.startswith(f.name)]
+    return max(blamed, key=lambda f: len(f.name)) if blamed else None
