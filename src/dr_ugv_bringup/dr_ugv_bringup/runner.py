@@ -225,7 +225,8 @@ def run_specs(scn: Scenario, bag: Path, realtime: bool = False, duration: float 
     sim.overrides['lockstep'] = not realtime
     sim.overrides['recorder_window'] = 0 if realtime else recorder_window
     if not realtime:    # its domain is claimed for it: any other node there is another graph's
-        sim.overrides['only_nodes'] = [*names, 'recorder', 'recorder_ready', *([probe] if probe else [])]
+        sim.overrides['only_nodes'] = [*names, recorder.name, recorder.overrides['ready_node'],
+                                       *([probe] if probe else [])]
     return [recorder, *specs]
 
 
