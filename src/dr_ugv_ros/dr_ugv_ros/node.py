@@ -32,8 +32,8 @@ from .interfaces import BY_NAME, HELD_REPORTS, PUBLISH_COUNTS
 from .params import ConfigError
 
 __all__ = ['LeanExecutor', 'PublishCounts', 'RetryElsewhere', 'StopSignal', 'build_node', 'follow_no_clock',
-           'freeze_start_up', 'node_main', 'run_node', 'serve_node', 'EX_TEMPFAIL', 'REPORT_WAIT_S',
-           'TEARDOWN_S']
+           'freeze_start_up', 'node_main', 'run_node', 'serve_node', 'stop_node', 'EX_TEMPFAIL',
+           'REPORT_WAIT_S', 'TEARDOWN_S']
 
 TEARDOWN_S = 5.0
 # At most this long (s) for the recorder to confirm it holds what a stopping node published.
@@ -59,8 +59,57 @@ def follow_no_clock(node: Node, why: str) -> None:
         node.get_logger().info(f'use_sim_time set to false: {why}')
 
 
+class _Member:
+    """A node an executor serves: its stop flag and its entity lists (re-read now and then)."""
+
+    def __init__(self, node: Node, stop):
+        self.node, self.stop, self.context = node, stop, node.context
+        self.read()
+
+    def read(self) -> None:
+        node = self.node
+        self.subs = list(node.subscriptions)
+        self.timers = [t for t in node.timers if not t.is_canceled()]
+        self.guards = list(node.guards)
+        self.services = list(node.services)
+
+    def ended(self) -> bool:
+        return not self.context.ok() or bool(self.stop and self.stop.requested)
+
+    def add_to(self, wait_set) -> None:
+        if any(t.is_canceled() for t in self.timers):
+            self.timers = [t for t in self.timers if not t.is_canceled()]
+        for sub in self.subs:
+            wait_set.add_subscription(sub.handle)
+        for guard in self.guards:
+            wait_set.add_guard_condition(guard.handle)
+        for tmr in self.timers:
+            wait_set.add_timer(tmr.handle)
+        for srv in self.services:
+            wait_set.add_service(srv.handle)
+
+    def serve(self, ready: dict[str, list]) -> None:
+        """Every callback the wake-up made ready: each subscription drained, in arrival order."""
+        for tmr in self.timers:
+            if tmr.handle.pointer in ready['timer'] and tmr.handle.is_timer_ready():
+                tmr.handle.call_timer()
+                tmr.callback()
+        for sub in self.subs:
+            if sub.handle.pointer in ready['subscription']:
+                while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                    sub.callback(taken[0])
+        for guard in self.node.guards:
+            if guard.handle.pointer in ready['guard_condition'] and guard.callback:
+                guard.callback()
+        for srv in self.services:
+            if srv.handle.pointer in ready['service']:
+                request, header = srv.handle.service_take_request(srv.srv_type.Request)
+                if header is not None:
+                    srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+
+
 class LeanExecutor:
-    """A single-threaded executor for one node with a fraction of rclpy's per-callback overhead.
+    """A single-threaded executor for a node (or several) with a fraction of rclpy's per-callback overhead.
 
     rclpy's SingleThreadedExecutor rebuilds its wait set and wraps every callback in a Task on each
     wake-up; in lockstep that cost is paid on every hop of every period (docs/performance.md).
@@ -69,72 +118,77 @@ class LeanExecutor:
     ``ros2 param`` works); waitables (QoS event handlers: incompatible-QoS warnings) are not served.
     Callbacks run in arrival order per topic, which is all the nodes rely on (they buffer by stamp).
     With a :class:`StopSignal`, a signal ends the spin between callbacks, never inside one.
+
+    Several nodes (:meth:`add`, each with its own context and stop) share one wait set and one thread: a
+    lockstep hop from one to the next is then no thread hand-off. A node whose stop is requested, whose
+    context is shut down or whose callback raises leaves the executor through :meth:`leave`; the others
+    are served on. The spin ends when no node is left.
     """
 
-    WAKE_NS = 200_000_000   # re-check the context at least this often
-    REFRESH = 100           # wake-ups between re-reads of the node's entity lists
+    WAKE_NS = 200_000_000   # re-check the contexts and stops at least this often
+    REFRESH = 100           # wake-ups between re-reads of the nodes' entity lists
 
-    def __init__(self, node: Node, stop: StopSignal | None = None):
-        self.node = node
-        self.context = node.context
-        self.stop = stop
+    def __init__(self, node: Node | None = None, stop: StopSignal | None = None):
+        self.members: list[_Member] = []
+        self._changed = True    # the members changed: the wait set is to be made again
+        if node is not None:
+            self.add(node, stop)
+
+    def add(self, node: Node, stop) -> None:
+        self.members.append(_Member(node, stop))
+        self._changed = True
+
+    def leave(self, node: Node, error: BaseException | None) -> None:
+        """``node`` is no longer served: its stop was requested, its context shut down, or a callback of it
+        raised ``error``. One node's executor ends its spin there and raises the error; a host of several
+        overrides this to stop that node alone."""
+        if error is not None:
+            raise error
 
     def spin(self, until: Callable[[], bool] | None = None) -> None:
-        """Run until a stop is requested, ``until()`` is true (checked at every wake-up) or the context is
-        shut down: then ExternalShutdownException."""
-        node, ctx, stop = self.node, self.context, self.stop
-        wait_set, shape, age = None, None, self.REFRESH
-        try:
-            while ctx.ok() and not (stop and stop.requested) and not (until and until()):
-                if age >= self.REFRESH:   # the entity lists, re-read now and then (nodes make them at start)
-                    age = 0
-                    subs = list(node.subscriptions)
-                    timers = [t for t in node.timers if not t.is_canceled()]
-                    guards = list(node.guards)
-                    services = list(node.services)
-                age += 1
-                if timers and any(t.is_canceled() for t in timers):
-                    timers = [t for t in timers if not t.is_canceled()]
-                if shape != (len(subs), len(guards), len(timers), len(services)):
-                    shape = (len(subs), len(guards), len(timers), len(services))
-                    wait_set = _rclpy.WaitSet(len(subs), len(guards), len(timers), 0, len(services), 0,
-                                              ctx.handle)
-                wait_set.clear_entities()
-                for sub in subs:
-                    wait_set.add_subscription(sub.handle)
-                for guard in guards:
-                    wait_set.add_guard_condition(guard.handle)
-                for tmr in timers:
-                    wait_set.add_timer(tmr.handle)
-                for srv in services:
-                    wait_set.add_service(srv.handle)
-                wait_set.wait(self.WAKE_NS)
-                if not ctx.ok() or (stop and stop.requested):
-                    break
-                ready = wait_set.get_ready_entities('timer')
-                for tmr in timers:
-                    if tmr.handle.pointer in ready and tmr.handle.is_timer_ready():
-                        tmr.handle.call_timer()
-                        tmr.callback()
-                ready = wait_set.get_ready_entities('subscription')
-                for sub in subs:
-                    if sub.handle.pointer in ready:
-                        while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
-                            sub.callback(taken[0])
-                ready = wait_set.get_ready_entities('guard_condition')
-                for guard in node.guards:
-                    if guard.handle.pointer in ready and guard.callback:
-                        guard.callback()
-                ready = wait_set.get_ready_entities('service')
-                for srv in services:
-                    if srv.handle.pointer in ready:
-                        request, header = srv.handle.service_take_request(srv.srv_type.Request)
-                        if header is not None:
-                            srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
-        except (_rclpy.RCLError, RuntimeError, InvalidHandle):
-            if ctx.ok():   # not a shutdown race (SIGINT while taking a message): a real error
-                raise
+        """Run until no node is left to serve or ``until()`` is true (checked at every wake-up); then
+        ExternalShutdownException."""
+        wait_set, age = None, 0
+        while self._prune() and not (until and until()):
+            age += 1
+            if age >= self.REFRESH:     # nodes make their entities at start; re-read now and then
+                age, wait_set = 0, None
+                for member in self.members:
+                    member.read()
+            if wait_set is None or self._changed:     # sized for every entity: a cancelled timer leaves room
+                self._changed = False
+                sizes = [sum(len(getattr(m, kind)) for m in self.members)
+                         for kind in ('subs', 'guards', 'timers', 'services')]
+                wait_set = _rclpy.WaitSet(sizes[0], sizes[1], sizes[2], 0, sizes[3], 0,
+                                          self.members[0].context.handle)
+            wait_set.clear_entities()
+            for member in self.members:
+                member.add_to(wait_set)
+            wait_set.wait(self.WAKE_NS)
+            if not self._prune():
+                break
+            ready = {kind: wait_set.get_ready_entities(kind)
+                     for kind in ('timer', 'subscription', 'guard_condition', 'service')}
+            for member in list(self.members):
+                try:
+                    member.serve(ready)
+                except (_rclpy.RCLError, RuntimeError, InvalidHandle) as err:
+                    # a shutdown race (SIGINT while taking a message) is an end; else a real error
+                    self._drop(member, err if member.context.ok() else None)
+                except Exception as err:
+                    self._drop(member, err)
         raise ExternalShutdownException()
+
+    def _prune(self) -> bool:
+        """Let the nodes whose work ended leave; whether any is left."""
+        for member in [m for m in self.members if m.ended()]:
+            self._drop(member, None)
+        return bool(self.members)
+
+    def _drop(self, member: _Member, error: BaseException | None) -> None:
+        self.members.remove(member)
+        self._changed = True
+        self.leave(member.node, error)
 
 
 class PublishCounts:
@@ -299,26 +353,31 @@ def freeze_start_up() -> None:
 
 
 def serve_node(node: Node, counts: PublishCounts, stop, report_counts: bool = True) -> None:
-    """Spin ``node`` until ``stop.requested`` (a :class:`StopSignal`, or any object with that flag), then, in
-    order: a node with ``until_drained()`` keeps spinning until the predicate it returns is true (the
-    recorder takes what is still coming); its counts are reported (and, with a recorder, confirmed held)
-    unless ``report_counts`` is false; then, under the teardown watchdog, its ``on_shutdown()`` runs, it is
-    torn down and its context shut down. An exception of a callback propagates, after the same sequence."""
+    """Spin ``node`` until ``stop.requested`` (a :class:`StopSignal`, or any object with that flag), then
+    :func:`stop_node`. An exception of a callback propagates, after the same sequence."""
     try:
         LeanExecutor(node, stop).spin()
     except ExternalShutdownException:
         pass
     finally:
-        _finish(node, counts if report_counts else None)
-        watchdog = _teardown_watchdog()
-        closing = getattr(node, 'on_shutdown', None)
-        if closing:
-            closing()
-        context = node.context
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        watchdog.cancel()
-        faulthandler.cancel_dump_traceback_later()
+        stop_node(node, counts, report_counts)
+
+
+def stop_node(node: Node, counts: PublishCounts, report_counts: bool = True) -> None:
+    """A node's stop sequence, once no executor serves it: a node with ``until_drained()`` keeps spinning
+    until the predicate it returns is true (the recorder takes what is still coming); its counts are
+    reported (and, with a recorder, confirmed held) unless ``report_counts`` is false; then, under the
+    teardown watchdog, its ``on_shutdown()`` runs, it is torn down and its context shut down."""
+    _finish(node, counts if report_counts else None)
+    watchdog = _teardown_watchdog()
+    closing = getattr(node, 'on_shutdown', None)
+    if closing:
+        closing()
+    context = node.context
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    watchdog.cancel()
+    faulthandler.cancel_dump_traceback_later()
 
 
 def _finish(node: Node, counts: PublishCounts | None) -> None:

@@ -1,11 +1,12 @@
 """graph_host: a lockstep graph's nodes in one process, each as its own process would run it.
 
 Each node gets its own rclpy context, initialised with the node's command line (so its parameters, remaps
-and name are those of ``ros2 run`` with the same arguments), and its own thread serving it with
-:func:`dr_ugv_ros.node.serve_node`: the same executor, stop sequence (drain, report, teardown) and exit
-codes as :func:`~dr_ugv_ros.node.run_node`. Why: two lockstep graphs of six processes each, side by side
-on two cores, advance at about a third of the speed of two such hosts (benchmarks/bench_composed.py); a
-period is a chain of hand-offs, and between processes each one is a wake-up on another CPU.
+and name are those of ``ros2 run`` with the same arguments); all are served by one
+:class:`~dr_ugv_ros.node.LeanExecutor` in the main thread, and each node that stops runs the stop sequence
+of :func:`~dr_ugv_ros.node.run_node` (drain, report, teardown: :func:`~dr_ugv_ros.node.stop_node`) on a
+thread of its own, with that function's exit codes. Why: two lockstep graphs of six processes each, side
+by side on two cores, advance at about a third of the speed of two such hosts (benchmarks/bench_composed.py);
+a period is a chain of hand-offs, and between processes (or threads) each one is a wake-up on another CPU.
 
 Usage: ``graph_host NODES.json``, a list of ``{"name", "package", "executable", "command"}`` (the command
 line the node's own process would get; the node class is the one its package's console script runs).
@@ -27,9 +28,10 @@ from importlib.metadata import entry_points
 from pathlib import Path
 
 import rclpy
+from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
-from dr_ugv_ros.node import EX_TEMPFAIL, RetryElsewhere, build_node, freeze_start_up, serve_node
+from dr_ugv_ros.node import EX_TEMPFAIL, LeanExecutor, RetryElsewhere, build_node, freeze_start_up, stop_node
 
 __all__ = ['main', 'node_class']
 
@@ -47,17 +49,23 @@ class _Stop:
     requested = False
 
 
-class Host:
+class Host(LeanExecutor):
+    """The graph's nodes on one executor in the main thread (a lockstep hop is then a call, not a thread
+    hand-off: bench_composed.py); a node that leaves it (its stop, or a callback's exception) runs its
+    stop sequence on a thread of its own while the others go on, and its exit line follows."""
+
     def __init__(self):
-        self.stops: dict[str, _Stop] = {}
+        super().__init__()
+        self.stops, self.nodes = {}, {}
         self.lock = threading.Lock()
+        self.stopping: list[threading.Thread] = []
 
     def said(self, line: str) -> None:
         with self.lock:
             print(line, flush=True)
 
-    def build(self, entry: dict) -> threading.Thread | None:
-        """The node's context and node, and the thread that will serve it (None: it failed to start)."""
+    def build(self, entry: dict) -> None:
+        """The node's context and node, served from then on (a node that fails to build exits at once)."""
         name = entry['name']
         context = rclpy.Context()
         rclpy.init(args=entry['command'], context=context, signal_handler_options=SignalHandlerOptions.NO)
@@ -65,21 +73,32 @@ class Host:
         built = build_node(functools.partial(cls, context=context), context)
         if built is None:       # a bad parameter, said on stderr
             self.said(f'exit {name} 2')
-            return None
+            return
+        node, counts = built
         self.stops[name] = stop = _Stop()
-        return threading.Thread(target=self.serve, args=(name, *built, stop, report), name=name)
+        self.nodes[node] = name, counts, report
+        self.add(node, stop)
 
-    def serve(self, name: str, node, counts, stop: _Stop, report: bool) -> None:
+    def leave(self, node, error: BaseException | None) -> None:
+        thread = threading.Thread(target=self.stop_one, args=(node, error), name=self.nodes[node][0])
+        self.stopping.append(thread)
+        thread.start()
+
+    def stop_one(self, node, error: BaseException | None) -> None:
+        name, counts, report = self.nodes[node]
         code = 0
-        try:
-            serve_node(node, counts, stop, report)
-        except RetryElsewhere as err:
-            sys.stderr.write(f'[ERROR] [{name}]: {err}\n')
+        if isinstance(error, RetryElsewhere):
+            sys.stderr.write(f'[ERROR] [{name}]: {error}\n')
             code = EX_TEMPFAIL
-        except Exception:       # what would end the node's process: its traceback, exit code 1
-            trace = traceback.format_exc()
+        elif error is not None:       # what would end the node's process: its traceback, exit code 1
+            trace = ''.join(traceback.format_exception(error))
             sys.stderr.write(f'[ERROR] [{name}]: {trace.strip().splitlines()[-1]}\n{trace}')
             code = 1
+        try:
+            stop_node(node, counts, report)
+        except Exception:
+            sys.stderr.write(f'[ERROR] [{name}]: {traceback.format_exc()}')
+            code = code or 1
         self.said(f'exit {name} {code}')
 
     def read_commands(self) -> None:
@@ -103,12 +122,15 @@ def main(args: list[str] | None = None) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, host.stop_all)
     # one at a time: a node's publish counting patches rclpy's Node while it is built
-    threads = [t for t in map(host.build, json.loads(Path(args[0]).read_text())) if t is not None]
+    for entry in json.loads(Path(args[0]).read_text()):
+        host.build(entry)
     freeze_start_up()
     threading.Thread(target=host.read_commands, daemon=True).start()
-    for thread in threads:
-        thread.start()
-    for thread in threads:
+    try:
+        host.spin()     # in the main thread: the signal handlers run between its wake-ups
+    except ExternalShutdownException:
+        pass
+    for thread in host.stopping:
         while thread.is_alive():        # joined in slices: the signal handlers run in this thread
             thread.join(0.2)
     return 0
