@@ -60,7 +60,8 @@ def follow_no_clock(node: Node, why: str) -> None:
 
 
 class _Member:
-    """A node an executor serves: its stop flag and its entity lists (re-read now and then)."""
+    """A node an executor serves: its stop flag and its entities, with their handles read once (rclpy's
+    ``handle`` is a property: a Python call per entity per wake-up) and re-read now and then."""
 
     def __init__(self, node: Node, stop):
         self.node, self.stop, self.context = node, stop, node.context
@@ -68,25 +69,25 @@ class _Member:
 
     def read(self) -> None:
         node = self.node
-        self.subs = list(node.subscriptions)
+        self.subs = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback) for s in node.subscriptions]
         self.timers = [t for t in node.timers if not t.is_canceled()]
-        self.guards = list(node.guards)
-        self.services = list(node.services)
+        self.guards = [(g.handle, g.handle.pointer, g.callback) for g in node.guards]
+        self.services = [(s.handle, s.handle.pointer, s) for s in node.services]
 
-    def ended(self) -> bool:
-        return not self.context.ok() or bool(self.stop and self.stop.requested)
+    def stopped(self) -> bool:
+        return bool(self.stop and self.stop.requested)
 
     def add_to(self, wait_set) -> None:
         if any(t.is_canceled() for t in self.timers):
             self.timers = [t for t in self.timers if not t.is_canceled()]
-        for sub in self.subs:
-            wait_set.add_subscription(sub.handle)
-        for guard in self.guards:
-            wait_set.add_guard_condition(guard.handle)
+        for handle, *_ in self.subs:
+            wait_set.add_subscription(handle)
+        for handle, *_ in self.guards:
+            wait_set.add_guard_condition(handle)
         for tmr in self.timers:
             wait_set.add_timer(tmr.handle)
-        for srv in self.services:
-            wait_set.add_service(srv.handle)
+        for handle, *_ in self.services:
+            wait_set.add_service(handle)
 
     def serve(self, ready: dict[str, list]) -> None:
         """Every callback the wake-up made ready: each subscription drained, in arrival order."""
@@ -94,16 +95,16 @@ class _Member:
             if tmr.handle.pointer in ready['timer'] and tmr.handle.is_timer_ready():
                 tmr.handle.call_timer()
                 tmr.callback()
-        for sub in self.subs:
-            if sub.handle.pointer in ready['subscription']:
-                while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
-                    sub.callback(taken[0])
-        for guard in self.node.guards:
-            if guard.handle.pointer in ready['guard_condition'] and guard.callback:
-                guard.callback()
-        for srv in self.services:
-            if srv.handle.pointer in ready['service']:
-                request, header = srv.handle.service_take_request(srv.srv_type.Request)
+        for handle, pointer, msg_type, raw, callback in self.subs:
+            if pointer in ready['subscription']:
+                while (taken := handle.take_message(msg_type, raw)) is not None:
+                    callback(taken[0])
+        for _, pointer, callback in self.guards:
+            if pointer in ready['guard_condition'] and callback:
+                callback()
+        for handle, pointer, srv in self.services:
+            if pointer in ready['service']:
+                request, header = handle.service_take_request(srv.srv_type.Request)
                 if header is not None:
                     srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
 
@@ -148,8 +149,8 @@ class LeanExecutor:
     def spin(self, until: Callable[[], bool] | None = None) -> None:
         """Run until no node is left to serve or ``until()`` is true (checked at every wake-up); then
         ExternalShutdownException."""
-        wait_set, age = None, 0
-        while self._prune() and not (until and until()):
+        wait_set, age, idle = None, 0, True
+        while self._prune(contexts=idle or age + 1 >= self.REFRESH) and not (until and until()):
             age += 1
             if age >= self.REFRESH:     # nodes make their entities at start; re-read now and then
                 age, wait_set = 0, None
@@ -165,10 +166,11 @@ class LeanExecutor:
             for member in self.members:
                 member.add_to(wait_set)
             wait_set.wait(self.WAKE_NS)
-            if not self._prune():
-                break
             ready = {kind: wait_set.get_ready_entities(kind)
                      for kind in ('timer', 'subscription', 'guard_condition', 'service')}
+            idle = not any(ready.values())
+            if not self._prune(contexts=idle):
+                break
             for member in list(self.members):
                 try:
                     member.serve(ready)
@@ -179,9 +181,11 @@ class LeanExecutor:
                     self._drop(member, err)
         raise ExternalShutdownException()
 
-    def _prune(self) -> bool:
-        """Let the nodes whose work ended leave; whether any is left."""
-        for member in [m for m in self.members if m.ended()]:
+    def _prune(self, contexts: bool) -> bool:
+        """Let the nodes whose stop was requested leave, and with ``contexts`` those whose context was shut
+        down (read now and then: a shutdown in the midst of a callback ends it as a shutdown race);
+        whether any is left."""
+        for member in [m for m in self.members if m.stopped() or (contexts and not m.context.ok())]:
             self._drop(member, None)
         return bool(self.members)
 
