@@ -63,6 +63,8 @@ def main() -> None:
     med = statistics.median
     base = med(wall([sys.executable, '-c', 'pass']) for _ in range(args.repeat))
     print(f'python -c pass (baseline): {base:.2f} s')
+    imported = med(wall([sys.executable, '-c', 'import rclpy, numpy']) for _ in range(args.repeat))
+    print(f'python -c "import rclpy, numpy" (the baseline of a run): {imported:.2f} s')
     dr_ugv = str(Path(sys.executable).with_name('dr-ugv'))
     helped = med(wall([dr_ugv, '--help']) for _ in range(args.repeat))
     print(f'dr-ugv --help: {helped:.2f} s ({helped / base:.1f}x the baseline; target <= 0.5 s)')
@@ -83,7 +85,8 @@ def main() -> None:
             runs = [run_scenario(scn, Path(tmp) / f'run{hosted}{i}', duration=20.0, hosted=hosted).wall_time
                     for i in range(args.repeat)]
             print(f'a 20-simulated-second scenario run ({how}): {med(runs):.2f} s wall (min {min(runs):.2f}, '
-                  f'max {max(runs):.2f}; target <= 5 s)')
+                  f'max {max(runs):.2f}): {med(runs) / imported:.1f}x the import of rclpy and numpy '
+                  '(target <= 15x)')
 
 
 if __name__ == '__main__':

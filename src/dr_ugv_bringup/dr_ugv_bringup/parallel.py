@@ -68,11 +68,10 @@ def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: boo
     """Run each (name, scenario, bag) and return the results in the order given; ``done(i, name, result)``
     is called as each one finishes, ``progress(i, t)`` as run i starts (t None) and as it goes (t: the
     simulated time reached, s). With ``then``, a run's result is ``then(its RunResult)``, computed where
-    the run ran. ``hosted``: runs that go side by side host their nodes in one process each (run_scenario;
-    two hosts advance about 1.7x faster than two graphs of a process per node, but a host alone is slower,
-    so runs one after the other keep a process per node). A run that fails costs that run only: its result
-    is its :class:`~.runner.RunError` (``then`` is not applied), and the other runs go on. ``log``: where
-    Dask's own messages go (:func:`local_cluster`)."""
+    the run ran. ``hosted``: each run's nodes in one graph_host process (run_scenario; two hosts side by
+    side advance about 2.3x faster than two graphs of a process per node, a host alone 1.1x). A run that
+    fails costs that run only: its result is its :class:`~.runner.RunError` (``then`` is not applied), and
+    the other runs go on. ``log``: where Dask's own messages go (:func:`local_cluster`)."""
     done = done or (lambda i, name, result: None)
     then = then or _same
     progress = progress or (lambda i, t: None)
@@ -80,7 +79,7 @@ def run_all(runs: Sequence[tuple[str, Scenario, Path]], jobs: int, realtime: boo
         results = []
         for i, (name, scn, bag) in enumerate(runs):
             progress(i, None)
-            results.append(_one(then, scn, bag, realtime, False, lambda t, i=i: progress(i, t)))
+            results.append(_one(then, scn, bag, realtime, hosted, lambda t, i=i: progress(i, t)))
             done(i, name, results[-1])
         return results
     from distributed import Client, as_completed

@@ -26,7 +26,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = verbs.add_parser(
         'run', help='one run, recorded to a bag',
         description='Start the simulator, the sensor gate, the planner, both wheel controllers and the '
-                    'recorder as separate processes (their own DDS domain), run them in lockstep on /clock '
+                    'recorder (in one graph_host process, or with --processes a process each; their own '
+                    'DDS domain), run them in lockstep on /clock '
                     'as fast as the machine allows (or at wall-clock pace), stop at the goal or the '
                     'duration limit, and report the run from its bag.')
     p.add_argument('scenario', metavar='SCENARIO', nargs='?', default=DEFAULT_SCENARIO,
@@ -38,6 +39,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--realtime', action='store_true', help='wall-clock pace instead of lockstep')
     p.add_argument('--namespace', type=_namespace, default=None, metavar='NS',
                    help='the whole run under this ROS namespace, e.g. /robot1 (the bag names its topics so)')
+    add_processes(p)
     p.set_defaults(func=_run)
 
     p = verbs.add_parser(
@@ -62,6 +64,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
                     'compare every topic message by message with the recording.')
     p.add_argument('bag', metavar='BAG')
     p.add_argument('--out', metavar='BAG', help='bag folder of the new run (default BAG.replay)')
+    add_processes(p)
     p.set_defaults(func=_replay)
 
 
@@ -104,7 +107,8 @@ def _run(args) -> int:
     def go() -> int:
         scn = _overridden(args)
         bag = Path(args.out) if args.out else Path('bags') / scn.name / run_name(scn, scn.name)
-        result = run_scenario(scn, bag, realtime=args.realtime, namespace=args.namespace or '')
+        result = run_scenario(scn, bag, realtime=args.realtime, namespace=args.namespace or '',
+                              hosted=_hosted(args))
         goal = 'reached' if result.goal_reached else 'not reached'
         pace = '' if args.realtime else 'lockstep '
         print(f'{bag}: {result.periods} periods, {result.sim_time:.1f} s simulated in '
@@ -120,11 +124,15 @@ def add_jobs(parser: argparse.ArgumentParser, help: str) -> None:
 
 def add_processes(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--processes', action='store_true',
-                        help='lockstep runs that go side by side with a process per node, as on a robot, '
-                             'instead of each run\'s nodes in one graph_host process (each node with its own '
-                             'context, command line and thread: the same messages; side by side about 1.7x '
-                             'faster, alone slower, so a run alone always has a process per node, as has a '
-                             'real-time run)')
+                        help="lockstep runs with a process per node, as on a robot, instead of each run's "
+                             'nodes in one graph_host process (each node with its own context and command '
+                             'line, all on one executor: the same messages, faster alone and side by side); '
+                             'a real-time run always has a process per node')
+
+
+def _hosted(args) -> bool:
+    """Whether the run's nodes go in one graph_host (lockstep runs, unless --processes)."""
+    return not (args.processes or getattr(args, 'realtime', False))     # replay has no --realtime
 
 
 def _jobs(text: str) -> int:
@@ -149,7 +157,7 @@ def _compare(args) -> int:
         with _Progress([name for name, _, _ in todo]) as shown:
             analysed = dict(zip([name for name, _, _ in todo], run_all(
                 todo, args.jobs, args.realtime, shown.done, then=_analysed, progress=shown.progress,
-                hosted=not (args.processes or args.realtime), log=out / 'dask.log'), strict=True))
+                hosted=_hosted(args), log=out / 'dask.log'), strict=True))
         reported, failed = [], []       # a run that failed, or whose bag was refused, costs itself only
         for name, _, _ in runs:
             if name in kept:
@@ -298,7 +306,7 @@ def _replay(args) -> int:
         scn = parse_scenario(data, f'{bag.path} (custom data)', base=base)
         last = last_clock(bag)
         out = Path(args.out) if args.out else bag.path.with_name(bag.path.name + '.replay')
-        run_scenario(scn, out, duration=last)
+        run_scenario(scn, out, duration=last, hosted=_hosted(args))
         problems = compare_bags(bag.path, out)
         for line in problems:
             print(line)
