@@ -1,7 +1,7 @@
 """The recorder's sustained rate without loss, against what the fastest lockstep run offers it.
 
 A publisher process offers messages at a fixed total rate for a few seconds, with each topic's own QoS
-(dr_ugv_bringup.graph.topic_types); the recorder runs as its own process, as in a scenario run, and the
+(dr_ugv_bringup.rosio.topic_types); the recorder runs as its own process, as in a scenario run, and the
 bag is counted afterwards. The rate is raised step by step; the figure is the highest rate at which the
 bag holds every message. Then one scenario run with the recorder out of the lockstep loop (the fastest
 the graph goes) gives the rate a run offers: messages recorded per wall second of its lockstep; the margin
@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from dr_ugv_bringup.bag import open_bag
-from dr_ugv_bringup.graph import recorded_topics
+from dr_ugv_bringup.rosio import recorded_topics
 from dr_ugv_bringup.runner import run_scenario
 from dr_ugv_bringup.scenario import load_scenario
 from dr_ugv_bringup.stack import DEFAULT_SCENARIO
@@ -33,7 +33,7 @@ RATES = [1000, 2000, 4000, 8000, 16000, 32000, 64000]
 PUBLISHER = textwrap.dedent('''
     import sys, time
     import rclpy
-    from dr_ugv_bringup.graph import topic_types
+    from dr_ugv_bringup.rosio import topic_types
     topics, rate, seconds = sys.argv[1].split(','), float(sys.argv[2]), float(sys.argv[3])
     rclpy.init()
     node = rclpy.create_node('bench_publisher')

@@ -11,8 +11,8 @@ from rosproc import ros_env, start
 
 from dr_ugv_bringup.analysis import analyze
 from dr_ugv_bringup.bag import open_bag
-from dr_ugv_bringup.graph import Graph, topic_types
-from dr_ugv_bringup.rosio import message_class
+from dr_ugv_bringup.graph import Graph
+from dr_ugv_bringup.rosio import message_class, topic_types
 from dr_ugv_bringup.runner import run_scenario
 from dr_ugv_bringup.stack import NODES, params_files, stack
 from dr_ugv_control.share import resolve

@@ -9,7 +9,7 @@ import pytest
 from rosproc import ros_env, start
 
 from dr_ugv_bringup.bag import open_bag
-from dr_ugv_bringup.graph import recorded_topics
+from dr_ugv_bringup.rosio import recorded_topics
 from dr_ugv_bringup.stack import DEFAULT_PATH, NODE_TABLE
 from dr_ugv_control.share import resolve
 from dr_ugv_pursuit.path import load_path

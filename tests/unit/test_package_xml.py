@@ -40,7 +40,7 @@ def declared(package: str) -> set[str]:
     return {e.text for e in root if e.tag in ('depend', 'exec_depend')}
 
 
-# The bring-up loads the message classes of the interface table by name (graph.topic_types).
+# The bring-up loads the message classes of the interface table by name (rosio.topic_types).
 LOADED = {'dr_ugv_bringup': {t.type.split('/')[0] for t in TOPICS}}
 
 

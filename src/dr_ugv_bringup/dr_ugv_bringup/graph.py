@@ -33,25 +33,18 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from dr_ugv_control.share import resolve
 from dr_ugv_ros.interfaces import (
-    BY_NAME,
-    PERIOD_TOPICS,
-    PROGRESS,
-    RUN_OUTCOME,
-    TOPICS,
     resolved,
 )
 from dr_ugv_ros.node import LeanExecutor
 from dr_ugv_ros.periods import PeriodClock
-from dr_ugv_ros.qos import PROFILES
 
 from .domains import DomainClaim, claim_domain
 from .hosted import Host, HostedNode
-from .rosio import message_class
+from .rosio import topic_types
 from .stack import LOCKSTEP_PROFILE, NODES, NodeSpec, publisher_count
 
-__all__ = ['LOCKSTEP_PROFILE', 'NODES', 'PERIOD_TOPICS', 'PROGRESS', 'RUN_OUTCOME', 'recorded_topics',
-           'NodeResult', 'Graph', 'Probe', 'domain_id', 'die_with_parent',
-           'batch_scheduling', 'LOCKSTEP_SLOTS', 'lockstep_cpu', 'lockstep_child', 'topic_types']
+__all__ = ['LOCKSTEP_PROFILE', 'NODES', 'NodeResult', 'Graph', 'Probe', 'domain_id', 'die_with_parent',
+           'batch_scheduling', 'LOCKSTEP_SLOTS', 'lockstep_cpu', 'lockstep_child']
 
 PR_SET_PDEATHSIG = 1
 _prctl = getattr(ctypes.CDLL(None, use_errno=True), 'prctl', None)     # Linux only
@@ -115,28 +108,6 @@ def domain_id() -> int:
     claims on first use and holds until it exits (:mod:`.domains`)."""
     given = os.environ.get('DR_UGV_DOMAIN_ID')
     return int(given) if given else _own_claim().id
-
-
-def topic_types() -> dict[str, tuple[type, QoSProfile]]:
-    """Every topic of the interface table that this installation can carry: message class and the QoS its
-    publisher offers (tf2_msgs has no pip wheel: /tf only where it is installed)."""
-    table = {}
-    for t in TOPICS:
-        try:
-            table[t.name] = (message_class(t.type), PROFILES[t.qos])
-        except ValueError:
-            continue
-    return table
-
-
-def recorded_topics() -> tuple[list[str], list[str]]:
-    """``/name:pkg/msg/Type`` for every topic of the stack that this installation can carry, and the
-    names of those whose publishers are transient local: the stack's own (a node outside it, Nav2 or
-    teleop, publishes volatile, which a transient-local reader would not match)."""
-    table = sorted((name, v) for name, v in topic_types().items() if BY_NAME[name].recorded)
-    return ([f'{name}:{BY_NAME[name].type}' for name, _ in table],
-            [name for name, (_, qos) in table if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
-             and BY_NAME[name].from_stack])
 
 
 @dataclass

@@ -8,9 +8,12 @@ from collections.abc import Sequence
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosReliability
 
+from dr_ugv_ros.interfaces import BY_NAME, TOPICS
+from dr_ugv_ros.qos import PROFILES
+
 from .bag import qos_profile
 
-__all__ = ['message_class', 'bag_qos', 'ros_qos']
+__all__ = ['message_class', 'bag_qos', 'ros_qos', 'topic_types', 'recorded_topics']
 
 # Depth used to replay a topic whose recorded offer says 0 (DDS does not report the depth).
 REPLAY_DEPTH = 1000
@@ -64,3 +67,25 @@ def ros_qos(offers: Sequence[Qos]) -> QoSProfile:
         history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST, depth=depth,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if durable else DurabilityPolicy.VOLATILE)
+
+
+def topic_types() -> dict[str, tuple[type, QoSProfile]]:
+    """Every topic of the interface table that this installation can carry: message class and the QoS its
+    publisher offers (tf2_msgs has no pip wheel: /tf only where it is installed)."""
+    table = {}
+    for t in TOPICS:
+        try:
+            table[t.name] = (message_class(t.type), PROFILES[t.qos])
+        except ValueError:
+            continue
+    return table
+
+
+def recorded_topics() -> tuple[list[str], list[str]]:
+    """``/name:pkg/msg/Type`` for every topic of the stack that this installation can carry, and the
+    names of those whose publishers are transient local: the stack's own (a node outside it, Nav2 or
+    teleop, publishes volatile, which a transient-local reader would not match)."""
+    table = sorted((name, v) for name, v in topic_types().items() if BY_NAME[name].recorded)
+    return ([f'{name}:{BY_NAME[name].type}' for name, _ in table],
+            [name for name, (_, qos) in table if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+             and BY_NAME[name].from_stack])

@@ -31,14 +31,15 @@ from dr_ugv_control.controllers import save_controllers
 from dr_ugv_control.loopfile import PID
 from dr_ugv_control.synthesis import design
 from dr_ugv_pursuit.pursuit import PursuitParams
-from dr_ugv_ros.interfaces import PUBLISH_COUNTS, WHEELS, resolved
+from dr_ugv_ros.interfaces import PERIOD_TOPICS, PROGRESS, PUBLISH_COUNTS, RUN_OUTCOME, WHEELS, resolved
 from dr_ugv_ros.node import EX_TEMPFAIL
 from dr_ugv_ros.params import param_name
 from dr_ugv_ros.periods import PeriodClock
 
 from .domains import DomainClaim, claim_domain
 from .fingerprint import run_key
-from .graph import PERIOD_TOPICS, PROGRESS, RUN_OUTCOME, Graph, Probe, recorded_topics
+from .graph import Graph, Probe
+from .rosio import recorded_topics
 from .scenario import Scenario, ScenarioError
 from .stack import NodeSpec, publisher_count, stack
 from .stamps import STAMP_KEY

@@ -45,14 +45,13 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import TimeReference
 
 from dr_ugv_bringup.bag import BagWriter
-from dr_ugv_bringup.graph import PERIOD_TOPICS, PROGRESS, RUN_OUTCOME, recorded_topics
 from dr_ugv_bringup.odom_tf import TF_TYPE, tf_from_odometry
-from dr_ugv_bringup.rosio import bag_qos, message_class
+from dr_ugv_bringup.rosio import bag_qos, message_class, recorded_topics
 from dr_ugv_bringup.stamps import stamp_ns
 from dr_ugv_bringup.verify import count_mismatches, published_totals
 from dr_ugv_control.limits import PERIOD_S
 from dr_ugv_ros.endpoints import publisher
-from dr_ugv_ros.interfaces import HELD_REPORTS, PUBLISH_COUNTS, resolved
+from dr_ugv_ros.interfaces import HELD_REPORTS, PERIOD_TOPICS, PROGRESS, PUBLISH_COUNTS, RUN_OUTCOME, resolved
 from dr_ugv_ros.node import follow_no_clock, node_main
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock
