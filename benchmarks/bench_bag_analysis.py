@@ -1,7 +1,7 @@
 """Bag analysis throughput against a plain rosbags AnyReader + deserialize loop over the same bag.
 
 Builds a synthetic one-hour run (T = 0.1 s, N = 5, every topic of docs/architecture.md at its real rate) in a
-temporary folder, then times ``dr_ugv_bringup.analysis.analyze`` and the baseline loop (best of ``--repeat``).
+temporary folder, then times ``dr_ugv_analysis.analyze`` and the baseline loop (best of ``--repeat``).
 Messages/s counts every message of the bag for both. Run: ``python benchmarks/bench_bag_analysis.py``.
 """
 from __future__ import annotations
@@ -18,7 +18,7 @@ from rosbags.highlevel import AnyReader
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
 from runbags import write_run  # noqa: E402
 
-from dr_ugv_bringup.analysis import analyze  # noqa: E402
+from dr_ugv_analysis import analyze  # noqa: E402
 
 
 def baseline(bag: Path) -> int:
@@ -59,7 +59,7 @@ def main() -> None:
               f'{report.pose_samples} poses')
         t_fast = best_time(lambda: analyze(bag), args.repeat)
         t_base = best_time(lambda: baseline(bag), args.repeat)
-    print(f'dr_ugv_bringup.analysis.analyze     : {t_fast:7.3f} s  {n / t_fast:12,.0f} msg/s')
+    print(f'dr_ugv_analysis.analyze     : {t_fast:7.3f} s  {n / t_fast:12,.0f} msg/s')
     print(f'AnyReader + deserialize (baseline)  : {t_base:7.3f} s  {n / t_base:12,.0f} msg/s')
     print(f'ratio: {t_base / t_fast:.1f}x faster')
 

@@ -21,10 +21,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-from dr_ugv_bringup.nodes.graph_host import node_class as hosted_class
-from dr_ugv_bringup.scenario import load_scenario
+from dr_ugv_base.share import resolve
 from dr_ugv_bringup.stack import DEFAULT_SCENARIO, LOCKSTEP_PROFILE
-from dr_ugv_control.share import resolve
+from dr_ugv_experiments.nodes.graph_host import node_class as hosted_class
+from dr_ugv_experiments.scenario import load_scenario
 
 KINDS = ('processes', 'hosted', 'composed')
 
@@ -50,7 +50,7 @@ def composed(scn, bag: Path, duration: float) -> float:
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
-    from dr_ugv_bringup.runner import run_specs
+    from dr_ugv_experiments.runner import run_specs
     from dr_ugv_ros.node import LeanExecutor, PublishCounts
     os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(resolve(LOCKSTEP_PROFILE)))
     with tempfile.TemporaryDirectory() as tmp:
@@ -81,7 +81,7 @@ def child(kind: str, strategy: str, duration: float, bag: Path) -> None:
     if kind == 'composed':
         speed = composed(scn, bag, duration)
     else:
-        from dr_ugv_bringup.runner import run_scenario
+        from dr_ugv_experiments.runner import run_scenario
         speed = run_scenario(scn, bag, duration=duration, hosted=kind == 'hosted').speed
     print(json.dumps({'speed': speed}))
 

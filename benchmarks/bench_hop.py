@@ -21,8 +21,8 @@ from bench_lockstep import cpu_seconds, percentile
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
-from dr_ugv_bringup.domains import claim_domain
-from dr_ugv_bringup.graph import die_with_parent
+from dr_ugv_experiments.domains import claim_domain
+from dr_ugv_experiments.graph import die_with_parent
 from dr_ugv_ros.node import LeanExecutor, StopSignal
 from dr_ugv_ros.qos import STREAM_QOS
 

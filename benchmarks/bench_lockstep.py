@@ -1,6 +1,6 @@
 """Lockstep speed of the whole graph and the latency from measurement to voltage command.
 
-The five nodes run as separate processes from the colcon install (dr_ugv_bringup.graph), on the H path,
+The five nodes run as separate processes from the colcon install (dr_ugv_experiments.graph), on the H path,
 in lockstep on /clock with use_sim_time. A probe in this process records, with its receive time, the
 gated wheel-speed samples and both voltage commands (that is all it subscribes to, to load the graph as
 little as possible). Reported:
@@ -10,7 +10,7 @@ little as possible). Reported:
   commands stamped t_k (measurement -> gate -> planner -> controllers -> command), ms;
 * period: the wall time of one fast period (1 / rate), ms; CPU of every process, % of one core.
 
-The graph runs as every lockstep graph does (dr_ugv_bringup.graph: SCHED_BATCH, each node pinned to a CPU,
+The graph runs as every lockstep graph does (dr_ugv_experiments.graph: SCHED_BATCH, each node pinned to a CPU,
 Fast DDS writers without positive ACKs). This process runs under SCHED_BATCH too: under the default policy
 the probe, woken ~2.3 times a period, would preempt the graph it measures (-9 % measured).
 
@@ -26,8 +26,8 @@ import os
 import statistics
 import time
 
-from dr_ugv_bringup.graph import Graph, Probe, batch_scheduling
 from dr_ugv_bringup.stack import stack
+from dr_ugv_experiments.graph import Graph, Probe, batch_scheduling
 from dr_ugv_ros.periods import PeriodClock
 
 T = 0.1

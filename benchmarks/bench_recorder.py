@@ -1,7 +1,7 @@
 """The recorder's sustained rate without loss, against what the fastest lockstep run offers it.
 
 A publisher process offers messages at a fixed total rate for a few seconds, with each topic's own QoS
-(dr_ugv_bringup.rosio.topic_types); the recorder runs as its own process, as in a scenario run, and the
+(dr_ugv_bag.rosio.topic_types); the recorder runs as its own process, as in a scenario run, and the
 bag is counted afterwards. The rate is raised step by step; the figure is the highest rate at which the
 bag holds every message. Then one scenario run with the recorder out of the lockstep loop (the fastest
 the graph goes) gives the rate a run offers: messages recorded per wall second of its lockstep; the margin
@@ -21,19 +21,19 @@ import textwrap
 import time
 from pathlib import Path
 
-from dr_ugv_bringup.bag import open_bag
-from dr_ugv_bringup.rosio import recorded_topics
-from dr_ugv_bringup.runner import run_scenario
-from dr_ugv_bringup.scenario import load_scenario
+from dr_ugv_bag import open_bag
+from dr_ugv_bag.rosio import recorded_topics
+from dr_ugv_base.share import executable
 from dr_ugv_bringup.stack import DEFAULT_SCENARIO
-from dr_ugv_control.share import executable
+from dr_ugv_experiments.runner import run_scenario
+from dr_ugv_experiments.scenario import load_scenario
 
 RATES = [1000, 2000, 4000, 8000, 16000, 32000, 64000]
 
 PUBLISHER = textwrap.dedent('''
     import sys, time
     import rclpy
-    from dr_ugv_bringup.rosio import topic_types
+    from dr_ugv_bag.rosio import topic_types
     topics, rate, seconds = sys.argv[1].split(','), float(sys.argv[2]), float(sys.argv[3])
     rclpy.init()
     node = rclpy.create_node('bench_publisher')
@@ -65,7 +65,7 @@ def trial(topics: list[str], rate: float, seconds: float) -> tuple[int, int, flo
     all_topics, durable = recorded_topics()
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / 'bag'
-        exe = executable('dr_ugv_bringup', 'recorder')
+        exe = executable('dr_ugv_bag', 'recorder')
         wanted = [t for t in all_topics if t.split(':')[0] in topics]
         rec = subprocess.Popen([str(exe), '--ros-args', '-p', f'output:={bag}', '-p', f'topics:={wanted}',
                                 '-p', f'durable_topics:={[t for t in durable if t in topics] or [""]}'],

@@ -17,9 +17,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from dr_ugv_bringup import graph, runner
-from dr_ugv_bringup.scenario import load_scenario
 from dr_ugv_bringup.stack import DEFAULT_SCENARIO
+from dr_ugv_experiments import graph, runner
+from dr_ugv_experiments.scenario import load_scenario
 
 PHASES = ('start', 'period 0 held', 'end seen', 'ordered stop', 'stopped', 'returned')
 

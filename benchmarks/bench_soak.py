@@ -18,11 +18,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-from dr_ugv_bringup.bag import open_bag, read_raw
-from dr_ugv_bringup.runner import RECORDER_WINDOW, RunError, run_scenario
-from dr_ugv_bringup.scenario import load_scenario
+from dr_ugv_bag import open_bag, read_raw
+from dr_ugv_bag.verify import PUBLISH_COUNTS, needed_topics, publish_reports, published_totals, verify
 from dr_ugv_bringup.stack import DEFAULT_SCENARIO
-from dr_ugv_bringup.verify import PUBLISH_COUNTS, needed_topics, publish_reports, published_totals, verify
+from dr_ugv_experiments.runner import RECORDER_WINDOW, RunError, run_scenario
+from dr_ugv_experiments.scenario import load_scenario
 
 
 def soak(window: int, runs: int, duration: float, folder: Path) -> None:

@@ -18,13 +18,13 @@ import threading
 import time
 from pathlib import Path
 
-from dr_ugv_bringup.runner import run_scenario
-from dr_ugv_bringup.scenario import load_scenario
+from dr_ugv_base.share import executable, resolve
 from dr_ugv_bringup.stack import DEFAULT_SCENARIO, NODE_TABLE
 from dr_ugv_control.controllers import save_controllers
 from dr_ugv_control.loopfile import load_loop
-from dr_ugv_control.share import executable, resolve
 from dr_ugv_control.synthesis import design
+from dr_ugv_experiments.runner import run_scenario
+from dr_ugv_experiments.scenario import load_scenario
 
 # The line each node logs once it is built (tests/test_installed_nodes.py uses the same ones).
 UP = {'diff_drive_sim': 'simulation, T =', 'sensor_gate': 'gate: T =', 'pure_pursuit': 'following ',
@@ -69,7 +69,7 @@ def main() -> None:
     helped = med(wall([dr_ugv, '--help']) for _ in range(args.repeat))
     print(f'dr-ugv --help: {helped:.2f} s ({helped / base:.1f}x the baseline; target <= 0.5 s)')
     with tempfile.TemporaryDirectory() as tmp:
-        for package, exe in sorted({(p, e) for _, p, e, _ in NODE_TABLE} | {('dr_ugv_bringup', 'recorder')}):
+        for package, exe in sorted({(p, e) for _, p, e, _ in NODE_TABLE} | {('dr_ugv_bag', 'recorder')}):
             took = med(node_ready(package, exe, tmp) for _ in range(args.repeat))
             print(f'{exe}: ready {took:.2f} s after exec ({took / base:.1f}x the baseline; target <= 1.5 s)')
         # As a scenario run starts it: given its controllers file, it needs no python-control.

@@ -1,5 +1,5 @@
-"""Runs per second per core of the study's H-path runs: one after the other (dr_ugv_bringup.offline) and
-advanced together (dr_ugv_bringup.batch), on the same points of the default study, in this one process.
+"""Runs per second per core of the study's H-path runs: one after the other (dr_ugv_experiments.offline) and
+advanced together (dr_ugv_experiments.batch), on the same points of the default study, in this one process.
 
 Run: .venv/bin/python benchmarks/bench_study.py [--points 60] [--batch 60]
 Target (issue 15): the batched runner at >= 10x the single-run one.
@@ -10,10 +10,10 @@ import argparse
 import os
 import time
 
-from dr_ugv_bringup.batch import run_batch
-from dr_ugv_bringup.offline import run_offline
-from dr_ugv_bringup.study.spec import load_study
-from dr_ugv_bringup.study_commands import DEFAULT_STUDY
+from dr_ugv_experiments.batch import run_batch
+from dr_ugv_experiments.offline import run_offline
+from dr_ugv_experiments.study.spec import load_study
+from dr_ugv_experiments.study_commands import DEFAULT_STUDY
 
 
 def main() -> None:

@@ -14,6 +14,9 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   log=.venv/pip-install.log
   { .venv/bin/python -m pip install --upgrade pip &&
     .venv/bin/python -m pip install -r requirements.txt &&
+    # the project's packages afresh, so that a console script that moved to another is not removed with the old
+    { old=$(.venv/bin/python -m pip list --format freeze | grep -o '^dr[-_]ugv[-_][a-z_-]*' || true)
+      [ -z "$old" ] || .venv/bin/python -m pip uninstall -y $old; } &&
     .venv/bin/python -m pip install --no-deps $(printf -- '-e src/%s ' $packages)
   } >"$log" 2>&1 || { tail -20 "$log" >&2; echo "setup: pip install failed (full log: $log)" >&2; exit 1; }
   echo "$want" > "$stamp"

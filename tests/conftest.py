@@ -51,12 +51,13 @@ def pytest_collection_modifyitems(items):
 
 @pytest.fixture(autouse=True)
 def own_dds_domain(request, monkeypatch):
-    """Each DDS test claims a domain for its duration (dr_ugv_bringup.domains), as every run does: no other
-    test, run or suite of this user is on it meanwhile, and it is the one claimed longest ago (participants
-    of a graph that just stopped linger in discovery). Its graphs and probes find it in $DR_UGV_DOMAIN_ID
-    (monkeypatch restores it after the test); a run_scenario inside claims one more of its own."""
+    """Each DDS test claims a domain for its duration (dr_ugv_experiments.domains), as every run does: no
+    other test, run or suite of this user is on it meanwhile, and it is the one claimed longest ago
+    (participants of a graph that just stopped linger in discovery). Its graphs and probes find it in
+    $DR_UGV_DOMAIN_ID (monkeypatch restores it after the test); a run_scenario inside claims one more of
+    its own."""
     if request.node.get_closest_marker('dds'):
-        from dr_ugv_bringup.domains import claim_domain
+        from dr_ugv_experiments.domains import claim_domain
         claim = claim_domain()
         monkeypatch.setenv('DR_UGV_DOMAIN_ID', str(claim.id))
         request.addfinalizer(claim.release)
@@ -68,7 +69,7 @@ def small_h(folder: Path, **defaults):
     scenario is written to ``folder/small.yaml`` too."""
     import yaml
 
-    from dr_ugv_bringup.scenario import parse_scenario
+    from dr_ugv_experiments.scenario import parse_scenario
     small = {'frame_id': 'odom', 'h_path': {'width': 0.3, 'height': 0.3}}
     (folder / 'h.yaml').write_text(yaml.safe_dump(small))
     data = yaml.safe_load((ROOT / 'src' / 'dr_ugv_bringup' / 'scenarios' / 'h_path.yaml').read_text())

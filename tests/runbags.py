@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
-from dr_ugv_bringup.bag import BagWriter, qos_profile
+from dr_ugv_bag import BagWriter, qos_profile
 from dr_ugv_ros.interfaces import BY_NAME, PUBLISH_COUNTS, RUN_OUTCOME, WHEELS
 
 TS = get_typestore(Stores.ROS2_JAZZY)

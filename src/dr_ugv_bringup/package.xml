@@ -3,35 +3,16 @@
 <package format="3">
   <name>dr_ugv_bringup</name>
   <version>0.1.0</version>
-  <description>Bring-up for dr-ugv: scenario runner, MCAP recorder, bag analysis and the dr-ugv command line.</description>
+  <description>dr-ugv bring-up: the node table (stack), the launch file, the nodes' configuration, the scenarios and studies.</description>
   <maintainer email="dev@dr-ugv.invalid">dr-ugv developers</maintainer>
   <license>BSD-3-Clause</license>
 
+  <exec_depend>dr_ugv_base</exec_depend>
   <exec_depend>dr_ugv_ros</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>dr_ugv_control</exec_depend>
-  <exec_depend>dr_ugv_pursuit</exec_depend>
-  <exec_depend>dr_ugv_sim</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
-  <exec_depend>nav_msgs</exec_depend>
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>tf2_msgs</exec_depend>
 
-  <exec_depend>python3-dask-pip</exec_depend>
-  <exec_depend>python3-distributed-pip</exec_depend>
-  <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-lz4-pip</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-pyarrow-pip</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-zstandard-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -19,13 +19,6 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='dr-ugv bring-up: scenario runner, MCAP recorder, bag analysis, the dr-ugv CLI.',
+    description='dr-ugv bring-up: the node table, the launch file, configuration, scenarios and studies.',
     license='BSD-3-Clause',
-    entry_points={
-        'console_scripts': [
-            'dr-ugv = dr_ugv_bringup.cli:main',
-            'recorder = dr_ugv_bringup.nodes.recorder:main',
-            'graph_host = dr_ugv_bringup.nodes.graph_host:main',
-        ],
-    },
 )

@@ -7,8 +7,8 @@
   <maintainer email="dev@dr-ugv.invalid">dr-ugv developers</maintainer>
   <license>BSD-3-Clause</license>
 
+  <exec_depend>dr_ugv_base</exec_depend>
   <exec_depend>dr_ugv_ros</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

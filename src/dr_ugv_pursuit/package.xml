@@ -7,6 +7,7 @@
   <maintainer email="dev@dr-ugv.invalid">dr-ugv developers</maintainer>
   <license>BSD-3-Clause</license>
 
+  <exec_depend>dr_ugv_base</exec_depend>
   <exec_depend>dr_ugv_ros</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>dr_ugv_control</exec_depend>

@@ -97,7 +97,7 @@ class ForeignNode:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        from dr_ugv_bringup.graph import domain_id
+        from dr_ugv_experiments.graph import domain_id
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id(),
                    signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)

@@ -5,8 +5,8 @@ import os
 import subprocess
 from pathlib import Path
 
-from dr_ugv_bringup.graph import die_with_parent, domain_id
-from dr_ugv_control import share
+from dr_ugv_base import share
+from dr_ugv_experiments.graph import die_with_parent, domain_id
 
 ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / 'ros2_ws' / 'install'      # this workspace's colcon install

@@ -76,10 +76,10 @@ def test_a_domain_another_graph_is_on_is_refused_and_the_run_moves_to_a_fresh_on
     claim is the test's own domain, with the neighbour on it."""
     from neighbours import ForeignNode
 
-    from dr_ugv_bringup import runner
-    from dr_ugv_bringup.domains import DomainClaim
-    from dr_ugv_bringup.graph import domain_id
-    from dr_ugv_bringup.runner import run_scenario
+    from dr_ugv_experiments import runner
+    from dr_ugv_experiments.domains import DomainClaim
+    from dr_ugv_experiments.graph import domain_id
+    from dr_ugv_experiments.runner import run_scenario
 
     make = small_h(tmp_path, name='small_h', duration_limit=60.0)     # long enough to meet the neighbour
     alone = run_scenario(make(), tmp_path / 'alone')

@@ -9,13 +9,13 @@ import pytest
 from neighbours import SUBSCRIBERS, ForeignNode
 from rosproc import ros_env, start
 
-from dr_ugv_bringup.analysis import analyze
-from dr_ugv_bringup.bag import open_bag
-from dr_ugv_bringup.graph import Graph
-from dr_ugv_bringup.rosio import message_class, topic_types
-from dr_ugv_bringup.runner import run_scenario
+from dr_ugv_analysis import analyze
+from dr_ugv_bag import open_bag
+from dr_ugv_bag.rosio import message_class, topic_types
+from dr_ugv_base.share import resolve
 from dr_ugv_bringup.stack import NODES, params_files, stack
-from dr_ugv_control.share import resolve
+from dr_ugv_experiments.graph import Graph
+from dr_ugv_experiments.runner import run_scenario
 from dr_ugv_ros.interfaces import BY_NAME, EVERY_NODE
 
 from conftest import small_h
@@ -173,7 +173,7 @@ def test_the_namespace_option_takes_what_rcl_takes(namespace):
     from rclpy.exceptions import InvalidNamespaceException
     from rclpy.validate_namespace import validate_namespace
 
-    from dr_ugv_bringup.scenario_commands import _namespace
+    from dr_ugv_experiments.scenario_commands import _namespace
     try:
         rcl = validate_namespace(namespace)
     except InvalidNamespaceException:

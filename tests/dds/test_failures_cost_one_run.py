@@ -7,10 +7,10 @@ import json
 import pytest
 import yaml
 
-from dr_ugv_bringup import runner
-from dr_ugv_bringup.cli import main
-from dr_ugv_bringup.parallel import run_all
-from dr_ugv_bringup.runner import RunError, run_scenario
+from dr_ugv_experiments import runner
+from dr_ugv_experiments.cli import main
+from dr_ugv_experiments.parallel import run_all
+from dr_ugv_experiments.runner import RunError, run_scenario
 
 from conftest import small_h
 

@@ -5,12 +5,12 @@ from pathlib import Path
 
 import pytest
 
-from dr_ugv_bringup.graph import Graph
-from dr_ugv_bringup.nodes.graph_host import node_class
 from dr_ugv_bringup.stack import NODE_TABLE, stack
+from dr_ugv_experiments.graph import Graph
+from dr_ugv_experiments.nodes.graph_host import node_class
 from dr_ugv_ros import node
 
-EXECUTABLES = sorted({(pkg, exe) for _, pkg, exe, _ in NODE_TABLE} | {('dr_ugv_bringup', 'recorder')})
+EXECUTABLES = sorted({(pkg, exe) for _, pkg, exe, _ in NODE_TABLE} | {('dr_ugv_bag', 'recorder')})
 
 
 @pytest.mark.parametrize('package,executable', EXECUTABLES)
@@ -45,7 +45,7 @@ def test_a_hosted_nodes_stderr_has_its_own_lines_and_the_hosts(tmp_path):
     stderr: a host that died at start-up says why in each node's log instead of nothing."""
     import tempfile
 
-    from dr_ugv_bringup.graph import Graph
+    from dr_ugv_experiments.graph import Graph
     graph = Graph([], domain=1)
     graph.host = object()
     err = tempfile.TemporaryFile(mode='w+')

@@ -8,10 +8,10 @@ import time
 import pytest
 from rosproc import ros_env, start
 
-from dr_ugv_bringup.bag import open_bag
-from dr_ugv_bringup.rosio import recorded_topics
+from dr_ugv_bag import open_bag
+from dr_ugv_bag.rosio import recorded_topics
+from dr_ugv_base.share import resolve
 from dr_ugv_bringup.stack import DEFAULT_PATH, NODE_TABLE
-from dr_ugv_control.share import resolve
 from dr_ugv_pursuit.path import load_path
 
 # The start-up line each node logs once it is built and spinning.
@@ -19,7 +19,7 @@ UP = {'diff_drive_sim': 'lockstep simulation, T = 0.1 s', 'sensor_gate': 'gate: 
       'pure_pursuit': f'following {DEFAULT_PATH} ({load_path(resolve(DEFAULT_PATH)).length:.2f} m)',
       'wheel_controller': 'controller for', 'cmd_vel_bridge': '/cmd_vel (TwistStamped) -> /wheel_speed_ref',
       'recorder': 'recording'}
-EXECUTABLES = sorted({(pkg, exe) for _, pkg, exe, _ in NODE_TABLE} | {('dr_ugv_bringup', 'recorder')})
+EXECUTABLES = sorted({(pkg, exe) for _, pkg, exe, _ in NODE_TABLE} | {('dr_ugv_bag', 'recorder')})
 
 
 @pytest.mark.parametrize('package,executable', EXECUTABLES)

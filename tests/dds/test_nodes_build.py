@@ -8,7 +8,7 @@ import pytest
 from rosproc import ROOT
 from rosproc import executable as installed
 
-from dr_ugv_bringup.graph import Graph
+from dr_ugv_experiments.graph import Graph
 
 NODES = {('dr_ugv_control', 'wheel_controller'), ('dr_ugv_sim', 'diff_drive_sim'),
          ('dr_ugv_sim', 'sensor_gate'), ('dr_ugv_pursuit', 'pure_pursuit')}

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from sensor_msgs.msg import JointState, TimeReference
 
-from dr_ugv_bringup.graph import Graph, Probe
 from dr_ugv_bringup.stack import stack
 from dr_ugv_control.actuator import Actuator
 from dr_ugv_control.controllers import save_controllers
@@ -15,6 +14,7 @@ from dr_ugv_control.loopfile import parse_loop
 from dr_ugv_control.simulate import simulate
 from dr_ugv_control.strategies import make_strategy
 from dr_ugv_control.synthesis import design
+from dr_ugv_experiments.graph import Graph, Probe
 from dr_ugv_ros.periods import PeriodClock
 
 T = 0.1

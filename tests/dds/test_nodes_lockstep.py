@@ -10,10 +10,10 @@ import time
 
 import pytest
 
-from dr_ugv_bringup.domains import claim_domain
-from dr_ugv_bringup.graph import Graph, Probe
-from dr_ugv_bringup.rosio import topic_types
+from dr_ugv_bag.rosio import topic_types
 from dr_ugv_bringup.stack import stack
+from dr_ugv_experiments.domains import claim_domain
+from dr_ugv_experiments.graph import Graph, Probe
 from dr_ugv_ros.interfaces import BY_NAME, publishers
 from dr_ugv_ros.qos import PROFILES
 

@@ -7,9 +7,9 @@ import pytest
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 
-from dr_ugv_bringup.graph import Graph, Probe
+from dr_ugv_base.share import resolve
 from dr_ugv_bringup.stack import DEFAULT_PATH, stack
-from dr_ugv_control.share import resolve
+from dr_ugv_experiments.graph import Graph, Probe
 from dr_ugv_pursuit.path import load_path
 from dr_ugv_pursuit.pursuit import PurePursuit
 from dr_ugv_ros.periods import PeriodClock

@@ -12,9 +12,9 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Header
 
-from dr_ugv_bringup.graph import Graph, Probe, domain_id
 from dr_ugv_bringup.stack import CONFIG, NodeSpec, stack
 from dr_ugv_control.patterns import MeasurementPattern
+from dr_ugv_experiments.graph import Graph, Probe, domain_id
 from dr_ugv_ros.periods import PeriodClock
 
 T = 0.1

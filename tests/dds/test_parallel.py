@@ -5,8 +5,8 @@ import os
 
 import pytest
 
-from dr_ugv_bringup.analysis import analyze
-from dr_ugv_bringup.parallel import run_all
+from dr_ugv_analysis import analyze
+from dr_ugv_experiments.parallel import run_all
 
 from conftest import small_h as make_small_h
 

@@ -9,8 +9,8 @@ import sys
 import textwrap
 import time
 
-from dr_ugv_bringup.graph import ABORT_WAIT_S, Graph
 from dr_ugv_bringup.stack import NodeSpec
+from dr_ugv_experiments.graph import ABORT_WAIT_S, Graph
 
 NODE = textwrap.dedent('''
     import ctypes, os, signal, sys, time
@@ -69,7 +69,7 @@ def test_a_teardown_that_hangs_holding_the_gil_ends_after_twice_that_with_its_st
 
 PARENT = textwrap.dedent('''
     import subprocess, sys, time
-    from dr_ugv_bringup.graph import die_with_parent
+    from dr_ugv_experiments.graph import die_with_parent
     child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(120)'],
                              preexec_fn=die_with_parent)
     print(child.pid, flush=True)

@@ -10,7 +10,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from rosproc import ros_env, start
 
-from dr_ugv_bringup.bag import salvage
+from dr_ugv_bag import salvage
 
 TOPICS = ['/chatter:std_msgs/msg/String', '/js:sensor_msgs/msg/JointState', '/quiet:std_msgs/msg/String']
 
@@ -48,7 +48,7 @@ PUBLISHER = textwrap.dedent('''
 def record(tmp_path, count, rate, linger=1.0):
     env = ros_env()
     bag = tmp_path / 'bag'
-    rec = start('dr_ugv_bringup', 'recorder', env, '-p', f'output:={bag}', '-p', f'topics:={TOPICS}',
+    rec = start('dr_ugv_bag', 'recorder', env, '-p', f'output:={bag}', '-p', f'topics:={TOPICS}',
                 '-p', "custom_data:=['strategy=ic', 'N=3']")
     pub = subprocess.run([sys.executable, '-c', PUBLISHER, str(count), str(rate), str(linger)], env=env,
                          capture_output=True, text=True, timeout=120)
@@ -82,7 +82,7 @@ def test_every_message_is_recorded_and_the_bag_closes_on_a_signal(tmp_path, sig)
 
 def test_bad_parameters_stop_the_recorder_with_a_message_naming_them(tmp_path):
     env = ros_env()
-    proc = start('dr_ugv_bringup', 'recorder', env, '-p', f'output:={tmp_path / "b"}',
+    proc = start('dr_ugv_bag', 'recorder', env, '-p', f'output:={tmp_path / "b"}',
                  '-p', "topics:=['/x:no_pkg/msg/Nothing']")
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 2
@@ -105,8 +105,8 @@ def test_salvage_after_sigkill_recovers_the_complete_chunks(tmp_path):
 def test_a_recorder_that_logs_stamps_follows_no_clock(tmp_path, log_time, clock_readers):
     """With sim time, rclpy subscribes a node to /clock to move its clock: a lockstep recorder logs each
     message at its stamp and reads no clock, so /clock reaches it once (to be recorded), not twice."""
-    from dr_ugv_bringup.graph import Probe, domain_id
-    rec = start('dr_ugv_bringup', 'recorder', ros_env(), '-p', f'output:={tmp_path / "bag"}', '-p',
+    from dr_ugv_experiments.graph import Probe, domain_id
+    rec = start('dr_ugv_bag', 'recorder', ros_env(), '-p', f'output:={tmp_path / "bag"}', '-p',
                 "topics:=['/clock:rosgraph_msgs/msg/Clock']", '-p', f'log_time:={log_time}',
                 '-p', 'use_sim_time:=true')
     try:

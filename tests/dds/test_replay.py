@@ -7,7 +7,7 @@ import numpy as np
 from rosproc import ROOT, ros_env, start
 from runbags import TOPICS, write_run
 
-from dr_ugv_bringup.bag import open_bag, read_raw
+from dr_ugv_bag import open_bag, read_raw
 
 DR_UGV = ROOT / '.venv' / 'bin' / 'dr-ugv'
 
@@ -22,7 +22,7 @@ def test_replay_publishes_every_recorded_message_unchanged(tmp_path):
     env = ros_env()
     # tf2_msgs has no pip wheel: the player skips /tf and says so.
     topics = [f'{name}:{msgtype}' for name, (msgtype, _) in TOPICS.items() if name != '/tf']
-    rec = start('dr_ugv_bringup', 'recorder', env, '-p', f'output:={copy}', '-p', f'topics:={topics}')
+    rec = start('dr_ugv_bag', 'recorder', env, '-p', f'output:={copy}', '-p', f'topics:={topics}')
     time.sleep(1.0)
     out = subprocess.run([str(DR_UGV), 'bag', 'replay', str(original), '--rate', '20', '--wait', '30'],
                          env=env, capture_output=True, text=True, timeout=120)

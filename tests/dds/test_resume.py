@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from dr_ugv_bringup import fingerprint, runner
-from dr_ugv_bringup.cli import main
+from dr_ugv_experiments import fingerprint, runner
+from dr_ugv_experiments.cli import main
 
 from conftest import small_h
 

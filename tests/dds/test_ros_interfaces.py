@@ -16,9 +16,9 @@ from rclpy.parameter_client import AsyncParameterClient
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from dr_ugv_bringup.graph import Graph, Probe, domain_id
+from dr_ugv_base.share import resolve
 from dr_ugv_bringup.stack import DEFAULT_PATH, stack
-from dr_ugv_control.share import resolve
+from dr_ugv_experiments.graph import Graph, Probe, domain_id
 from dr_ugv_pursuit.path import Polyline, load_path
 from dr_ugv_pursuit.pursuit import PurePursuit, PursuitParams
 from dr_ugv_ros.periods import PeriodClock

@@ -11,13 +11,13 @@ from pathlib import Path
 
 import pytest
 
-from dr_ugv_bringup import runner
-from dr_ugv_bringup.analysis import analyze
-from dr_ugv_bringup.bag import IncompleteBagError, NotABagError, salvage
-from dr_ugv_bringup.comparison import compare_bags
-from dr_ugv_bringup.domains import claim_domain
-from dr_ugv_bringup.graph import NODES
-from dr_ugv_bringup.runner import RunError, run_scenario
+from dr_ugv_analysis import analyze
+from dr_ugv_bag import IncompleteBagError, NotABagError, salvage
+from dr_ugv_bag.comparison import compare_bags
+from dr_ugv_experiments import runner
+from dr_ugv_experiments.domains import claim_domain
+from dr_ugv_experiments.graph import NODES
+from dr_ugv_experiments.runner import RunError, run_scenario
 
 from conftest import small_h
 

@@ -7,13 +7,13 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from dr_ugv_bringup.analysis import analyze
-from dr_ugv_bringup.bag import open_bag
-from dr_ugv_bringup.cli import main
-from dr_ugv_bringup.comparison import compare_bags
-from dr_ugv_bringup.offline import run_offline
-from dr_ugv_bringup.runner import RunError, run_scenario, scenario_overrides
-from dr_ugv_bringup.scenario import ScenarioError
+from dr_ugv_analysis import analyze
+from dr_ugv_bag import open_bag
+from dr_ugv_bag.comparison import compare_bags
+from dr_ugv_experiments.cli import main
+from dr_ugv_experiments.offline import run_offline
+from dr_ugv_experiments.runner import RunError, run_scenario, scenario_overrides
+from dr_ugv_experiments.scenario import ScenarioError
 
 from conftest import small_h as make_small_h
 

@@ -7,9 +7,9 @@ import json
 import pytest
 import yaml
 
-from dr_ugv_bringup import fingerprint
-from dr_ugv_bringup.study import engine
-from dr_ugv_bringup.study.spec import parse_study
+from dr_ugv_experiments import fingerprint
+from dr_ugv_experiments.study import engine
+from dr_ugv_experiments.study.spec import parse_study
 
 from conftest import small_h
 

@@ -11,7 +11,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 from runbags import TS, joint_state, odometry, status, write_run
 
-from dr_ugv_bringup.analysis import (
+from dr_ugv_analysis import (
     analyze,
     analyze_bags,
     compare,
@@ -21,8 +21,8 @@ from dr_ugv_bringup.analysis import (
     report_json,
     write_csv,
 )
-from dr_ugv_bringup.analysis.plots import plot_runs
-from dr_ugv_bringup.bag import BagWriter, MissingTopicError, open_bag, read_raw
+from dr_ugv_analysis.plots import plot_runs
+from dr_ugv_bag import BagWriter, MissingTopicError, open_bag, read_raw
 
 L_PATH = np.array([[0.0, 0.0], [8.0, 0.0], [8.0, 8.0]])
 

@@ -5,10 +5,10 @@ import re
 import pytest
 import yaml
 
-from dr_ugv_bringup.cli import main
-from dr_ugv_bringup.scenario import ScenarioError, grid
-from dr_ugv_bringup.study.outputs import write_report
-from dr_ugv_bringup.study.spec import StudyError, parse_study
+from dr_ugv_experiments.cli import main
+from dr_ugv_experiments.scenario import ScenarioError, grid
+from dr_ugv_experiments.study.outputs import write_report
+from dr_ugv_experiments.study.spec import StudyError, parse_study
 
 from conftest import small_h
 
@@ -59,7 +59,7 @@ def test_an_exact_track_gives_a_report_without_a_division_by_zero(tmp_path):
 
 def test_a_controllers_file_that_cannot_be_written_is_named_and_nothing_half_written_stays(tmp_path,
                                                                                         capsys):
-    from dr_ugv_control.share import resolve
+    from dr_ugv_base.share import resolve
     loop = str(resolve('package://dr_ugv_control/loops/ugv.yaml'))
     assert main(['design', loop, '--controllers-out', '/dev/full']) == 1
     assert capsys.readouterr().err.strip() == 'dr-ugv design: /dev/full: No space left on device'
@@ -75,8 +75,8 @@ def test_a_computation_that_overflows_ends_in_one_line_naming_the_file_not_a_war
     RuntimeWarning printed, no traceback, no nan in an output."""
     import numpy as np
 
+    from dr_ugv_base.share import resolve
     from dr_ugv_control import simulate, synthesis
-    from dr_ugv_control.share import resolve
     loop = str(resolve('package://dr_ugv_control/loops/ugv.yaml'))
     real = synthesis._design
 

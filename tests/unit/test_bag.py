@@ -21,7 +21,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability
 from runbags import TS, odometry, write_run
 
-from dr_ugv_bringup.bag import (
+from dr_ugv_bag import (
     BagError,
     BagMissingError,
     BagWriter,
@@ -85,7 +85,7 @@ def test_writer_flushes_chunks_by_time(tmp_path: Path, monkeypatch) -> None:
     bag = tmp_path / 'b'
     data = TS.serialize_cdr(odometry(0.0, 1.0, 2.0, 0.3), 'nav_msgs/msg/Odometry')
     wall = iter(range(0, 10**12, 100_000_000))
-    monkeypatch.setattr('dr_ugv_bringup.bag.writer.time.monotonic_ns', lambda: next(wall))
+    monkeypatch.setattr('dr_ugv_bag.writer.time.monotonic_ns', lambda: next(wall))
     with BagWriter(bag, chunk_duration_ns=1_000_000_000) as w:
         w.add_topic('/odom', 'nav_msgs/msg/Odometry', [qos_profile(5)])
         for k in range(100):
@@ -97,7 +97,7 @@ def test_writer_flushes_chunks_by_time(tmp_path: Path, monkeypatch) -> None:
 CHILD = textwrap.dedent('''
     import sys, time
     from runbags import TS, odometry
-    from dr_ugv_bringup.bag import BagWriter, qos_profile
+    from dr_ugv_bag import BagWriter, qos_profile
     w = BagWriter(sys.argv[1], custom_data={'strategy': 'fast', 'N': '3'}, chunk_duration_ns=50_000_000)
     w.add_topic('/odom', 'nav_msgs/msg/Odometry', [qos_profile(5)])
     k = 0

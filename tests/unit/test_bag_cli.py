@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from runbags import write_run
 
-from dr_ugv_bringup.cli import main
+from dr_ugv_experiments.cli import main
 
 LINE = np.array([[0.0, 0.0], [6.0, 0.0]])   # a constant offset is then the exact cross-track error
 REQUIRED = {'bag', 'strategy', 'N', 'goal_reached', 'completion_time_s', 'xte_rms_m', 'xte_mean_abs_m',
@@ -70,7 +70,7 @@ def test_a_baseline_out_of_range_is_refused_not_replaced(bags, capsys):
 
 
 def test_compare_bags_finds_a_changed_message_and_accepts_an_identical_run(tmp_path):
-    from dr_ugv_bringup.comparison import compare_bags
+    from dr_ugv_bag.comparison import compare_bags
     for name, offset in (('a', 0.02), ('b', 0.02), ('c', 0.021)):
         write_run(tmp_path / name, LINE, duration_s=3.0, offset=lambda t, o=offset: o)
     assert compare_bags(tmp_path / 'a', tmp_path / 'b') == []

@@ -1,12 +1,12 @@
-"""The batched runner (dr_ugv_bringup.batch) gives each run of a batch what the single-run offline runner
+"""The batched runner (dr_ugv_experiments.batch) gives each run of a batch what the single-run offline runner
 gives it, bit for bit (both call the same rules; where the batch still has its own, the wheel loops, it
 rounds as the single run does), on random points of every strategy, loss pattern, disturbance and
 saturation."""
 import numpy as np
 import pytest
 
-from dr_ugv_bringup.batch import run_batch
-from dr_ugv_bringup.offline import run_offline
+from dr_ugv_experiments.batch import run_batch
+from dr_ugv_experiments.offline import run_offline
 
 from conftest import small_h
 

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dr_ugv_bringup.cli import main
-from dr_ugv_control import share
+from dr_ugv_base import share
 from dr_ugv_control.loopfile import parse_loop
 from dr_ugv_control.simulate import simulate
+from dr_ugv_experiments.cli import main
 
 from conftest import UGV
 
@@ -79,7 +79,7 @@ def test_bad_option_value_is_a_usage_error(capsys):
 
 
 def test_colcon_installed_executable_runs():
-    exe = share.executable('dr_ugv_bringup', 'dr-ugv')
+    exe = share.executable('dr_ugv_experiments', 'dr-ugv')
     out = subprocess.run([str(exe), 'design', str(UGV_FILE), '--json'], capture_output=True, text=True,
                          check=True, timeout=60)
     assert json.loads(out.stdout)['GR']['den'] == [1.0, -1.0]
@@ -89,7 +89,7 @@ def test_colcon_installed_executable_runs():
 def test_help_and_argument_errors_answer_without_the_heavy_imports(argv):
     """python-control takes over a second to import, rclpy and matplotlib a good part of one: help and an
     argument error must not wait for them."""
-    code = ('import sys\nfrom dr_ugv_bringup.cli import main\ntry:\n    main(sys.argv[1:])\n'
+    code = ('import sys\nfrom dr_ugv_experiments.cli import main\ntry:\n    main(sys.argv[1:])\n'
             'except SystemExit:\n    pass\n'
             'print(sorted(m for m in ("rclpy", "scipy", "matplotlib", "control") if m in sys.modules))')
     out = subprocess.run([sys.executable, '-c', code, *argv], capture_output=True, text=True, timeout=60)

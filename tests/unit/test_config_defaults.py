@@ -6,8 +6,8 @@ import dataclasses
 import pytest
 import yaml
 
+from dr_ugv_base.share import resolve
 from dr_ugv_control.cmd_vel import CmdVelParams
-from dr_ugv_control.share import resolve
 from dr_ugv_control.ugv import EQ12
 from dr_ugv_pursuit.pursuit import PursuitParams
 from dr_ugv_ros.params import param_name

@@ -1,5 +1,6 @@
-"""DDS domains are claimed (dr_ugv_bringup.domains): exclusive while held, by this process or another, freed
-on any exit of the holder and of every process that inherited the lock, the least recently used first."""
+"""DDS domains are claimed (dr_ugv_experiments.domains): exclusive while held, by this process or another,
+freed on any exit of the holder and of every process that inherited the lock, the least recently used
+first."""
 import os
 import signal
 import subprocess
@@ -8,7 +9,7 @@ import time
 
 import pytest
 
-from dr_ugv_bringup.domains import DOMAINS, NoFreeDomain, claim_domain, run_dir
+from dr_ugv_experiments.domains import DOMAINS, NoFreeDomain, claim_domain, run_dir
 
 
 @pytest.fixture(autouse=True)
@@ -18,7 +19,7 @@ def own_run_dir(tmp_path, monkeypatch):
 
 HOLD = '''
 import sys, time
-from dr_ugv_bringup.domains import claim_domain
+from dr_ugv_experiments.domains import claim_domain
 claim = claim_domain()
 print(claim.id, flush=True)
 time.sleep(60)

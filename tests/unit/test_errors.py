@@ -3,10 +3,10 @@ import pickle
 
 import pytest
 
-from dr_ugv_bringup.bag import CorruptBagError, IncompleteBagError
-from dr_ugv_bringup.scenario import ScenarioError
+from dr_ugv_bag import CorruptBagError, IncompleteBagError
 from dr_ugv_control.controllers import ControllersFileError
 from dr_ugv_control.synthesis import SynthesisError
+from dr_ugv_experiments.scenario import ScenarioError
 
 
 @pytest.mark.parametrize('error', [IncompleteBagError('bags/a', 'period 7 of /odom is missing'),

@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 from runbags import write_run
 from test_bag import L_PATH
 
-from dr_ugv_bringup.analysis import analyze
-from dr_ugv_bringup.bag import (
+from dr_ugv_analysis import analyze
+from dr_ugv_bag import (
     BagError,
     CorruptBagError,
     IncompleteBagError,
@@ -25,7 +25,7 @@ from dr_ugv_bringup.bag import (
     read_raw,
     salvage,
 )
-from dr_ugv_bringup.bag.records import FOOTER_LEN
+from dr_ugv_bag.records import FOOTER_LEN
 
 BOUND = settings(max_examples=12, deadline=10000, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
@@ -108,7 +108,7 @@ def test_a_damaged_qos_string_is_one_line_in_the_metadata_and_none_in_a_salvage(
 
 
 def test_a_salvage_that_fails_leaves_no_half_written_bag(good, tmp_path, monkeypatch):
-    salvage_module = importlib.import_module('dr_ugv_bringup.bag.salvage')
+    salvage_module = importlib.import_module('dr_ugv_bag.salvage')
     bag = copy(good, tmp_path)
 
     def fail(*args):

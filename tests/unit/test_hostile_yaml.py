@@ -13,12 +13,12 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dr_ugv_bringup.bag import BagError, open_bag
-from dr_ugv_bringup.scenario import ScenarioError, load_scenario
-from dr_ugv_bringup.study.spec import StudyError, load_study
+from dr_ugv_bag import BagError, open_bag
+from dr_ugv_base.yamlio import MAX_DEPTH, MAX_FILE_BYTES, MAX_NODES, load
 from dr_ugv_control.controllers import ControllersFileError, load_controllers
 from dr_ugv_control.loopfile import LoopFileError, load_loop
-from dr_ugv_control.yamlio import MAX_DEPTH, MAX_FILE_BYTES, MAX_NODES, load
+from dr_ugv_experiments.scenario import ScenarioError, load_scenario
+from dr_ugv_experiments.study.spec import StudyError, load_study
 from dr_ugv_pursuit.path import PathFileError, load_path
 
 BOUND = settings(max_examples=40, deadline=5000, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -12,8 +12,8 @@ import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from dr_ugv_bringup.cli import main
-from dr_ugv_bringup.scenario import ScenarioError, grid, parse_scenario
+from dr_ugv_experiments.cli import main
+from dr_ugv_experiments.scenario import ScenarioError, grid, parse_scenario
 
 from conftest import ROOT
 
@@ -113,7 +113,7 @@ path_files = st.one_of(
 @BOUND
 @given(data=path_files)
 def test_a_path_file_gives_a_finite_path_or_one_line(tmp_path_factory, data):
-    from dr_ugv_control.limits import MIN_SEGMENT_M, POSITION_M
+    from dr_ugv_base.limits import MIN_SEGMENT_M, POSITION_M
     from dr_ugv_pursuit.path import PathFileError, load_path
     path = tmp_path_factory.mktemp('path') / 'p.yaml'
     path.write_text(yaml.safe_dump(data))
@@ -131,7 +131,7 @@ def test_a_path_file_gives_a_finite_path_or_one_line(tmp_path_factory, data):
 @BOUND
 @given(amplitude=numbers, omega=numbers)
 def test_a_simulation_of_any_given_signal_is_finite_or_one_line(capsys, amplitude, omega):
-    from dr_ugv_control.share import resolve
+    from dr_ugv_base.share import resolve
     loop = str(resolve('package://dr_ugv_control/loops/ugv.yaml'))
     try:
         code, out, err = run_cli(capsys, ['simulate', loop, '--strategy', 'mbdr', '--steps', '20', '--json',
@@ -178,7 +178,7 @@ def test_any_number_of_a_scenario_gives_a_finite_run_or_one_line(key, value, oth
     """Two numbers of the shipped scenario (any of its numeric keys, and a few it leaves at their default)
     replaced by anything: the scenario is refused in one line naming a key, or its run (the offline runner,
     the nodes' own cores, for PERIODS periods) has every signal, energy and time finite."""
-    from dr_ugv_bringup.offline import run_offline
+    from dr_ugv_experiments.offline import run_offline
     data = _set(_set(BASE, key, value), other, value2)
     try:
         scn = parse_scenario(data, 'h.yaml', base=SCENARIO.parent)
@@ -250,7 +250,7 @@ STUDY_DATA = yaml.safe_load(STUDY.read_text())
 @given(key=st.sampled_from(_subtrees(STUDY_DATA)), value=wrong_shapes)
 def test_any_part_of_a_study_given_another_shape_is_named_with_its_key(key, value):
     """The same for the shipped study file: its points, or one line naming the key given (or one inside)."""
-    from dr_ugv_bringup.study.spec import StudyError, parse_study
+    from dr_ugv_experiments.study.spec import StudyError, parse_study
     try:
         study = parse_study(_replaced(STUDY_DATA, key, value), 'study.yaml', base=STUDY.parent)
     except StudyError as err:

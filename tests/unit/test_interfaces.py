@@ -3,7 +3,7 @@ recorder's per-period topics and the analysis's types are its entries (the runni
 against it in tests/dds/test_nodes_lockstep.py)."""
 import re
 
-from dr_ugv_bringup.analysis import TYPES
+from dr_ugv_analysis import TYPES
 from dr_ugv_ros.interfaces import BY_NAME, TOPICS, markdown_table, publishers
 
 from conftest import ROOT

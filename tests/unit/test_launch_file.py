@@ -7,8 +7,8 @@ it where `ros2 launch dr_ugv_bringup h_path.launch.py` looks for it.
 import ast
 import re
 
+from dr_ugv_base.share import resolve, share
 from dr_ugv_bringup.stack import FRONT_ENDS, NODE_TABLE, NODES, stack
-from dr_ugv_control.share import resolve, share
 
 from conftest import ROOT
 

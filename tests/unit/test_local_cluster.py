@@ -1,7 +1,7 @@
 """The local Dask cluster that scenario grids and studies run on."""
 from distributed import Client
 
-from dr_ugv_bringup.parallel import local_cluster
+from dr_ugv_experiments.parallel import local_cluster
 
 
 def _profiling(dask_worker) -> bool:

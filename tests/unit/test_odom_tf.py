@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from dr_ugv_bringup.odom_tf import TF_TYPE, tf_from_odometry
+from dr_ugv_bag.odom_tf import TF_TYPE, tf_from_odometry
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 M = TS.types

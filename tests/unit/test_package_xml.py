@@ -40,8 +40,8 @@ def declared(package: str) -> set[str]:
     return {e.text for e in root if e.tag in ('depend', 'exec_depend')}
 
 
-# The bring-up loads the message classes of the interface table by name (rosio.topic_types).
-LOADED = {'dr_ugv_bringup': {t.type.split('/')[0] for t in TOPICS}}
+# The bag library loads the message classes of the interface table by name (rosio.topic_types).
+LOADED = {'dr_ugv_bag': {t.type.split('/')[0] for t in TOPICS}}
 
 
 @pytest.mark.parametrize('package', PACKAGES)

@@ -161,7 +161,8 @@ def test_load_points_file(tmp_path):
     ({'points': [[0, 0], [1, 0, 2]]}, 'points[1]', 'expected [x, y]'),
     ({'points': [[0, 0], [1, '2']]}, 'points[1]', 'must be a number'),
     ({'points': [[0, 0], [0, 0]]}, 'points[1]', 'repeats'),
-    ({'h_path': {'width': -1}}, 'h_path.width', 'must be in (0, 10000] m'),
+    ({'h_path': {'width': -1}}, 'h_path.width', 'must be in [0.001, 10000] m'),
+    ({'h_path': {'height': 1e-300}}, 'h_path.height', 'must be in [0.001, 10000] m'),   # no half leg
     ({'h_path': {'height': 'tall'}}, 'h_path.height', 'must be a number'),
     ({'h_path': {'widht': 1}}, 'h_path.widht', 'unknown key'),
     ({'h_path': {'origin': [0]}}, 'h_path.origin', 'expected [x0, y0]'),

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import yaml
 
-from dr_ugv_bringup.offline import run_offline
-from dr_ugv_bringup.scenario import ScenarioError, grid, load_scenario, parse_scenario
+from dr_ugv_experiments.offline import run_offline
+from dr_ugv_experiments.scenario import ScenarioError, grid, load_scenario, parse_scenario
 
 SCENARIO = Path(__file__).resolve().parents[2] / 'src' / 'dr_ugv_bringup' / 'scenarios' / 'h_path.yaml'
 

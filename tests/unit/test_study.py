@@ -1,4 +1,4 @@
-"""The robustness study (dr_ugv_bringup.study): its points, a small study end to end on a local Dask
+"""The robustness study (dr_ugv_experiments.study): its points, a small study end to end on a local Dask
 cluster against the points computed one by one, resume after an interruption, maps equal to the table."""
 import csv
 import json
@@ -7,16 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from dr_ugv_bringup.study.engine import run_study
-from dr_ugv_bringup.study.evaluate import evaluate
-from dr_ugv_bringup.study.outputs import (
+from dr_ugv_experiments.study.engine import run_study
+from dr_ugv_experiments.study.evaluate import evaluate
+from dr_ugv_experiments.study.outputs import (
     PAPER_POWER_CUT,
     plot_energy,
     plot_xte_ratio,
     write_report,
     write_table,
 )
-from dr_ugv_bringup.study.spec import LIFTED_SATURATION_V, StudyError, parse_study
+from dr_ugv_experiments.study.spec import LIFTED_SATURATION_V, StudyError, parse_study
 
 from conftest import small_h
 
@@ -130,7 +130,7 @@ def test_the_report_solves_the_sensor_share_of_the_papers_power_cut(tmp_path):
 
 
 def test_the_command_refuses_a_missing_study_file_with_one_line(tmp_path, capsys):
-    from dr_ugv_bringup.cli import main
+    from dr_ugv_experiments.cli import main
     assert main(['study', str(tmp_path / 'absent.yaml'), '--out', str(tmp_path / 'out')]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith('dr-ugv study: ') and 'absent.yaml' in err[0]

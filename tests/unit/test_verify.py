@@ -12,10 +12,10 @@ from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 from runbags import write_run
 
-from dr_ugv_bringup.analysis import analyze
-from dr_ugv_bringup.bag import CorruptBagError, IncompleteBagError, open_bag, read_raw, salvage
-from dr_ugv_bringup.cli import main
-from dr_ugv_bringup.verify import needed_topics, period_ranges, verify
+from dr_ugv_analysis import analyze
+from dr_ugv_bag import CorruptBagError, IncompleteBagError, open_bag, read_raw, salvage
+from dr_ugv_bag.verify import needed_topics, period_ranges, verify
+from dr_ugv_experiments.cli import main
 
 PATH = np.array([[0.0, 0.0], [10.0, 0.0]])
 

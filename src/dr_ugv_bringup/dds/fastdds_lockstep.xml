@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
-  Fast DDS profile of a lockstep graph (dr_ugv_bringup.graph sets FASTRTPS_DEFAULT_PROFILES_FILE to it for
+  Fast DDS profile of a lockstep graph (dr_ugv_experiments.graph sets FASTRTPS_DEFAULT_PROFILES_FILE to it for
   lockstep runs, unless the variable is already set). Every writer treats a sample as acknowledged 10 s
   after it is sent instead of waiting for each reader's positive ACK: a lockstep period is ~14 reliable
   deliveries, and the ACK traffic (a message back, a timer restarted on both sides) is a large part of

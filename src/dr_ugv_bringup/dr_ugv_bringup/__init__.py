@@ -1,1 +1,1 @@
-"""dr-ugv bring-up: scenario runner, MCAP recorder, bag analysis, the dr-ugv CLI."""
+"""dr-ugv bring-up: the node table (stack), launch files, configuration, scenarios and studies."""

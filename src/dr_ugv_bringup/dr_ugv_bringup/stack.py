@@ -12,7 +12,7 @@ from typing import Any
 
 import yaml
 
-from dr_ugv_control.share import executable, resolve
+from dr_ugv_base.share import executable, resolve
 from dr_ugv_ros.interfaces import WHEELS, graph_qos_overrides, publishers
 
 __all__ = ['CONFIG', 'NODES', 'FRONT_ENDS', 'NODE_TABLE', 'params_files', 'DEFAULT_PATH', 'LOCKSTEP_PROFILE',

@@ -22,7 +22,7 @@ from launch_ros.substitutions import FindPackageShare
 from dr_ugv_bringup.stack import DEFAULT_PATH, FRONT_ENDS, NODE_TABLE
 from dr_ugv_ros.interfaces import graph_qos_overrides
 
-RECORDER_WINDOW = 100   # as dr_ugv_bringup.runner: the simulator stays this close to the recorder
+RECORDER_WINDOW = 100   # as dr_ugv_experiments.runner: the simulator stays this close to the recorder
 
 
 def generate_launch_description() -> LaunchDescription:

@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from .commands import output_file
-from .names import ANALYSIS_STRATEGIES
+from dr_ugv_control.commands import output_file
+from dr_ugv_control.names import ANALYSIS_STRATEGIES
 
 __all__ = ['add_subcommands']
 
@@ -75,11 +75,11 @@ def _check_nyquist(omega: np.ndarray, T: float) -> None:
 
 
 def _analyze(args) -> int:
-    from .drfreq import loop_freqresp
-    from .lifting import spectral_radius
-    from .loopfile import load_loop
-    from .loops import loop_parts, periodic_loop
-    from .synthesis import design
+    from dr_ugv_control.drfreq import loop_freqresp
+    from dr_ugv_control.lifting import spectral_radius
+    from dr_ugv_control.loopfile import load_loop
+    from dr_ugv_control.loops import loop_parts, periodic_loop
+    from dr_ugv_control.synthesis import design
     d = design(load_loop(args.loop)).require(args.strategy)
     omega = args.omega if args.omega is not None else np.logspace(-3, 0, 200) * math.pi / d.T
     _check_nyquist(omega, d.T)
@@ -87,7 +87,7 @@ def _analyze(args) -> int:
     rho = spectral_radius(periodic_loop(parts, args.strategy))
     fr = loop_freqresp(parts, args.strategy, args.input, omega)
     if args.plot:
-        from .plots import plot_dr_bode
+        from dr_ugv_control.plots import plot_dr_bode
         resp = {args.strategy: {inp: loop_freqresp(parts, args.strategy, inp, omega) for inp in INPUTS}}
         plot_dr_bode(resp, args.plot, d.T, d.N, f'{args.loop}: {args.strategy}')
     if args.json:
@@ -105,10 +105,10 @@ def _analyze(args) -> int:
 
 
 def _qft(args) -> int:
-    from .limits import FREQUENCY_RAD_S, QFT_MAX_N, within
-    from .loopfile import LoopFileError, load_loop
-    from .qft import Spec, analyze_strategy, gain_scan, margins_from_mu
-    from .synthesis import design
+    from dr_ugv_base.limits import FREQUENCY_RAD_S, QFT_MAX_N, within
+    from dr_ugv_control.loopfile import LoopFileError, load_loop
+    from dr_ugv_control.qft import Spec, analyze_strategy, gain_scan, margins_from_mu
+    from dr_ugv_control.synthesis import design
     gains = np.logspace(-2, 3, 101)
     if not 0 < args.mu < 1:
         raise argparse.ArgumentTypeError(f'--mu: must be in (0, 1), got {args.mu}')
@@ -133,8 +133,8 @@ def _qft(args) -> int:
     scans = {s: gain_scan(d, s, spec, omega, gains) for s in strategies}
     mg = margins_from_mu(args.mu)
     if args.plot:
-        from .paper import nichols_panel
-        from .plots import plot_nichols_qft
+        from dr_ugv_control.paper import nichols_panel
+        from dr_ugv_control.plots import plot_nichols_qft
         plot_nichols_qft([nichols_panel(d, s, omega, s.upper()) for s in strategies], spec, omega, args.plot,
                          f'{args.loop}: μ = {args.mu:g}, δ(ω) = ω/{args.delta_w0:g}')
     if args.json:
@@ -165,7 +165,7 @@ def _qft(args) -> int:
 
 
 def _paper(args) -> int:
-    from .paper import reproduce
+    from dr_ugv_control.paper import reproduce
     claims = reproduce(args.out, args.loops)
     for c in claims:
         print(f'[{c.verdict:>9}] {c.where}: {c.found}')

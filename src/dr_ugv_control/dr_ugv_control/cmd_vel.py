@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .limits import PHYSICAL, check_fields, setting, wheel_radius_setting, wheel_separation_setting
+from dr_ugv_base.limits import PHYSICAL, check_fields, setting, wheel_radius_setting, wheel_separation_setting
 
 __all__ = ['CmdVelParams', 'CmdVelFrontEnd', 'WheelReference', 'wheel_speeds', 'limit_wheel_speeds']
 

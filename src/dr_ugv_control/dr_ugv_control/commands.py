@@ -6,8 +6,8 @@ import json
 import sys
 from pathlib import Path
 
-from .limits import FREQUENCY_RAD_S, MAX_STEPS, SIGNAL, finite_number, within
-from .names import STRATEGIES
+from dr_ugv_base.limits import FREQUENCY_RAD_S, MAX_STEPS, SIGNAL, finite_number, within
+from dr_ugv_control.names import STRATEGIES
 
 __all__ = ['add_subcommands', 'core_errors', 'output_file', 'ArgumentParser']
 # The command modules import the core (python-control, scipy, rclpy) in their handlers, not at import:
@@ -17,7 +17,7 @@ __all__ = ['add_subcommands', 'core_errors', 'output_file', 'ArgumentParser']
 def core_errors() -> tuple[type[Exception], ...]:
     """The errors that a command reports as one line: bad input (files, keys, designs) and files that cannot
     be written."""
-    from .errors import InputError
+    from dr_ugv_base.errors import InputError
     return (InputError, OSError)
 
 
@@ -64,9 +64,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
 def _design(args) -> int:
     import numpy as np
 
-    from .controllers import save_controllers
-    from .loopfile import load_loop
-    from .synthesis import design
+    from dr_ugv_control.controllers import save_controllers
+    from dr_ugv_control.loopfile import load_loop
+    from dr_ugv_control.synthesis import design
     d = design(load_loop(args.loop))
     c = d.controllers
     if args.controllers_out:
@@ -88,8 +88,8 @@ def _design(args) -> int:
 def _simulate(args) -> int:
     import numpy as np
 
-    from .loopfile import load_loop
-    from .simulate import simulate
+    from dr_ugv_control.loopfile import load_loop
+    from dr_ugv_control.simulate import simulate
     spec = load_loop(args.loop)
     K = args.steps
     t = np.arange(K) * spec.T
@@ -100,7 +100,7 @@ def _simulate(args) -> int:
         d = amplitude * np.sin(omega * t)
     res = simulate(spec, args.strategy, K, r=r, d=d)
     if args.plot:
-        from .plots import plot_time_responses
+        from dr_ugv_control.plots import plot_time_responses
         plot_time_responses([res], args.plot, title=f'{spec.source}: {args.strategy}')
     if args.json:
         print(json.dumps(res.as_json()))

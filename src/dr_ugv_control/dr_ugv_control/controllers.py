@@ -14,9 +14,9 @@ from typing import Any
 
 import yaml
 
-from .blocks import DiscreteTF
-from .errors import InputError
-from .yamlio import read_file, write_output
+from dr_ugv_base.errors import InputError
+from dr_ugv_base.yamlio import read_file, write_output
+from dr_ugv_control.blocks import DiscreteTF
 
 __all__ = ['Controllers', 'ControllersFileError', 'load_controllers', 'save_controllers']
 

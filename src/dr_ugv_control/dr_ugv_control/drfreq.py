@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from .lifting import PeriodicSS, spectral_radius
-from .loops import LoopParts, closed_loop
+from dr_ugv_control.lifting import PeriodicSS, spectral_radius
+from dr_ugv_control.loops import LoopParts, closed_loop
 
 __all__ = ['DRFreqResp', 'dr_freqresp', 'dr_freqresp_bruteforce', 'loop_freqresp', 'exact_grid']
 

@@ -22,9 +22,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import InputError
-from .limits import COEFFICIENT, KP, ND, PERIOD_S, RATIO_N, TD_S, TI_S, finite_number, within
-from .yamlio import read_file
+from dr_ugv_base.errors import InputError
+from dr_ugv_base.limits import COEFFICIENT, KP, ND, PERIOD_S, RATIO_N, TD_S, TI_S, finite_number, within
+from dr_ugv_base.yamlio import read_file
 
 if TYPE_CHECKING:
     import control as ct

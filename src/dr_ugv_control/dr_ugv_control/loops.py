@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from . import lifting as lf
-from .names import ANALYSIS_STRATEGIES
+from dr_ugv_control import lifting as lf
+from dr_ugv_control.names import ANALYSIS_STRATEGIES
 
 __all__ = ['ANALYSIS_STRATEGIES', 'LoopParts', 'LoopBuilder', 'periodic_loop', 'closed_loop',
            'lifted_loop_algebra', 'loop_parts']

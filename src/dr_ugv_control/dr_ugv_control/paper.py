@@ -11,15 +11,21 @@ from pathlib import Path
 
 import numpy as np
 
-from .drfreq import loop_freqresp
-from .lifting import spectral_radius
-from .loopfile import load_loop
-from .loops import ANALYSIS_STRATEGIES, loop_parts, periodic_loop
-from .plots import NicholsCurve, NicholsPanel, plot_dr_bode, plot_nichols_qft, plot_time_responses
-from .qft import Spec, StrategyQFT, analyze_strategy, gain_scan, margins_from_mu, open_loop
-from .share import share
-from .simulate import simulate
-from .synthesis import Design, design
+from dr_ugv_base.share import share
+from dr_ugv_control.drfreq import loop_freqresp
+from dr_ugv_control.lifting import spectral_radius
+from dr_ugv_control.loopfile import load_loop
+from dr_ugv_control.loops import ANALYSIS_STRATEGIES, loop_parts, periodic_loop
+from dr_ugv_control.plots import (
+    NicholsCurve,
+    NicholsPanel,
+    plot_dr_bode,
+    plot_nichols_qft,
+    plot_time_responses,
+)
+from dr_ugv_control.qft import Spec, StrategyQFT, analyze_strategy, gain_scan, margins_from_mu, open_loop
+from dr_ugv_control.simulate import simulate
+from dr_ugv_control.synthesis import Design, design
 
 __all__ = ['Claim', 'EXAMPLES', 'default_loops_dir', 'nichols_panel', 'reproduce']
 

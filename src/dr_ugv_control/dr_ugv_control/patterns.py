@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .limits import LOSS_P, check
+from dr_ugv_base.limits import LOSS_P, check
 
 __all__ = ['MeasurementPattern']
 

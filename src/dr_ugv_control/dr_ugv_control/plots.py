@@ -15,9 +15,9 @@ import numpy as np
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .drfreq import DRFreqResp  # noqa: E402
-from .qft import Spec, bound_phases, forbidden_band, nichols_phase  # noqa: E402
-from .simulate import SimResult  # noqa: E402
+from dr_ugv_control.drfreq import DRFreqResp  # noqa: E402
+from dr_ugv_control.qft import Spec, bound_phases, forbidden_band, nichols_phase  # noqa: E402
+from dr_ugv_control.simulate import SimResult  # noqa: E402
 
 __all__ = ['plot_time_responses', 'plot_dr_bode', 'NicholsCurve', 'NicholsPanel', 'plot_nichols_qft']
 

@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .drfreq import dr_freqresp
-from .lifting import spectral_radius
-from .loops import loop_parts, periodic_loop
+from dr_ugv_control.drfreq import dr_freqresp
+from dr_ugv_control.lifting import spectral_radius
+from dr_ugv_control.loops import loop_parts, periodic_loop
 
 __all__ = ['Margins', 'margins_from_mu', 'forbidden_band', 'equivalent_open_loop', 'Spec',
            'StrategyQFT', 'open_loop', 'analyze_strategy', 'GainScan', 'gain_scan',

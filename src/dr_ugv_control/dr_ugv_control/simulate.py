@@ -11,12 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .actuator import Actuator
-from .blocks import DiscreteBlock
-from .loopfile import LoopSpec
-from .patterns import MeasurementPattern
-from .strategies import make_strategy
-from .synthesis import Design, design, discrete_tf
+from dr_ugv_control.actuator import Actuator
+from dr_ugv_control.blocks import DiscreteBlock
+from dr_ugv_control.loopfile import LoopSpec
+from dr_ugv_control.patterns import MeasurementPattern
+from dr_ugv_control.strategies import make_strategy
+from dr_ugv_control.synthesis import Design, design, discrete_tf
 
 __all__ = ['SimResult', 'simulate', 'default_pattern']
 

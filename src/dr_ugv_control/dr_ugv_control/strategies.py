@@ -19,9 +19,9 @@ what it does with a missing one.
 """
 from __future__ import annotations
 
-from .blocks import DiscreteBlock
-from .controllers import Controllers
-from .names import STRATEGIES
+from dr_ugv_control.blocks import DiscreteBlock
+from dr_ugv_control.controllers import Controllers
+from dr_ugv_control.names import STRATEGIES
 
 __all__ = ['Strategy', 'FastPI', 'Inferential', 'MBDR', 'STRATEGIES', 'make_strategy']
 

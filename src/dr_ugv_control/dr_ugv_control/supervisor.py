@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .strategies import Strategy
+from dr_ugv_control.strategies import Strategy
 
 __all__ = ['MAX_SAMPLE_AGE', 'LoopSupervisor', 'sample_age', 'stale', 'restarts']
 

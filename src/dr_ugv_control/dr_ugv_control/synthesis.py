@@ -20,10 +20,10 @@ import control as ct
 import numpy as np
 from scipy import linalg
 
-from .blocks import DiscreteTF
-from .controllers import Controllers
-from .errors import InputError, strict_numerics
-from .loopfile import DEFAULT_ND, PID, LoopSpec
+from dr_ugv_base.errors import InputError, strict_numerics
+from dr_ugv_control.blocks import DiscreteTF
+from dr_ugv_control.controllers import Controllers
+from dr_ugv_control.loopfile import DEFAULT_ND, PID, LoopSpec
 
 __all__ = ['SynthesisError', 'Design', 'design', 'resample_zoh', 'pid_continuous', 'pid_discrete', 'zoh',
            'as_tf', 'discrete_tf']

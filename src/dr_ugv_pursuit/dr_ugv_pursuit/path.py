@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dr_ugv_control.errors import InputError
-from dr_ugv_control.limits import MIN_SEGMENT_M, PATH_SIZE_M, POSITION_M, finite_number, within
-from dr_ugv_control.yamlio import read_file
+from dr_ugv_base.errors import InputError
+from dr_ugv_base.limits import MIN_SEGMENT_M, PATH_SIZE_M, POSITION_M, finite_number, within
+from dr_ugv_base.yamlio import read_file
 
 __all__ = ['PathFileError', 'Polyline', 'Projection', 'h_path', 'load_path', 'path_from_dict']
 
@@ -189,11 +189,12 @@ def h_path(width: float = 1.0, height: float = 1.0, origin: tuple[float, float] 
     """
     for name, value in (('width', width), ('height', height)):
         try:
-            ok = within(finite_number(value), PATH_SIZE_M, low_open=True)
+            ok = within(finite_number(value), PATH_SIZE_M)
         except ValueError:
             ok = False
         if not ok:
-            raise ValueError(f'{name} must be a number in (0, {PATH_SIZE_M[1]:g}] m, got {value!r}')
+            raise ValueError(f'{name} must be a number in [{PATH_SIZE_M[0]:g}, {PATH_SIZE_M[1]:g}] m, got '
+                             f'{value!r}')
     x0, y0 = origin
     w, h = float(width), float(height)
     pts = [(0, 0), (0, h), (0, h / 2), (w, h / 2), (w, h), (w, 0), (w, h / 2), (0, h / 2), (0, 0)]
@@ -210,9 +211,8 @@ def _number(value: object, key: str, bounds: tuple[float, float] = POSITION_M) -
         number = finite_number(value)
     except ValueError as exc:
         raise PathFileError('', key, str(exc)) from None
-    if not within(number, bounds, low_open=bounds is PATH_SIZE_M):
-        raise PathFileError('', key, f'must be in {"(" if bounds is PATH_SIZE_M else "["}{bounds[0]:g}, '
-                                     f'{bounds[1]:g}] m, got {value!r}')
+    if not within(number, bounds):
+        raise PathFileError('', key, f'must be in [{bounds[0]:g}, {bounds[1]:g}] m, got {value!r}')
     return number
 
 

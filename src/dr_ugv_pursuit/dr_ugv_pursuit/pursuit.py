@@ -18,14 +18,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
-from dr_ugv_control.limits import (
+from dr_ugv_base.limits import (
     PHYSICAL,
     check_fields,
     setting,
     wheel_radius_setting,
     wheel_separation_setting,
 )
+from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
 
 from .path import Polyline, Projection
 

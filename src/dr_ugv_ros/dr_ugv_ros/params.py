@@ -14,6 +14,8 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from dr_ugv_base.limits import blamed_field
+
 __all__ = ['ConfigError', 'Params']
 
 
@@ -179,12 +181,10 @@ def param_name(f: dataclasses.Field) -> str:
 
 
 def _blame(err: ValueError, cls: type, prefix: str) -> tuple[str, str]:
-    """(the parameter, the message) of a dataclass's refusal, which starts with the field's name."""
-    text = str(err)
-    blamed = [f for f in dataclasses.fields(cls) if text.startswith(f.name)]
-    if not blamed:
+    """(the parameter, the message) of a dataclass's refusal, which names the field (limits.blamed_field)."""
+    text, f = str(err), blamed_field(err, cls)
+    if f is None:
         return prefix + '*', text
-    f = max(blamed, key=lambda f: len(f.name))       # the longest: p_loss, not p
     return prefix + param_name(f), prefix + param_name(f) + text[len(f.name):]
 
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dr_ugv_control.limits import FREQUENCY_RAD_S, WHEEL_SPEED_RAD_S, check_fields, setting
+from dr_ugv_base.limits import FREQUENCY_RAD_S, WHEEL_SPEED_RAD_S, check_fields, setting
 
 from .kinematics import DiffDriveGeometry, Pose2D, integrate_wheels
 from .servo import FirstOrderSegment, ServoParams, WheelServo

@@ -15,7 +15,7 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from dr_ugv_control.limits import LOSS_P, PERIOD_S, PHYSICAL, RATIO_N, SEED, check_fields, setting
+from dr_ugv_base.limits import LOSS_P, PERIOD_S, PHYSICAL, RATIO_N, SEED, check_fields, setting
 from dr_ugv_control.patterns import KINDS, MeasurementPattern
 
 from .energy import sensor_energy

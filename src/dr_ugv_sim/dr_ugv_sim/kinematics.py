@@ -25,7 +25,7 @@ from typing import Protocol
 
 import numpy as np
 
-from dr_ugv_control.limits import check_fields, wheel_radius_setting, wheel_separation_setting
+from dr_ugv_base.limits import check_fields, wheel_radius_setting, wheel_separation_setting
 
 __all__ = ['Pose2D', 'DiffDriveGeometry', 'WheelTrajectory', 'integrate_twist', 'integrate_wheels',
            'advance_pose', 'quadrature', 'SUBSTEPS', 'yaw_to_quaternion']
@@ -60,7 +60,7 @@ class Pose2D:
 @dataclass(frozen=True)
 class DiffDriveGeometry:
     """wheel_radius r (m) and wheel_separation b (m, between the wheel contact points); the settings and
-    their assumed defaults are the planner's and the velocity front end's (``dr_ugv_control.limits``)."""
+    their assumed defaults are the planner's and the velocity front end's (``dr_ugv_base.limits``)."""
 
     wheel_radius: float = wheel_radius_setting()
     wheel_separation: float = wheel_separation_setting()

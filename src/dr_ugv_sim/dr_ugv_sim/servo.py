@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dr_ugv_base.limits import PHYSICAL, SERVO_GAIN, SERVO_TAU_S, check_fields, setting, within
 from dr_ugv_control.actuator import Actuator, actuate
-from dr_ugv_control.limits import PHYSICAL, SERVO_GAIN, SERVO_TAU_S, check_fields, setting, within
 from dr_ugv_control.ugv import GAIN, TAU
 
 from .energy import armature_current, held_voltage_energy, mean_current

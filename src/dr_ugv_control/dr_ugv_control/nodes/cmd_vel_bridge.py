@@ -15,8 +15,8 @@ from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from dr_ugv_base.limits import PERIOD_S
 from dr_ugv_control.cmd_vel import CmdVelFrontEnd, CmdVelParams, WheelReference
-from dr_ugv_control.limits import PERIOD_S
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.interfaces import WHEELS

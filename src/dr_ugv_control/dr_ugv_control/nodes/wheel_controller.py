@@ -38,8 +38,8 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, TimeReference
 
+from dr_ugv_base.limits import KP, ND, PERIOD_S, RATIO_N, TD_S, TI_S
 from dr_ugv_control.controllers import Controllers, ControllersFileError, load_controllers
-from dr_ugv_control.limits import KP, ND, PERIOD_S, RATIO_N, TD_S, TI_S
 from dr_ugv_control.loopfile import DEFAULT_ND, LoopFileError
 from dr_ugv_control.strategies import STRATEGIES, make_strategy
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, LoopSupervisor

@@ -37,8 +37,8 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from dr_ugv_control.limits import PERIOD_S
-from dr_ugv_control.share import resolve
+from dr_ugv_base.limits import PERIOD_S
+from dr_ugv_base.share import resolve
 from dr_ugv_pursuit.path import PathFileError, Polyline, load_path
 from dr_ugv_pursuit.pursuit import PurePursuit, PursuitParams
 from dr_ugv_ros.convert import quaternion_to_yaw

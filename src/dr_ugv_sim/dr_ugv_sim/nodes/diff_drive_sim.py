@@ -47,7 +47,7 @@ try:  # part of every ROS 2 install; missing from the pip wheels this workspace 
 except ImportError:  # pragma: no cover - depends on the installation
     TFMessage = None
 
-from dr_ugv_control.limits import DURATION_S, PERIOD_S, PHYSICAL
+from dr_ugv_base.limits import DURATION_S, PERIOD_S, PHYSICAL
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs

@@ -1,0 +1,1 @@
+"""The bag library\x27s node: the recorder."""

@@ -1,0 +1,17 @@
+from setuptools import find_packages, setup
+
+PACKAGE = 'dr_ugv_base'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    description='The ROS-free base of dr-ugv: errors, limits, installed data, strict YAML.',
+    license='BSD-3-Clause',
+)

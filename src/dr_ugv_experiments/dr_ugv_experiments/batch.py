@@ -1,0 +1,320 @@
+"""Many offline runs advanced together: the scenario runs of :mod:`.offline`, period by period, with the
+wheel servos, the kinematics, the sensor gate and the wheel loops of every run as numpy arrays.
+
+Per fast period k, in the order of :func:`.offline.run_offline`: the state at t_k, the gate's decision on
+sample k, pure pursuit on the runs sampled at k, each wheel loop's u(k) (strategy under the stale-sample
+rule), then the servos over [t_k, t_k+1) and the pose along their exact speeds. Each part is the core's
+rule written on arrays (dr_ugv_sim.servo, .kinematics, .gate; dr_ugv_control.strategies, .supervisor;
+dr_ugv_pursuit.pursuit), and says which. A run stops recording at its goal; its result is the
+:class:`.offline.OfflineRun` of the single run, equal to it to rounding (a test holds them to 1e-9). The runs
+share the period, path, geometry, pursuit settings and duration limit; everything else (strategy, N,
+controllers, servos, disturbance, sensor) is per run.
+No ROS import.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from dr_ugv_control.actuator import actuate, in_dead_zone, saturated
+from dr_ugv_control.blocks import DiscreteTF
+from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
+from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, restarts, sample_age, stale
+from dr_ugv_control.synthesis import design
+from dr_ugv_experiments.offline import OfflineRun
+from dr_ugv_experiments.scenario import Scenario
+from dr_ugv_pursuit.pursuit import (
+    GOAL,
+    ROTATE,
+    TRACK,
+    approach_speed,
+    at_goal,
+    curvature,
+    next_mode,
+    rotation_rate,
+)
+from dr_ugv_ros.interfaces import WHEELS
+from dr_ugv_sim.diff_drive import disturbance_angle, disturbance_at
+from dr_ugv_sim.energy import held_voltage_energy, mean_current, sensor_energy
+from dr_ugv_sim.kinematics import advance_pose, quadrature
+from dr_ugv_sim.servo import first_order_angle, first_order_speed
+
+__all__ = ['run_batch']
+
+
+class _Blocks:
+    """One discrete transfer function per run (None: unused there), stepped together in the controllable
+    canonical form of dr_ugv_control.blocks.DiscreteBlock. Runs are grouped by order and stepped with
+    stacked matmuls, which round as the single block's ``C @ x`` and ``A @ x`` do (an einsum or a padded
+    order would not: the products are summed in another order)."""
+
+    def __init__(self, tfs: Sequence[DiscreteTF | None]):
+        self.B = len(tfs)
+        orders = [len(tf.den) - 1 if tf is not None else -1 for tf in tfs]
+        self.groups = []                 # (runs, A, C, D, x) per order
+        for n in sorted(set(orders) - {-1}):
+            idx = np.array([b for b, o in enumerate(orders) if o == n])
+            A, C, D = np.zeros((len(idx), n, n)), np.zeros((len(idx), 1, n)), np.zeros(len(idx))
+            for g, b in enumerate(idx):
+                tf = tfs[b]
+                den, num = np.asarray(tf.den), np.r_[np.zeros(len(tf.den) - len(tf.num)), tf.num]
+                A[g] = np.eye(n, k=-1)
+                if n:
+                    A[g, 0, :] = -den[1:]
+                D[g] = num[0]
+                C[g, 0] = num[1:] - num[0] * den[1:]
+            self.groups.append((idx, A, C, D, np.zeros((len(idx), n, 1))))
+
+    def free_output(self) -> np.ndarray:
+        out = np.zeros(self.B)
+        for idx, _, C, _, x in self.groups:
+            if x.shape[1]:
+                out[idx] = np.matmul(C, x)[:, 0, 0]
+        return out
+
+    def step(self, u: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """y(k) for u(k) (every run), advancing x only where ``mask``."""
+        y = self.free_output()
+        for idx, A, _, D, x in self.groups:
+            y[idx] += D * u[idx]
+            if x.shape[1]:
+                nxt = np.matmul(A, x)
+                nxt[:, 0, 0] += u[idx]
+                on = mask[idx]
+                x[on] = nxt[on]
+        return y
+
+    def reset(self, mask: np.ndarray) -> None:
+        for idx, _, _, _, x in self.groups:
+            x[mask[idx]] = 0.0
+
+
+class _Loops:
+    """One wheel's loop in every run: the strategies of dr_ugv_control.strategies under the
+    stale-sample rule of dr_ugv_control.supervisor.LoopSupervisor, with masks for the strategies."""
+
+    def __init__(self, scenarios: Sequence[Scenario], wheel: str):
+        c = [design(s.loops[wheel]).controllers for s in scenarios]
+        strategy = np.array([s.strategy for s in scenarios])
+        self.fast, self.mbdr = strategy == 'fast', strategy == 'mbdr'
+        self.realign = strategy == 'ic-realign'
+        self.ic = (strategy == 'ic') | self.realign
+        if any(m and (x.G1 is None or x.G2 is None) for x, m in zip(c, self.mbdr, strict=True)):
+            raise ValueError("a run's controllers have no usable MBDR pair (see the design's mbdr_problem)")
+        self.GR = _Blocks([x.GR if not m else None for x, m in zip(c, self.mbdr, strict=True)])
+        self.model = _Blocks([x.model_T if i else None for x, i in zip(c, self.ic, strict=True)])
+        self.G1 = _Blocks([x.G1 if m else None for x, m in zip(c, self.mbdr, strict=True)])
+        self.G2 = _Blocks([x.G2 if m else None for x, m in zip(c, self.mbdr, strict=True)])
+        B = len(scenarios)
+        self.N = np.array([s.N for s in scenarios])
+        self.period_ns = np.array([round(s.T * 1e9) for s in scenarios])
+        self.running = np.zeros(B, bool)
+        self.start = np.full(B, -1)
+        self.last_sample = np.full(B, -1)
+        self.y_held, self.offset, self.v = np.zeros(B), np.zeros(B), np.zeros(B)
+        self.kk = np.zeros(B, dtype=np.int64)          # MBDR's own period count since its reset
+
+    def step(self, k: int, r: np.ndarray, y: np.ndarray, has_y: np.ndarray) -> np.ndarray:
+        self.start = np.where(self.start < 0, k, self.start)
+        self.last_sample = np.where(has_y, k, self.last_sample)
+        since = np.where(self.last_sample >= 0, self.last_sample, self.start)
+        too_old = stale(sample_age(k, since, self.period_ns), MAX_SAMPLE_AGE)
+        self.running &= ~too_old
+        restart = restarts(self.running, too_old, k, self.N)
+        if restart.any():
+            for block in (self.GR, self.model, self.G1, self.G2):
+                block.reset(restart)
+            for a in (self.y_held, self.offset, self.v):
+                a[restart] = 0.0
+            self.kk[restart] = 0
+            self.running |= restart
+        run = self.running
+        y0 = np.where(has_y, y, 0.0)
+        # fast: the last measured sample; ic: the model's output where none (ic-realign: shifted)
+        self.y_held = np.where(run & self.fast & has_y, y0, self.y_held)
+        y_model = self.model.free_output()
+        y_used = np.where(self.fast, self.y_held, np.where(has_y, y0, y_model + self.offset))
+        self.offset = np.where(run & self.realign & has_y, y0 - y_model, self.offset)
+        u_pi = self.GR.step(r - y_used, run & ~self.mbdr)
+        self.model.step(u_pi, run & self.ic)
+        # mbdr: G1 on the slow grid when the sample is there, v held, G2 every period
+        slow = run & self.mbdr & (self.kk % self.N == 0) & has_y
+        v1 = self.G1.step(r - y0, slow)
+        self.v = np.where(slow, v1, self.v)
+        self.kk += run & self.mbdr
+        u_mb = self.G2.step(self.v, run & self.mbdr)
+        return np.where(run, np.where(self.mbdr, u_mb, u_pi), 0.0)
+
+
+class _Pursuit:
+    """dr_ugv_pursuit.pursuit.PurePursuit of every run on one path with one set of settings: its state
+    (progress s, next cusp, mode, turn) as arrays, :meth:`update` on the runs sampled now."""
+
+    def __init__(self, scenario: Scenario, B: int):
+        self.path, self.p = scenario.path, scenario.pursuit
+        self.stops = np.r_[self.path.cusps(), self.path.length]   # PurePursuit's stops: the cusps, the end
+        self.n_cusps = len(self.stops) - 1
+        self.s = np.full(B, np.nan)                  # NaN: before the first sample
+        self.next_cusp = np.zeros(B, dtype=np.int64)
+        self.mode = np.full(B, TRACK, dtype=np.int64)
+        self.turn = np.ones(B)
+
+    def _stop(self, idx: np.ndarray) -> np.ndarray:
+        return self.stops[np.minimum(self.next_cusp[idx], self.n_cusps)]
+
+    def update(self, idx: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Wheel references (m, 2) and goal flags of PurePursuit.update for the runs ``idx`` at ``pose``."""
+        p_, q = self.p, pose[:, :2]
+        todo = np.arange(len(idx))              # _advance: project, and pass each reached cusp
+        while len(todo):
+            j = idx[todo]
+            first = np.isnan(self.s[j])
+            stop = self._stop(j)
+            lo = np.where(first, 0.0, self.s[j])
+            hi = np.where(first, stop, np.minimum(self.s[j] + p_.search_window, stop))
+            self.s[j] = self.path.nearest(q[todo], lo, hi)[1]
+            at = self.path.points_at(stop)
+            at_cusp = (self.next_cusp[j] < self.n_cusps) & (
+                np.hypot(q[todo, 0] - at[:, 0], q[todo, 1] - at[:, 1]) <= p_.cusp_tolerance)
+            self.s[j[at_cusp]] = stop[at_cusp]
+            self.next_cusp[j[at_cusp]] += 1
+            todo = todo[at_cusp]
+        s, stop, L = self.s[idx], self._stop(idx), self.path.length
+        carrot = self.path.points_at(np.minimum(s + p_.lookahead_dist, stop))
+        c, sn = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        dx, dy = carrot[:, 0] - q[:, 0], carrot[:, 1] - q[:, 1]
+        x_c, y_c = c * dx + sn * dy, -sn * dx + c * dy
+        alpha = np.array([math.atan2(a, b) for a, b in zip(y_c, x_c, strict=True)])   # np's rounds otherwise
+        ex, ey = self.path.points[-1, 0] - q[:, 0], self.path.points[-1, 1] - q[:, 1]
+        to_end = np.array([math.hypot(a, b) for a, b in zip(ex, ey, strict=True)])  # as the planner's
+        mode, turn = next_mode(self.mode[idx], self.turn[idx], alpha,
+                               at_goal(L - s, stop == L, to_end, c * ex + sn * ey, p_.goal_tolerance), p_)
+        rotate = mode == ROTATE
+        v_track = approach_speed(p_.desired_linear_vel, stop - s, p_.approach_velocity_scaling_dist,
+                                 p_.min_approach_linear_velocity)
+        v = np.where(mode == TRACK, v_track, 0.0)
+        spin = rotation_rate(turn, alpha, p_.rotate_to_heading_angular_vel, p_.rotate_gain)
+        omega = np.where(mode == TRACK, v_track * curvature(x_c, y_c), np.where(rotate, spin, 0.0))
+        w_l, w_r, _ = limit_wheel_speeds(*wheel_speeds(v, omega, p_.wheel_radius, p_.wheel_separation),
+                                         p_.wheel_speed_limit)
+        self.mode[idx], self.turn[idx] = mode, turn
+        return np.stack([w_l, w_r], axis=1), mode == GOAL
+
+
+def _params(scenarios: Sequence[Scenario], wheel: str, name: str) -> np.ndarray:
+    return np.array([getattr(s.servos[wheel], name) for s in scenarios], dtype=float)
+
+
+class _Servos:
+    """Both wheel servos of every run (dr_ugv_sim.servo, .diff_drive): their per-run constants and state
+    (speed, energy, periods saturated and in the dead zone)."""
+
+    def __init__(self, scenarios: Sequence[Scenario], T: float):
+        B = len(scenarios)
+        self.T = T
+        self.gain, self.tau, self.sat, self.dz, self.res, self.kemf = (
+            np.stack([_params(scenarios, w, n) for w in WHEELS], axis=1)
+            for n in ('gain', 'tau', 'saturation', 'dead_zone', 'resistance', 'back_emf'))
+        self.amp = np.array([s.disturbance.amplitude for s in scenarios])[:, None]
+        self.omega = np.array([s.disturbance.omega for s in scenarios])[:, None]
+        self.moved = np.array([s.disturbance.acts_on == 'output' for s in scenarios])[:, None]
+        self.ts, self.wq = quadrature(T)        # as dr_ugv_sim.kinematics.integrate_wheels: (16,) each
+        # exp(-t/tau) and expm1(-t/tau) at T and at the quadrature nodes, once per run
+        self.decay_T, self.em1_T = np.exp(-T / self.tau), np.expm1(-T / self.tau)
+        self.decay_q = np.exp(-self.ts[None, None, :] / self.tau[..., None])                 # (B, 2, 16)
+        self.em1_q = np.expm1(-self.ts[None, None, :] / self.tau[..., None])
+        self.speed, self.energy = np.zeros((B, 2)), np.zeros((B, 2))
+        self.n_sat, self.n_dead = np.zeros((B, 2)), np.zeros((B, 2))
+
+    def wheels(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The true and the measured wheel speeds at t (the output disturbance on both or on the sensor)."""
+        d = disturbance_at(t, self.amp, self.omega)                # (B, 1)
+        true = np.where(self.moved, self.speed + d, self.speed)
+        return true, np.where(self.moved, true, self.speed + d)
+
+    def step(self, u: np.ndarray, t: float, counting: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Hold u over [t, t + T): the mean currents, the terminal voltages, and the wheels' speeds and angles
+        at the quadrature nodes and their angles at the end (the disturbance included), for the pose."""
+        T, amp, omega, moved = self.T, self.amp, self.omega, self.moved
+        v_term, effective = actuate(u, self.sat, self.dz)
+        target, start = self.gain * effective, self.speed
+        self.speed = first_order_speed(start, target, self.decay_T)
+        increment = first_order_angle(start, target, self.tau, T, self.em1_T)
+        current = mean_current(v_term, increment, T, self.res, self.kemf)
+        counting = counting[:, None]
+        self.energy += np.where(counting, held_voltage_energy(v_term, increment, T, self.res, self.kemf), 0.0)
+        self.n_sat += counting & saturated(u, self.sat)
+        self.n_dead += counting & in_dead_zone(u, self.dz)
+        s_t = first_order_speed(start[..., None], target[..., None], self.decay_q)             # (B, 2, 16)
+        i_t = first_order_angle(start[..., None], target[..., None], self.tau[..., None], self.ts, self.em1_q)
+        i_end = increment
+        if (amp != 0).any():
+            on = (moved & (amp != 0))[..., None]
+            s_t = np.where(on, s_t + disturbance_at(t + self.ts, amp[..., None], omega[..., None]), s_t)
+            i_t = np.where(on, i_t + disturbance_angle(t, self.ts, amp[..., None], omega[..., None]), i_t)
+            i_end = np.where(moved & (amp != 0), increment + disturbance_angle(t, T, amp, omega), increment)
+        return current, v_term, s_t, i_t, i_end
+
+
+def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
+    """:func:`.offline.run_offline` of each scenario, computed together."""
+    first = scenarios[0]
+    shared = [(s.T, s.duration_limit, s.geometry, s.initial_pose, tuple(map(tuple, s.path.points)),
+               s.pursuit) for s in scenarios]
+    if any(x != shared[0] for x in shared):
+        raise ValueError('a batch shares the period, the duration limit, the geometry, the path and the '
+                         'pursuit settings')
+    B, T = len(scenarios), first.T
+    K = int(round(first.duration_limit / T))
+    avail = np.stack([s.sensor.pattern().mask(K) for s in scenarios])
+    N = np.array([s.N for s in scenarios])
+    pursuit, servos = _Pursuit(first, B), _Servos(scenarios, T)
+    loops = [_Loops(scenarios, w) for w in WHEELS]
+    pose = np.array([[first.initial_pose.x, first.initial_pose.y, first.initial_pose.yaw]] * B)
+    refs = np.zeros((B, 2))
+    taken, lost = np.zeros(B), np.zeros(B)
+    first_t, last_t = np.full(B, np.nan), np.zeros(B)
+    active, goal = np.ones(B, bool), np.zeros(B, bool)
+    length = np.full(B, K)
+    rows = np.zeros((K, B, 17))
+    for k in range(K):
+        t = k * T
+        true, measured = servos.wheels(t)
+        # the gate (dr_ugv_sim.gate); a run that has reached its goal goes on in the arrays, counting nothing
+        finite = active & np.isfinite(pose).all(axis=1) & np.isfinite(measured).all(axis=1)
+        sampled = finite & avail[:, k]
+        taken += sampled
+        lost += finite & (k % N == 0) & ~avail[:, k]
+        first_t = np.where(finite & np.isnan(first_t), t, first_t)
+        last_t = np.where(finite, t, last_t)
+        idx = np.flatnonzero(sampled)
+        if len(idx):
+            refs[idx], goal[idx] = pursuit.update(idx, pose[idx])
+        u = np.stack([loops[j].step(k, refs[:, j], measured[:, j], sampled) for j in range(2)], axis=1)
+        current, v_term, s_t, i_t, i_end = servos.step(u, t, active)
+        rows[k, :, 0] = t
+        rows[k, :, 1:4] = pose
+        rows[k, :, 4:6], rows[k, :, 6:8], rows[k, :, 8:10], rows[k, :, 10:12] = true, measured, refs, u
+        rows[k, :, 12:14], rows[k, :, 14:16] = current, v_term
+        rows[k, :, 16] = sampled
+        pose = np.stack(advance_pose(pose[:, 0], pose[:, 1], pose[:, 2], (s_t[:, 0], s_t[:, 1]),
+                                     (i_t[:, 0], i_t[:, 1]), (i_end[:, 0], i_end[:, 1]), servos.wq,
+                                     first.geometry), axis=1)
+        length[active & goal] = k + 1
+        active &= ~goal
+        if not active.any():
+            break
+    elapsed = np.where(np.isnan(first_t), 0.0, last_t - np.nan_to_num(first_t))
+    sensor = sensor_energy(elapsed, taken + lost, np.array([s.sensor.energy_per_sample for s in scenarios]),
+                           np.array([s.sensor.idle_power for s in scenarios]))
+    return [_result(rows[:length[b], b], bool(goal[b]), servos.energy[b].sum(), sensor[b],
+                    (servos.n_sat[b] * T).sum(), (servos.n_dead[b] * T).sum()) for b in range(B)]
+
+
+def _result(a: np.ndarray, goal: bool, motor: float, sensor: float, saturated: float,
+            dead: float) -> OfflineRun:
+    return OfflineRun(a[:, 0], a[:, 1:4], a[:, 4:6], a[:, 6:8], a[:, 8:10], a[:, 10:12], a[:, 12:14],
+                      a[:, 14:16], a[:, 16].astype(bool), goal, float(motor), float(sensor), float(saturated),
+                      float(dead))

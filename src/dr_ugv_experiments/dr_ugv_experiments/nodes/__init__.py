@@ -1,0 +1,1 @@
+"""The experiments\x27 own node executables (graph_host)."""
