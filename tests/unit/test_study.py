@@ -10,9 +10,16 @@ import pytest
 from dr_ugv_experiments.study.engine import run_study
 from dr_ugv_experiments.study.evaluate import evaluate
 from dr_ugv_experiments.study.outputs import (
+    BOTH,
+    IC_FAILED,
+    MBDR_FAILED,
+    NEITHER,
     PAPER_POWER_CUT,
     plot_energy,
+    plot_stability,
     plot_xte_ratio,
+    verdict,
+    win_rate,
     write_report,
     write_table,
 )
@@ -136,3 +143,60 @@ def test_the_command_refuses_a_missing_study_file_with_one_line(tmp_path, capsys
     assert len(err) == 1 and err[0].startswith('dr-ugv study: ') and 'absent.yaml' in err[0]
     assert not (tmp_path / 'out').exists()
 
+
+
+def test_the_radius_per_fast_period_is_the_slowest_pole_of_the_loop_at_t(small, tmp_path):
+    """With a perfect model IC's lifted loop over N T has the fast loop's poles and the model's, each to the
+    N-th power (lifting): its radius per period is the largest of them at T, whatever N."""
+    import control as ct
+
+    from dr_ugv_control.synthesis import design
+    exact = {'gain_ratio': [1.0, 1.0], 'tau_ratio': [1.0, 1.0], 'N': [4, 4], 'loss': [0.0, 0.0],
+             'disturbance': [0.0, 0.0], 'saturation': [True]}
+    s = study(small, samples=1, axes=exact)
+    ic = next(p for p in s.points if p.strategy == 'ic' and not p.question)
+    scn = s.scenario(ic)
+    row = evaluate(scn)
+    d = design(scn.loops['left'])
+    slowest = max(np.abs(ct.feedback(d.GR * d.plant_T, 1).poles()).max(), np.abs(d.model_T.poles()).max())
+    assert row['spectral_radius_per_period'] == pytest.approx(slowest, rel=1e-9)
+    assert row['spectral_radius'] == pytest.approx(slowest ** 4, rel=1e-9)
+    drawn = plot_stability([{**row, 'question': '', 'strategy': 'ic', 'N': 4}], tmp_path / 'stability.png')
+    np.testing.assert_allclose(drawn['ic'], [[4, row['spectral_radius'], row['spectral_radius_per_period']]])
+
+
+def _draw(point, xte_ic, goal_ic, xte_mb, goal_mb, progress=(1.0, 1.0)):
+    base = {'question': '', 'point': point, 'N': 3, 'gain_ratio': 1.5, 'tau_ratio': 1.0, 'loss': 0.2,
+            'disturbance': 0.5, 'saturation': True, 'stable': True, 'time_saturated_s': 0.0,
+            'total_energy_J': 1.0, 'sensor_energy_J': 0.1}
+    return [{**base, 'strategy': 'ic', 'xte_rms_m': xte_ic, 'goal_reached': goal_ic,
+             'path_progress': progress[0]},
+            {**base, 'strategy': 'mbdr', 'xte_rms_m': xte_mb, 'goal_reached': goal_mb,
+             'path_progress': progress[1]}]
+
+
+def test_a_draw_is_judged_like_for_like_and_the_headline_counts_only_draws_both_finish(tmp_path):
+    """Both reach the goal: the smaller error wins; one fails: it loses, whatever its error (a run that
+    stopped early has a small one); both fail: no verdict. The headline's interval is Wilson's: for 8 of
+    10 it is 49.0-94.3 % (the textbook value)."""
+    ic, mb = _draw(0, 0.02, True, 0.01, True)
+    assert verdict(ic, mb) == (BOTH, 'mbdr')
+    assert verdict(*_draw(0, 0.001, False, 0.5, True)) == (IC_FAILED, 'mbdr')
+    assert verdict(*_draw(0, 0.5, True, 0.001, False)) == (MBDR_FAILED, 'ic')
+    assert verdict(*_draw(0, 0.5, False, 0.001, False)) == (NEITHER, None)
+    share, lo, hi = win_rate(8, 10)
+    assert (share, round(lo, 3), round(hi, 3)) == (0.8, 0.49, 0.943)
+    rows = []
+    for i in range(8):                                    # both finish, MBDR better
+        rows += _draw(i, 0.02, True, 0.01, True)
+    for i in range(8, 10):                                # both finish, IC better
+        rows += _draw(i, 0.01, True, 0.02, True)
+    for i in range(10, 13):                               # MBDR stops early with a small error: IC wins
+        rows += _draw(i, 0.5, True, 0.001, False)
+    rows += _draw(13, 0.5, False, 0.6, False, progress=(0.4, 0.7))
+    text = write_report(rows, tmp_path, 'verdicts').read_text()
+    assert '| any values | 14 | 80 % (49–94 %) of 10 | 0 | 3 | 1 |' in text
+    assert ('Where both reach the goal (10 draws), MBDR tracks better in 80 % of them (95 % interval '
+            '49–94 %).') in text
+    assert 'missed by IC in 1 and by MBDR in 4 of 14 draws' in text
+    assert 'IC gets 40 % of the way along the path and MBDR 70 %' in text

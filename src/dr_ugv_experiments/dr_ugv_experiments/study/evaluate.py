@@ -20,9 +20,10 @@ __all__ = ['evaluate', 'evaluate_batch', 'QFT_SPEC', 'FIGURES']
 # The QFT specifications of sec. 4.2 (Example 2 and the UGV case): |1 + L| >= mu, disturbance rejection
 # |S| <= omega / delta_w0 below the frequencies checked.
 QFT_SPEC = Spec(mu=0.6, delta_w0=1.5)
-FIGURES = ('stable', 'spectral_radius', 'sensitivity_peak_dB', 'qft_margin_ok', 'qft_disturbance_ok',
-           'goal_reached', 'completion_time_s', 'xte_rms_m', 'xte_max_m', 'sensor_energy_J', 'motor_energy_J',
-           'total_energy_J', 'time_saturated_s', 'error')
+FIGURES = ('stable', 'spectral_radius', 'spectral_radius_per_period', 'sensitivity_peak_dB',
+           'qft_margin_ok', 'qft_disturbance_ok', 'goal_reached', 'completion_time_s', 'path_progress',
+           'xte_rms_m', 'xte_max_m', 'sensor_energy_J', 'motor_energy_J', 'total_energy_J',
+           'time_saturated_s', 'error')
 
 
 def evaluate(scenario: Scenario) -> dict[str, Any]:
@@ -37,8 +38,11 @@ def evaluate_batch(scenarios: Sequence[Scenario]) -> list[dict[str, Any]]:
     for i, run in zip(ok, run_batch([scenarios[i] for i in ok]) if ok else [], strict=True):
         scn = scenarios[i]
         xte, _ = cross_track(run.pose[:, :2], run.pose[:, 2], scn.path.points)
+        end = run.pose[-1:, :2]
         rows[i].update(goal_reached=bool(run.goal_reached),
                        completion_time_s=float(run.t[-1]) if run.goal_reached else math.nan,
+                       path_progress=float(scn.path.nearest(end, [0.0], [scn.path.length])[1][0]
+                                           / scn.path.length),
                        xte_rms_m=float(np.sqrt(np.mean(xte ** 2))), xte_max_m=float(xte.max()),
                        sensor_energy_J=float(run.sensor_energy), motor_energy_J=float(run.motor_energy),
                        total_energy_J=float(run.sensor_energy + run.motor_energy),
@@ -58,7 +62,10 @@ def _analysis(scenario: Scenario) -> dict[str, Any]:
     omega = np.logspace(-2.5, 0, 24) * 0.9 * math.pi / scenario.T
     qft = analyze_strategy(d, scenario.strategy, QFT_SPEC, omega)
     sensitivity = 1.0 / np.abs(1.0 + qft.L_real)
+    # rho is the radius over one metaperiod N T: its N-th root is the decay per fast period, comparable
+    # across N (a loop that decays as fast per period has a radius falling as the N-th power)
     out.update(spectral_radius=float(qft.rho_real), stable=bool(qft.rho_real < 1),
+               spectral_radius_per_period=float(qft.rho_real ** (1 / scenario.N)),
                sensitivity_peak_dB=float(20 * np.log10(sensitivity.max())),
                qft_margin_ok=bool(qft.margin_ok.all()), qft_disturbance_ok=bool(qft.disturbance_ok.all()))
     return out

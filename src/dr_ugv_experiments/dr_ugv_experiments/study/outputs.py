@@ -12,10 +12,13 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ['write_table', 'paired', 'plot_xte_ratio', 'plot_stability', 'energy_saved', 'plot_energy',
-           'write_report', 'PAPER_POWER_CUT']
+__all__ = ['write_table', 'paired', 'verdict', 'win_rate', 'plot_xte_ratio', 'plot_stability', 'energy_saved',
+           'plot_energy', 'write_report', 'PAPER_POWER_CUT', 'BOTH', 'IC_FAILED', 'MBDR_FAILED', 'NEITHER']
 
 PAPER_POWER_CUT = 0.27      # "27 % less power from N = 1 to 3" (the paper's conclusion)
+# A draw's class, like for like: both reached the goal (their tracking is compared), one failed (it loses),
+# both failed (no verdict: their cross-track errors cover different stretches of the path).
+BOTH, IC_FAILED, MBDR_FAILED, NEITHER = 'both reached the goal', 'IC failed', 'MBDR failed', 'both failed'
 
 
 def write_table(rows: Sequence[dict[str, Any]], out: Path) -> tuple[Path, Path]:
@@ -73,6 +76,32 @@ def _ratio(ic: dict, mbdr: dict) -> float:
     return _over(ic['xte_rms_m'], mbdr['xte_rms_m'])
 
 
+def verdict(ic: dict, mbdr: dict) -> tuple[str, str | None]:
+    """A draw's class and winner ('ic', 'mbdr', or None: no verdict, or equal tracking), like for like:
+    where both reach the goal the smaller cross-track error RMS wins; where one fails, it loses."""
+    a, b = ic['goal_reached'] is True, mbdr['goal_reached'] is True
+    if a and b:
+        r = _ratio(ic, mbdr)
+        return BOTH, 'mbdr' if r > 1 else 'ic' if r < 1 else None
+    if a or b:
+        return (MBDR_FAILED, 'ic') if a else (IC_FAILED, 'mbdr')
+    return NEITHER, None
+
+
+def win_rate(wins: int, n: int) -> tuple[float, float, float]:
+    """The share ``wins / n`` and its 95 % Wilson score interval (scipy); NaNs for no draws."""
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    from scipy.stats import binomtest
+    ci = binomtest(wins, n).proportion_ci(confidence_level=0.95, method='wilson')
+    return wins / n, float(ci.low), float(ci.high)
+
+
+def _rate_cell(wins: int, n: int) -> str:
+    share, lo, hi = win_rate(wins, n)
+    return '–' if n == 0 else f'{100 * share:.0f} % ({100 * lo:.0f}–{100 * hi:.0f} %)'
+
+
 def plot_xte_ratio(rows: Sequence[dict[str, Any]], path: Path) -> dict[int, np.ndarray]:
     """Per N, the draws over (gain ratio, time-constant ratio) coloured by log2(xte IC / xte MBDR); a cross
     where either loop is unstable. Returns, per N, the drawn (gain ratio, tau ratio, ratio) rows."""
@@ -113,20 +142,24 @@ def plot_xte_ratio(rows: Sequence[dict[str, Any]], path: Path) -> dict[int, np.n
 
 
 def plot_stability(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, np.ndarray]:
-    """Each draw's spectral radius (lifted loop, real plant) over N, per strategy, with the stability
-    boundary rho = 1. Returns, per strategy, the drawn (N, rho) rows."""
-    fig, ax = _pyplot().subplots(figsize=(6.5, 3.8))
+    """Each draw's spectral radius (lifted loop, real plant) over N, per strategy: over one metaperiod N T
+    (left) and per fast period T, its N-th root (right: comparable across N), with the stability boundary
+    1. Returns, per strategy, the drawn (N, rho, rho per period) rows."""
+    fig, axes = _pyplot().subplots(1, 2, figsize=(11, 3.8), sharey=False)
     data = {}
     strategies = sorted({r['strategy'] for r in rows if not r['question']})
     for j, s in enumerate(strategies):
-        data[s] = np.array([(r['N'], r['spectral_radius']) for r in rows
-                            if not r['question'] and r['strategy'] == s], dtype=float).reshape(-1, 2)
+        data[s] = np.array([(r['N'], r['spectral_radius'], r['spectral_radius_per_period']) for r in rows
+                            if not r['question'] and r['strategy'] == s], dtype=float).reshape(-1, 3)
         offset = (j - (len(strategies) - 1) / 2) * 0.15            # side by side at each N
-        ax.scatter(data[s][:, 0] + offset, data[s][:, 1], s=14, alpha=0.7, label=s.upper())
-    ax.axhline(1.0, color='k', lw=1.2, ls='--', label='stability boundary')
-    ax.set(xlabel='N', ylabel='spectral radius', title='Spectral radius of each draw\'s loop (< 1: stable)')
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
+        for ax, col in zip(axes, (1, 2), strict=True):
+            ax.scatter(data[s][:, 0] + offset, data[s][:, col], s=14, alpha=0.7, label=s.upper())
+    for ax, what in zip(axes, ('over one metaperiod N T', 'per fast period T (its N-th root)'), strict=True):
+        ax.axhline(1.0, color='k', lw=1.2, ls='--', label='stability boundary')
+        ax.set(xlabel='N', ylabel='spectral radius', title=f'Spectral radius {what}')
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.suptitle('Each draw\'s loop (< 1: stable)')
     _save(fig, path)
     return data
 
@@ -173,12 +206,6 @@ def plot_energy(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, dict[st
     return data
 
 
-def _share(pairs, cond) -> tuple[int, float]:
-    sel = [p for p in pairs if cond(p[0])]
-    wins = [_ratio(*p) > 1 for p in sel if not math.isnan(_ratio(*p))]
-    return len(sel), (float(np.mean(wins)) if wins else math.nan)
-
-
 def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
     """report.md: where MBDR beats IC, where not and why, and the two questions, with numbers."""
     pairs = paired(rows)
@@ -190,36 +217,66 @@ def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
 
 
 def _where_mbdr_wins(pairs: list, name: str) -> list[str]:
-    """The share of draws where MBDR tracks better, by the conditions present."""
+    """Like for like, by the conditions present: the share of the draws where both reach the goal in which
+    MBDR tracks better, and the draws where one or both fail."""
     model_error = lambda r: abs(math.log(r['gain_ratio'])) > math.log(1.2) \
         or abs(math.log(r['tau_ratio'])) > math.log(1.2)                              # noqa: E731
     losses = lambda r: r['loss'] > 0.05                                               # noqa: E731
     disturbed = lambda r: r['disturbance'] > 0.1                                      # noqa: E731
     lines = [f'# Study {name}: where does MBDR beat IC?', '',
-             f'{len(pairs)} draws, each run with IC and MBDR (and the fast loop at N = 1 as the yardstick); '
-             '"MBDR beats IC" below: a smaller cross-track error RMS over the H path. Maps: `xte_ratio.png`, '
-             '`stability.png`, `energy.png`; every figure is in `study.csv` / `study.parquet`.', '',
-             '| draws with | draws | MBDR better |', '|---|---|---|']
+             f'{len(pairs)} draws, each run with IC and MBDR (and the fast loop at N = 1 as the yardstick), '
+             'judged like for like: where both reach the goal, the smaller cross-track error RMS over the H '
+             'path wins; where one does not, it loses; where neither does, there is no verdict (their errors '
+             'cover different stretches of the path). Shares with their 95 % Wilson intervals. Maps: '
+             '`xte_ratio.png`, `stability.png`, `energy.png`; every figure is in `study.csv` / '
+             '`study.parquet`.', '',
+             f'| draws with | draws | {BOTH}: MBDR better | {IC_FAILED} | {MBDR_FAILED} | {NEITHER} |',
+             '|---|---|---|---|---|---|']
     for label, cond in (('any values', lambda r: True), ('sample losses (> 5 %)', losses),
                         ('a disturbance (> 0.1 rad/s)', disturbed), ('model error (> 20 %)', model_error),
                         ('all three (the paper\'s conditions)', lambda r: losses(r) and disturbed(r)
                          and model_error(r)),
                         ('none of them', lambda r: not (losses(r) or disturbed(r) or model_error(r)))):
-        n, share = _share(pairs, cond)
-        lines.append(f'| {label} | {n} | {"-" if math.isnan(share) else f"{100 * share:.0f} %"} |')
+        judged = [verdict(ic, mb) for ic, mb in pairs if cond(ic)]
+        count = {c: sum(1 for k, _ in judged if k == c) for c in (BOTH, IC_FAILED, MBDR_FAILED, NEITHER)}
+        wins = sum(1 for k, w in judged if k == BOTH and w == 'mbdr')
+        lines.append(f'| {label} | {len(judged)} | {_rate_cell(wins, count[BOTH])} of {count[BOTH]} | '
+                     f'{count[IC_FAILED]} | {count[MBDR_FAILED]} | {count[NEITHER]} |')
+    return lines + _goal_failures(pairs)
+
+
+def _goal_failures(pairs: list) -> list[str]:
+    """The headline, over the draws where both reach the goal, and how far the failed runs got."""
+    judged = [(verdict(ic, mb), ic, mb) for ic, mb in pairs]
+    both = [w for (k, w), _, _ in judged if k == BOTH]
+    share, lo, hi = win_rate(sum(w == 'mbdr' for w in both), len(both))
+    lines = ['']
+    if both:
+        lines.append(f'Where both reach the goal ({len(both)} draws), MBDR tracks better in '
+                     f'{100 * share:.0f} % of them (95 % interval {100 * lo:.0f}–{100 * hi:.0f} %).')
+    neither = [(ic, mb) for (k, _), ic, mb in judged if k == NEITHER]
+    missed = {'ic': sum(1 for ic, _ in pairs if ic['goal_reached'] is not True),
+              'mbdr': sum(1 for _, mb in pairs if mb['goal_reached'] is not True)}
+    lines.append(f'The goal is missed by IC in {missed["ic"]} and by MBDR in {missed["mbdr"]} of '
+                 f'{len(pairs)} draws.')
+    if neither:
+        progress = {s: _median([pair[j]['path_progress'] for pair in neither])
+                    for j, s in enumerate(('ic', 'mbdr'))}
+        lines[-1] += (f' Where both miss it ({len(neither)}), IC gets {100 * progress["ic"]:.0f} % of the '
+                      f'way along the path and MBDR {100 * progress["mbdr"]:.0f} % (medians).')
     return lines
 
 
 def _where_ic_wins(pairs: list) -> list[str]:
-    """What the draws where IC tracks as well or better have in common."""
+    """What the draws IC wins (like for like) have in common."""
     lines: list[str] = []
-    fails = [(ic, mb) for ic, mb in pairs if _ratio(ic, mb) <= 1]
+    fails = [(ic, mb) for ic, mb in pairs if verdict(ic, mb)[1] == 'ic']
     if fails:
         unstable_mb = sum(1 for ic, mb in fails if mb['stable'] is not True)
         unstable_ic = sum(1 for ic, mb in fails if ic['stable'] is not True)
         saturated = sum(1 for ic, mb in fails if (mb['time_saturated_s'] or 0) > (ic['time_saturated_s'] or 0)
                         + 1.0)
-        lines += ['', f'Where IC tracks as well or better ({len(fails)} draws): MBDR\'s loop unstable in '
+        lines += ['', f'Where IC wins ({len(fails)} draws): MBDR\'s loop unstable in '
                       f'{unstable_mb}, IC\'s in {unstable_ic}; MBDR saturated longer (by > 1 s) in '
                       f'{saturated}; '
                       f'median N {np.median([ic["N"] for ic, _ in fails]):.0f} against '
