@@ -59,3 +59,18 @@ def test_the_report_is_complete_and_the_main_jobs():
     """18 runs, each bag verified complete, of the installed default scenario's grid."""
     assert len(RUNS) == 18 and all(r['complete'] for r in RUNS.values())
     assert {r['scenario'] for r in RUNS.values()} == {'h_path'}
+
+
+def test_the_guide_quotes_the_study_report_which_is_made_from_its_table(tmp_path):
+    """docs/guide.md's quoted study findings are lines of docs/results/study_report.md, and that report is
+    what write_report makes of docs/results/study.parquet (the default study's table), to the byte."""
+    import pyarrow.parquet as pq
+
+    from dr_ugv_experiments.study.outputs import write_report
+    results = ROOT / 'docs' / 'results'
+    rows = pq.read_table(results / 'study.parquet').to_pylist()
+    made = write_report(rows, tmp_path, 'paper_claim').read_text()
+    assert made == (results / 'study_report.md').read_text()
+    guide = (ROOT / 'docs' / 'guide.md').read_text()
+    quoted = [line[2:] for line in guide.splitlines() if line.startswith('> ')]
+    assert len(quoted) >= 4 and all(q in made.splitlines() for q in quoted)
