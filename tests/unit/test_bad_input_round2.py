@@ -100,3 +100,13 @@ def test_a_computation_that_overflows_ends_in_one_line_naming_the_file_not_a_war
     assert out == '' and err.count('\n') == 1 and 'RuntimeWarning' not in err
     assert err.startswith('dr-ugv simulate: a computation left the finite numbers (overflow encountered in '
                           'exp)')
+
+
+def test_an_integer_no_float_holds_is_refused_where_the_range_is_open_to_infinity(tmp_path):
+    """The battery clip's range is (0, inf] V (inf: off); an integer of 400 digits is in it, and is no float:
+    it ended in numpy's OverflowError inside a run. Found by test_input_properties."""
+    from dr_ugv_sim.servo import ServoParams
+    with pytest.raises(ValueError, match=r'^saturation must be a finite number, got an integer of about 401 '
+                                         r'digits$'):
+        ServoParams(saturation=10 ** 400)
+    assert ServoParams(saturation=float('inf')).saturation == float('inf')

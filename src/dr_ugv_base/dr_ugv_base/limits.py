@@ -45,6 +45,12 @@ WHEEL_SPEED_RAD_S = (-1e3, 1e3)  # a wheel speed, or a disturbance on one, rad/s
 TINY = sys.float_info.min
 
 
+def finite_number_error(value: int) -> str:
+    """Why an integer too large for a float is not a number here."""
+    digits = int(abs(value).bit_length() * math.log10(2)) + 1
+    return f'must be a finite number, got an integer of about {digits} digits'
+
+
 def finite_number(value: object, allow_inf: bool = False) -> float:
     """``value`` as a float, or ValueError saying why it is not a finite number: not a number at all (a
     string, a bool), NaN, infinite (unless ``allow_inf``), an integer too large for a float, subnormal."""
@@ -53,8 +59,7 @@ def finite_number(value: object, allow_inf: bool = False) -> float:
     try:
         number = float(value)
     except OverflowError:
-        digits = int(abs(value).bit_length() * math.log10(2)) + 1
-        raise ValueError(f'must be a finite number, got an integer of about {digits} digits') from None
+        raise ValueError(finite_number_error(value)) from None
     if math.isnan(number) or (math.isinf(number) and not allow_inf):
         raise ValueError(f'must be a finite number, got {value!r}')
     if 0 < abs(number) < TINY:
@@ -70,7 +75,13 @@ def within(value: float, bounds: tuple[float, float], low_open: bool = False) ->
 
 def check(name: str, value: object, bounds: tuple[float, float], unit: str = '',
           low_open: bool = False) -> None:
-    """ValueError naming ``name`` unless ``value`` is a number within ``bounds`` (see :func:`within`)."""
+    """ValueError naming ``name`` unless ``value`` is a number within ``bounds`` (see :func:`within`) that a
+    float holds (an integer of 400 digits is within (0, inf] and no float)."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        try:
+            float(value)
+        except OverflowError:
+            raise ValueError(f'{name} {finite_number_error(value)}') from None
     if isinstance(value, bool) or not isinstance(value, int | float) or not within(value, bounds, low_open):
         low, high = bounds
         interval = f"{'(' if low_open else '['}{low:g}, {high:g}]{' ' + unit if unit else ''}"

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['DiscreteTF', 'DiscreteBlock']
+__all__ = ['DiscreteTF', 'DiscreteBlock', 'canonical_form', 'output', 'advance']
 
 
 @dataclass(frozen=True)
@@ -41,25 +41,40 @@ class DiscreteTF:
         return {'num': list(self.num), 'den': list(self.den), 'dt': self.dt}
 
 
-class DiscreteBlock:
-    """A :class:`DiscreteTF` with state, stepped once per sample.
+def canonical_form(tf: DiscreteTF) -> tuple[np.ndarray, np.ndarray, float]:
+    """(A, C, D) of ``tf`` in the controllable canonical form (the realization scipy's tf2ss gives), with
+    B = e_1: x(k+1) = A x(k) + e_1 u(k), y(k) = C x(k) + D u(k). C is a row (1, n)."""
+    den = np.asarray(tf.den)
+    num = np.r_[np.zeros(len(den) - len(tf.num)), tf.num]
+    n = len(den) - 1
+    A = np.eye(n, k=-1)
+    if n:                      # n = 0: a static gain, y = D u
+        A[0, :] = -den[1:]
+    D = float(num[0])
+    return A, (num[1:] - D * den[1:])[None, :], D
 
-    x(k+1) = A x(k) + B u(k),  y(k) = C x(k) + D u(k), in the controllable canonical form (the realization
-    scipy's tf2ss gives).
+
+def output(C: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """C x(k) of one block (x: (n, 1)) or of a stack of blocks of one order (C: (G, 1, n), x: (G, n, 1))."""
+    return np.matmul(C, x)[..., 0, 0]
+
+
+def advance(A: np.ndarray, x: np.ndarray, u) -> np.ndarray:
+    """x(k+1) = A x(k) + e_1 u(k), for one block or a stack (as :func:`output`); n >= 1."""
+    nxt = np.matmul(A, x)
+    nxt[..., 0, 0] += u
+    return nxt
+
+
+class DiscreteBlock:
+    """A :class:`DiscreteTF` with state, stepped once per sample (:func:`canonical_form`, :func:`output`,
+    :func:`advance`: the rule the batched runner steps on stacks of blocks).
     """
 
     def __init__(self, tf: DiscreteTF):
-        den = np.asarray(tf.den)
-        num = np.r_[np.zeros(len(den) - len(tf.num)), tf.num]
-        n = len(den) - 1
         self.dt = tf.dt
-        self.A = np.eye(n, k=-1)
-        if n:                      # n = 0: a static gain, y = D u
-            self.A[0, :] = -den[1:]
-        self.B = np.eye(n)[0] if n else np.zeros(0)
-        self.D = float(num[0])
-        self.C = num[1:] - self.D * den[1:]
-        self.x = np.zeros(n)
+        self.A, self.C, self.D = canonical_form(tf)
+        self.x = np.zeros((self.A.shape[0], 1))
 
     @property
     def strictly_proper(self) -> bool:
@@ -67,14 +82,15 @@ class DiscreteBlock:
 
     def free_output(self) -> float:
         """C x(k): the output at sample k that does not depend on u(k) (all of it when D = 0)."""
-        return float(self.C @ self.x)
+        return float(output(self.C, self.x))
 
     def step(self, u: float) -> float:
         """Return y(k) for input u(k) and advance the state to x(k+1)."""
-        y = float(self.C @ self.x) + self.D * u
-        self.x = self.A @ self.x + self.B * u
+        y = float(output(self.C, self.x)) + self.D * u
+        if self.x.shape[0]:
+            self.x = advance(self.A, self.x, u)
         return y
 
     def reset(self) -> None:
         """Set the state to zero."""
-        self.x = np.zeros(self.A.shape[0])
+        self.x = np.zeros((self.A.shape[0], 1))

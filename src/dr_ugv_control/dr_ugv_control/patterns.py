@@ -13,10 +13,16 @@ import numpy as np
 
 from dr_ugv_base.limits import LOSS_P, check
 
-__all__ = ['MeasurementPattern']
+__all__ = ['MeasurementPattern', 'on_slow_grid']
 
 KINDS = ('periodic', 'random', 'bursts')
 
+
+
+def on_slow_grid(k, N):
+    """Whether fast period k is on the slow grid, k mod N = 0 (eq. 1): where a sample is scheduled and MBDR's
+    G1 steps. Numbers or arrays (the batched runner's runs)."""
+    return k % N == 0
 
 @dataclass
 class MeasurementPattern:
@@ -46,8 +52,8 @@ class MeasurementPattern:
         self._rng = np.random.default_rng(self.seed)
 
     def scheduled(self, k: int) -> bool:
-        """True on the slow grid, k mod N = 0."""
-        return k % self.N == 0
+        """True on the slow grid (:func:`on_slow_grid`)."""
+        return on_slow_grid(k, self.N)
 
     def available(self, k: int) -> bool:
         """True when the output sample at fast instant k is measured."""

@@ -22,6 +22,7 @@ from __future__ import annotations
 from dr_ugv_control.blocks import DiscreteBlock
 from dr_ugv_control.controllers import Controllers
 from dr_ugv_control.names import STRATEGIES
+from dr_ugv_control.patterns import on_slow_grid
 
 __all__ = ['Strategy', 'FastPI', 'Inferential', 'MBDR', 'STRATEGIES', 'make_strategy']
 
@@ -125,7 +126,7 @@ class MBDR(Strategy):
         self.ignored = 0
 
     def update(self, r: float, y: float | None) -> float:
-        if self.k % self.N == 0:
+        if on_slow_grid(self.k, self.N):
             if y is None:
                 self.missing += 1
             else:

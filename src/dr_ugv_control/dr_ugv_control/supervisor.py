@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from dr_ugv_control.patterns import on_slow_grid
 from dr_ugv_control.strategies import Strategy
 
 __all__ = ['MAX_SAMPLE_AGE', 'LoopSupervisor', 'sample_age', 'stale', 'restarts']
@@ -30,7 +31,8 @@ def stale(age, max_age):
 
 def restarts(running, is_stale, k, N):
     """A stopped loop (re)starts on the slow grid (k mod N = 0) once its sample is fresh."""
-    return np.logical_and(np.logical_and(np.logical_not(running), np.logical_not(is_stale)), k % N == 0)
+    waiting = np.logical_and(np.logical_not(running), np.logical_not(is_stale))
+    return np.logical_and(waiting, on_slow_grid(k, N))
 
 
 class LoopSupervisor:

@@ -3,12 +3,16 @@ wheel servos, the kinematics, the sensor gate and the wheel loops of every run a
 
 Per fast period k, in the order of :func:`.offline.run_offline`: the state at t_k, the gate's decision on
 sample k, pure pursuit on the runs sampled at k, each wheel loop's u(k) (strategy under the stale-sample
-rule), then the servos over [t_k, t_k+1) and the pose along their exact speeds. Each part is the core's
-rule written on arrays (dr_ugv_sim.servo, .kinematics, .gate; dr_ugv_control.strategies, .supervisor;
-dr_ugv_pursuit.pursuit), and says which. A run stops recording at its goal; its result is the
-:class:`.offline.OfflineRun` of the single run, equal to it to rounding (a test holds them to 1e-9). The runs
-share the period, path, geometry, pursuit settings and duration limit; everything else (strategy, N,
-controllers, servos, disturbance, sensor) is per run.
+rule), then the servos over [t_k, t_k+1) and the pose along their exact speeds. The rules are the cores'
+own functions, called on arrays: the servo, actuator and energy (dr_ugv_sim.servo, dr_ugv_control.actuator,
+dr_ugv_sim.energy), the kinematics and disturbance (.kinematics, .diff_drive), the gate's input and slow-grid
+rules (dr_ugv_sim.gate.finite_input, dr_ugv_control.patterns.on_slow_grid), the blocks' realization and step
+(dr_ugv_control.blocks), the stale-sample rule (.supervisor) and pure pursuit's (dr_ugv_pursuit.pursuit).
+The one rule written here again is the strategies' update (:class:`_Loops`, dr_ugv_control.strategies on
+masks): as banks of one, the nodes' loops cost 8-15 % more (session 11). A run stops recording at its goal;
+its result is the :class:`.offline.OfflineRun` of the single run, bit for bit (tests/unit/test_batch.py).
+The runs share the period, path, geometry, pursuit settings and duration limit; everything else (strategy,
+N, controllers, servos, disturbance, sensor) is per run.
 No ROS import.
 """
 from __future__ import annotations
@@ -19,8 +23,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from dr_ugv_control.actuator import actuate, in_dead_zone, saturated
-from dr_ugv_control.blocks import DiscreteTF
+from dr_ugv_control.blocks import DiscreteTF, advance, canonical_form, output
 from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
+from dr_ugv_control.patterns import on_slow_grid
 from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, restarts, sample_age, stale
 from dr_ugv_control.synthesis import design
 from dr_ugv_experiments.offline import OfflineRun
@@ -38,6 +43,7 @@ from dr_ugv_pursuit.pursuit import (
 from dr_ugv_ros.interfaces import WHEELS
 from dr_ugv_sim.diff_drive import disturbance_angle, disturbance_at
 from dr_ugv_sim.energy import held_voltage_energy, mean_current, sensor_energy
+from dr_ugv_sim.gate import finite_input
 from dr_ugv_sim.kinematics import advance_pose, quadrature
 from dr_ugv_sim.servo import first_order_angle, first_order_speed
 
@@ -45,33 +51,25 @@ __all__ = ['run_batch']
 
 
 class _Blocks:
-    """One discrete transfer function per run (None: unused there), stepped together in the controllable
-    canonical form of dr_ugv_control.blocks.DiscreteBlock. Runs are grouped by order and stepped with
-    stacked matmuls, which round as the single block's ``C @ x`` and ``A @ x`` do (an einsum or a padded
-    order would not: the products are summed in another order)."""
+    """One discrete transfer function per run (None: unused there), stepped together by the rule of
+    dr_ugv_control.blocks (canonical_form, output, advance) on stacks of blocks of one order: stacked
+    matmuls round as one block's do (an einsum or a padded order would not: the products are summed in
+    another order)."""
 
     def __init__(self, tfs: Sequence[DiscreteTF | None]):
         self.B = len(tfs)
-        orders = [len(tf.den) - 1 if tf is not None else -1 for tf in tfs]
+        forms = [canonical_form(tf) if tf is not None else None for tf in tfs]
+        orders = [f[0].shape[0] if f is not None else -1 for f in forms]
         self.groups = []                 # (runs, A, C, D, x) per order
         for n in sorted(set(orders) - {-1}):
             idx = np.array([b for b, o in enumerate(orders) if o == n])
-            A, C, D = np.zeros((len(idx), n, n)), np.zeros((len(idx), 1, n)), np.zeros(len(idx))
-            for g, b in enumerate(idx):
-                tf = tfs[b]
-                den, num = np.asarray(tf.den), np.r_[np.zeros(len(tf.den) - len(tf.num)), tf.num]
-                A[g] = np.eye(n, k=-1)
-                if n:
-                    A[g, 0, :] = -den[1:]
-                D[g] = num[0]
-                C[g, 0] = num[1:] - num[0] * den[1:]
+            A, C, D = (np.stack([forms[b][j] for b in idx]) for j in range(3))
             self.groups.append((idx, A, C, D, np.zeros((len(idx), n, 1))))
 
     def free_output(self) -> np.ndarray:
         out = np.zeros(self.B)
         for idx, _, C, _, x in self.groups:
-            if x.shape[1]:
-                out[idx] = np.matmul(C, x)[:, 0, 0]
+            out[idx] = output(C, x)
         return out
 
     def step(self, u: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -80,10 +78,8 @@ class _Blocks:
         for idx, A, _, D, x in self.groups:
             y[idx] += D * u[idx]
             if x.shape[1]:
-                nxt = np.matmul(A, x)
-                nxt[:, 0, 0] += u[idx]
                 on = mask[idx]
-                x[on] = nxt[on]
+                x[on] = advance(A, x, u[idx])[on]
         return y
 
     def reset(self, mask: np.ndarray) -> None:
@@ -140,7 +136,7 @@ class _Loops:
         u_pi = self.GR.step(r - y_used, run & ~self.mbdr)
         self.model.step(u_pi, run & self.ic)
         # mbdr: G1 on the slow grid when the sample is there, v held, G2 every period
-        slow = run & self.mbdr & (self.kk % self.N == 0) & has_y
+        slow = run & self.mbdr & on_slow_grid(self.kk, self.N) & has_y
         v1 = self.G1.step(r - y0, slow)
         self.v = np.where(slow, v1, self.v)
         self.kk += run & self.mbdr
@@ -283,10 +279,10 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
         t = k * T
         true, measured = servos.wheels(t)
         # the gate (dr_ugv_sim.gate); a run that has reached its goal goes on in the arrays, counting nothing
-        finite = active & np.isfinite(pose).all(axis=1) & np.isfinite(measured).all(axis=1)
+        finite = active & finite_input(pose, measured)
         sampled = finite & avail[:, k]
         taken += sampled
-        lost += finite & (k % N == 0) & ~avail[:, k]
+        lost += finite & on_slow_grid(k, N) & ~avail[:, k]
         first_t = np.where(finite & np.isnan(first_t), t, first_t)
         last_t = np.where(finite, t, last_t)
         idx = np.flatnonzero(sampled)

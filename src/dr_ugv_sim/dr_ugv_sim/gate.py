@@ -11,16 +11,17 @@ sensor fired; the reading did not arrive), so triggered = taken + lost.
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass
+
+import numpy as np
 
 from dr_ugv_base.limits import LOSS_P, PERIOD_S, PHYSICAL, RATIO_N, SEED, check_fields, setting
 from dr_ugv_control.patterns import KINDS, MeasurementPattern
 
 from .energy import sensor_energy
 
-__all__ = ['GateParams', 'GateDecision', 'SensorGate', 'SAMPLE', 'NONE', 'REJECTED_NONFINITE',
+__all__ = ['GateParams', 'GateDecision', 'SensorGate', 'finite_input', 'SAMPLE', 'NONE', 'REJECTED_NONFINITE',
            'REJECTED_ORDER']
 
 SAMPLE, NONE = 'sample', 'none'
@@ -73,6 +74,13 @@ class GateDecision:
         return self.status == SAMPLE
 
 
+def finite_input(*parts):
+    """Whether the gate takes an input: every value of every part finite. A part is a number, an input's
+    values, or (the batched runner's) one row of values per run: then one answer per run."""
+    return np.logical_and.reduce([np.isfinite(np.atleast_1d(np.asarray(p, dtype=float))).all(axis=-1)
+                                  for p in parts])
+
+
 class SensorGate:
     """The sensor gate, fed once per fast period with the stamped true state."""
 
@@ -93,7 +101,7 @@ class SensorGate:
 
         Accepted inputs get SAMPLE (publish it) or NONE; rejected ones are counted, never passed.
         """
-        if not (math.isfinite(stamp) and all(math.isfinite(v) for v in values)):
+        if not finite_input(stamp, list(values)):
             self.rejected_nonfinite += 1
             return GateDecision(REJECTED_NONFINITE, None)
         k = round(stamp / self.params.period)
