@@ -1,6 +1,6 @@
 """Lockstep speed of a run's graph with a process per node (`--processes`), hosted in one graph_host process
-(each node on its own thread, context and executor: what `dr-ugv scenario run` does), and composed on one
-executor in one process. Each alone, then two of a kind side by side.
+(each node with its own context and command line, all on one executor: what `dr-ugv scenario run` does),
+and composed on one context and one executor in one process. Each alone, then two of a kind side by side.
 
 The measurement behind graph_host (the main job runs two graphs at once). The first two are real runs
 (`run_scenario`); the composed one is a prototype, not a mode of the stack: no runner, no ordered stop, no

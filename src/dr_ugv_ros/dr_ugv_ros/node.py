@@ -150,9 +150,12 @@ class LeanExecutor:
         """Run until no node is left to serve or ``until()`` is true (checked at every wake-up); then
         ExternalShutdownException."""
         wait_set, age, idle = None, 0, True
-        while self._prune(contexts=idle or age + 1 >= self.REFRESH) and not (until and until()):
+        while True:
             age += 1
-            if age >= self.REFRESH:     # nodes make their entities at start; re-read now and then
+            refresh = age >= self.REFRESH     # nodes make their entities at start; re-read now and then
+            if not self._prune(contexts=idle or refresh) or (until and until()):
+                break
+            if refresh:
                 age, wait_set = 0, None
                 for member in self.members:
                     member.read()

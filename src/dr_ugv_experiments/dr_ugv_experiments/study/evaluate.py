@@ -38,11 +38,9 @@ def evaluate_batch(scenarios: Sequence[Scenario]) -> list[dict[str, Any]]:
     for i, run in zip(ok, run_batch([scenarios[i] for i in ok]) if ok else [], strict=True):
         scn = scenarios[i]
         xte, _ = cross_track(run.pose[:, :2], run.pose[:, 2], scn.path.points)
-        end = run.pose[-1:, :2]
         rows[i].update(goal_reached=bool(run.goal_reached),
                        completion_time_s=float(run.t[-1]) if run.goal_reached else math.nan,
-                       path_progress=float(scn.path.nearest(end, [0.0], [scn.path.length])[1][0]
-                                           / scn.path.length),
+                       path_progress=scn.path.project(run.pose[-1, :2]).s / scn.path.length,
                        xte_rms_m=float(np.sqrt(np.mean(xte ** 2))), xte_max_m=float(xte.max()),
                        sensor_energy_J=float(run.sensor_energy), motor_energy_J=float(run.motor_energy),
                        total_energy_J=float(run.sensor_energy + run.motor_energy),
