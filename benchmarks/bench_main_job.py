@@ -1,10 +1,11 @@
 """The main job's wall time against a baseline checkout, measured back to back on this machine.
 
-Issue 11's target: `./scripts/main.sh` in at most half the wall time of b918cd6 (the version before the
-install work). Machines of this kind differ, and one machine's speed for parallel work moves from hour to
-hour, so the two are timed in turns, this checkout first and last: base, this, base, ... Each checkout
-runs its own `./scripts/main.sh` (its own venv and workspace; the set-up is run once before the timing,
-so that only the job is timed). Prints every time, the median of each and their ratio.
+Targets: issue 11, `./scripts/main.sh` in at most half the wall time of b918cd6 (the version before the
+install work); issue 23, at most 0.8x the wall time of 64d6687. Machines of this kind differ, and one
+machine's speed for parallel work moves from hour to hour, so the two are timed in turns, this checkout
+first and last: base, this, base, ... Each checkout runs its own `./scripts/main.sh` (its own venv and
+workspace; the set-up is run once before the timing, so that only the job is timed). Prints every time,
+the median of each and their ratio.
 
 A baseline checkout with its set-up:  git worktree add /tmp/base b918cd6 && /tmp/base/scripts/setup.sh
 Run: .venv/bin/python benchmarks/bench_main_job.py --base /tmp/base [--rounds 1]
@@ -40,7 +41,8 @@ def main() -> None:
         times[checkout].append(main_job(checkout))
         print(f'{time.strftime("%H:%M")} {checkout}: {times[checkout][-1]:.1f} s', flush=True)
     this, base = statistics.median(times[HERE]), statistics.median(times[args.base])
-    print(f'main job: {this:.1f} s against {base:.1f} s for the baseline: {this / base:.2f}x (target <= 0.5)')
+    print(f'main job: {this:.1f} s against {base:.1f} s for the baseline: {this / base:.2f}x '
+          '(issue 23: <= 0.8 against 64d6687)')
 
 
 if __name__ == '__main__':

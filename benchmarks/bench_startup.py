@@ -80,8 +80,8 @@ def main() -> None:
         print(f'wheel_controller with a controllers file: ready {took:.2f} s after exec ({took / base:.1f}x '
               'the baseline; target <= 1.5 s)')
         scn = load_scenario(DEFAULT_SCENARIO)
-        for hosted, how in ((False, 'a process per node, as `scenario run` does'),
-                            (True, 'hosted, as side-by-side runs are')):
+        for hosted, how in ((False, 'a process per node, as `scenario run --processes` does'),
+                            (True, 'hosted, as `scenario run` does')):
             runs = [run_scenario(scn, Path(tmp) / f'run{hosted}{i}', duration=20.0, hosted=hosted).wall_time
                     for i in range(args.repeat)]
             print(f'a 20-simulated-second scenario run ({how}): {med(runs):.2f} s wall (min {min(runs):.2f}, '

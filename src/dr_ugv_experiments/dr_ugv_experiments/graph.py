@@ -39,7 +39,7 @@ from dr_ugv_experiments.hosted import Host, HostedNode
 from dr_ugv_ros.interfaces import (
     resolved,
 )
-from dr_ugv_ros.node import LeanExecutor
+from dr_ugv_ros.node import LeanExecutor, StopRequest
 from dr_ugv_ros.periods import PeriodClock
 
 __all__ = ['LOCKSTEP_PROFILE', 'NODES', 'NodeResult', 'Graph', 'Probe', 'domain_id', 'die_with_parent',
@@ -307,7 +307,8 @@ class Probe:
         self.publishers: dict[str, Any] = {}
         for topic in topics:
             self.subscribe(topic)
-        self.executor = LeanExecutor(self.node)
+        self.stop = StopRequest()
+        self.executor = LeanExecutor(self.node, self.stop)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
 
@@ -411,8 +412,10 @@ class Probe:
             raise TimeoutError(f'{exc} ({held})') from None
 
     def close(self) -> None:
-        rclpy.try_shutdown(context=self.context)
+        self.stop.requested = True
+        self.executor.wake()
         self.thread.join(timeout=2.0)
+        rclpy.try_shutdown(context=self.context)
         if self.marker is not None:
             self.marker.destroy_node()
         self.node.destroy_node()

@@ -22,8 +22,15 @@ __all__ = ['run_all', 'local_cluster']
 
 PROGRESS_TOPIC = 'dr-ugv-progress'
 # Dask's statistical profiler walks every thread's stack every 10 ms in each worker: a tenth of a core
-# per worker here (py-spy), taken from the node graphs beside it. Nobody reads its profiles here.
+# per worker here (py-spy), taken from the node graphs beside it. Nobody reads its profiles here; nor its
+# event-loop tick (every 20 ms), system monitor (500 ms) and memory monitor (100 ms), for a dashboard there
+# is not, nor does work stealing move tasks that last seconds: a cluster idle between tasks then takes
+# 0.17 CPU s per 10 s instead of 0.95 (scheduler and two workers, this machine, 2026-12-18).
 WORKER_CONFIG = {'distributed.worker.profile.enabled': False,
+                 'distributed.admin.tick.interval': '1s',
+                 'distributed.admin.system-monitor.interval': '10s',
+                 'distributed.worker.memory.monitor-interval': '1s',
+                 'distributed.scheduler.work-stealing': False,
                  # a cluster whose workers are all gone fails its tasks after this instead of waiting forever
                  'distributed.scheduler.no-workers-timeout': '120s'}
 

@@ -31,9 +31,9 @@ from .endpoints import publisher, subscription
 from .interfaces import BY_NAME, HELD_REPORTS, PUBLISH_COUNTS
 from .params import ConfigError
 
-__all__ = ['LeanExecutor', 'PublishCounts', 'RetryElsewhere', 'StopSignal', 'build_node', 'follow_no_clock',
-           'freeze_start_up', 'node_main', 'run_node', 'serve_node', 'stop_node', 'EX_TEMPFAIL',
-           'REPORT_WAIT_S', 'TEARDOWN_S']
+__all__ = ['LeanExecutor', 'PublishCounts', 'RetryElsewhere', 'StopRequest', 'StopSignal', 'build_node',
+           'follow_no_clock', 'freeze_start_up', 'node_main', 'run_node', 'serve_node', 'stop_node',
+           'EX_TEMPFAIL', 'REPORT_WAIT_S', 'TEARDOWN_S']
 
 TEARDOWN_S = 5.0
 # At most this long (s) for the recorder to confirm it holds what a stopping node published.
@@ -123,21 +123,28 @@ class LeanExecutor:
     Several nodes (:meth:`add`, each with its own context and stop) share one wait set and one thread: a
     lockstep hop from one to the next is then no thread hand-off. A node whose stop is requested, whose
     context is shut down or whose callback raises leaves the executor through :meth:`leave`; the others
-    are served on. The spin ends when no node is left.
+    are served on. The spin ends when no node is left. :meth:`wake` (from any thread) ends the current wait
+    at once: a stop requested from outside is served then, not at the next wake-up.
     """
 
     WAKE_NS = 200_000_000   # re-check the contexts and stops at least this often
     REFRESH = 100           # wake-ups between re-reads of the nodes' entity lists
 
-    def __init__(self, node: Node | None = None, stop: StopSignal | None = None):
+    def __init__(self, node: Node | None = None, stop: StopRequest | None = None):
         self.members: list[_Member] = []
         self._changed = True    # the members changed: the wait set is to be made again
+        self._wake = None       # the guard condition of wake(), made with the first wait set
         if node is not None:
             self.add(node, stop)
 
     def add(self, node: Node, stop) -> None:
         self.members.append(_Member(node, stop))
         self._changed = True
+
+    def wake(self) -> None:
+        """End the executor's current wait (its stops are looked at then)."""
+        if self._wake is not None:
+            self._wake.trigger_guard_condition()
 
     def leave(self, node: Node, error: BaseException | None) -> None:
         """``node`` is no longer served: its stop was requested, its context shut down, or a callback of it
@@ -163,9 +170,12 @@ class LeanExecutor:
                 self._changed = False
                 sizes = [sum(len(getattr(m, kind)) for m in self.members)
                          for kind in ('subs', 'guards', 'timers', 'services')]
-                wait_set = _rclpy.WaitSet(sizes[0], sizes[1], sizes[2], 0, sizes[3], 0,
-                                          self.members[0].context.handle)
+                context = self.members[0].context.handle
+                wait_set = _rclpy.WaitSet(sizes[0], sizes[1] + 1, sizes[2], 0, sizes[3], 0, context)
+                if self._wake is None:
+                    self._wake = _rclpy.GuardCondition(context)
             wait_set.clear_entities()
+            wait_set.add_guard_condition(self._wake)
             for member in self.members:
                 member.add_to(wait_set)
             wait_set.wait(self.WAKE_NS)
@@ -284,7 +294,14 @@ class PublishCounts:
         return name in held
 
 
-class StopSignal:
+class StopRequest:
+    """A node's stop flag: ``requested`` set (from any thread), a :class:`LeanExecutor` serving the node lets
+    it leave between callbacks (at once after its ``wake()``)."""
+
+    requested = False
+
+
+class StopSignal(StopRequest):
     """SIGINT and SIGTERM as a stop request that the executor serves between callbacks.
 
     rclpy's own handlers shut the context down from another thread at once, possibly while a callback is
@@ -295,7 +312,6 @@ class StopSignal:
     """
 
     def __init__(self):
-        self.requested = False
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._request)
 
@@ -335,18 +351,19 @@ def node_main(cls: type[Node], report_counts: bool = True) -> Callable[[list[str
     return main
 
 
-def build_node(factory: Callable[[], Node], context: rclpy.Context | None = None) \
+def build_node(factory: Callable[[], Node], context: rclpy.Context | None = None, own_context: bool = True) \
         -> tuple[Node, PublishCounts] | None:
     """The node, and the counts of every publisher it made; None on a :class:`ConfigError`, logged as one
-    FATAL line naming the parameter, with the node's ``context`` (default: rclpy's) shut down. One at a time
-    in a process: the counting patches rclpy's Node while the node is built."""
+    FATAL line naming the parameter, with the node's ``context`` (default: rclpy's) shut down if it is the
+    node's own. One at a time in a process: the counting patches rclpy's Node while the node is built."""
     counts = PublishCounts()
     try:
         with counts.counting():
             node = factory()
     except ConfigError as err:
         rclpy.logging.get_logger(err.node).fatal(str(err))
-        rclpy.try_shutdown(context=context)
+        if own_context:
+            rclpy.try_shutdown(context=context)
         return None
     counts.attach(node)
     return node, counts
@@ -370,11 +387,12 @@ def serve_node(node: Node, counts: PublishCounts, stop, report_counts: bool = Tr
         stop_node(node, counts, report_counts)
 
 
-def stop_node(node: Node, counts: PublishCounts, report_counts: bool = True) -> None:
+def stop_node(node: Node, counts: PublishCounts, report_counts: bool = True,
+              own_context: bool = True) -> None:
     """A node's stop sequence, once no executor serves it: a node with ``until_drained()`` keeps spinning
     until the predicate it returns is true (the recorder takes what is still coming); its counts are
     reported (and, with a recorder, confirmed held) unless ``report_counts`` is false; then, under the
-    teardown watchdog, its ``on_shutdown()`` runs, it is torn down and its context shut down."""
+    teardown watchdog, its ``on_shutdown()`` runs, it is torn down and its context, if its own, shut down."""
     _finish(node, counts if report_counts else None)
     watchdog = _teardown_watchdog()
     closing = getattr(node, 'on_shutdown', None)
@@ -382,7 +400,8 @@ def stop_node(node: Node, counts: PublishCounts, report_counts: bool = True) -> 
         closing()
     context = node.context
     node.destroy_node()
-    rclpy.try_shutdown(context=context)
+    if own_context:
+        rclpy.try_shutdown(context=context)
     watchdog.cancel()
     faulthandler.cancel_dump_traceback_later()
 

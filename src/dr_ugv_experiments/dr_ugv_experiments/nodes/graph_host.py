@@ -1,12 +1,15 @@
 """graph_host: a lockstep graph's nodes in one process, each as its own process would run it.
 
-Each node gets its own rclpy context, initialised with the node's command line (so its parameters, remaps
-and name are those of ``ros2 run`` with the same arguments); all are served by one
+The nodes share one rclpy context (one DDS participant), and each is built with its own command line as its
+node arguments (``cli_args``, without the context's: so its parameters, remaps and name are those of
+``ros2 run`` with the same arguments, as in a component container); all are served by one
 :class:`~dr_ugv_ros.node.LeanExecutor` in the main thread, and each node that stops runs the stop sequence
-of :func:`~dr_ugv_ros.node.run_node` (drain, report, teardown: :func:`~dr_ugv_ros.node.stop_node`) on a
-thread of its own, with that function's exit codes. Why: two lockstep graphs of six processes each, side
-by side on two cores, advance at about a third of the speed of two such hosts (benchmarks/bench_composed.py);
-a period is a chain of hand-offs, and between processes (or threads) each one is a wake-up on another CPU.
+of :func:`~dr_ugv_ros.node.run_node` (drain, report, teardown: :func:`~dr_ugv_ros.node.stop_node`, its node
+destroyed, the shared context shut down once all have ended) on a thread of its own, with that function's
+exit codes. Why: two lockstep graphs of six processes each, side by side on two cores, advance at about a
+third of the speed of two such hosts, and one participant instead of six per host about 15 % faster again
+(benchmarks/bench_composed.py); a period is a chain of hand-offs, and between processes (or threads) each
+one is a wake-up on another CPU, between participants a trip through more of the DDS stack.
 
 Usage: ``graph_host NODES.json``, a list of ``{"name", "package", "executable", "command"}`` (the command
 line the node's own process would get; the node class is the one its package's console script runs).
@@ -31,22 +34,35 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
-from dr_ugv_ros.node import EX_TEMPFAIL, LeanExecutor, RetryElsewhere, build_node, freeze_start_up, stop_node
+from dr_ugv_ros.node import (
+    EX_TEMPFAIL,
+    LeanExecutor,
+    RetryElsewhere,
+    StopRequest,
+    build_node,
+    freeze_start_up,
+    stop_node,
+)
 
 __all__ = ['main', 'node_class']
 
 def node_class(package: str, executable: str):
     """The node class that ``package``'s console script ``executable`` runs (its main is made by
     dr_ugv_ros.node.node_main), and whether it reports its counts: read from the installed entry points."""
-    for entry in entry_points(group='console_scripts', name=executable):
+    for entry in _console_scripts().get(executable, []):
         if entry.dist is not None and entry.dist.name.replace('-', '_') == package:
             main = entry.load()
             return main.node_class, main.report_counts
     raise LookupError(f'{package} installs no console script {executable!r}')
 
 
-class _Stop:
-    requested = False
+@functools.cache
+def _console_scripts() -> dict[str, list]:
+    """The installed console scripts by name, read once (each look-up would scan every distribution)."""
+    scripts: dict[str, list] = {}
+    for entry in entry_points(group='console_scripts'):
+        scripts.setdefault(entry.name, []).append(entry)
+    return scripts
 
 
 class Host(LeanExecutor):
@@ -56,6 +72,8 @@ class Host(LeanExecutor):
 
     def __init__(self):
         super().__init__()
+        self.context = rclpy.Context()      # the nodes' one participant; no arguments of its own
+        rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.stops, self.nodes = {}, {}
         self.lock = threading.Lock()
         self.stopping: list[threading.Thread] = []
@@ -65,17 +83,16 @@ class Host(LeanExecutor):
             print(line, flush=True)
 
     def build(self, entry: dict) -> None:
-        """The node's context and node, served from then on (a node that fails to build exits at once)."""
+        """The node, served from then on (a node that fails to build exits at once)."""
         name = entry['name']
-        context = rclpy.Context()
-        rclpy.init(args=entry['command'], context=context, signal_handler_options=SignalHandlerOptions.NO)
         cls, report = node_class(entry['package'], entry['executable'])
-        built = build_node(functools.partial(cls, context=context), context)
+        built = build_node(functools.partial(cls, context=self.context, cli_args=entry['command'][1:],
+                                             use_global_arguments=False), own_context=False)
         if built is None:       # a bad parameter, said on stderr
             self.said(f'exit {name} 2')
             return
         node, counts = built
-        self.stops[name] = stop = _Stop()
+        self.stops[name] = stop = StopRequest()
         self.nodes[node] = name, counts, report
         self.add(node, stop)
 
@@ -95,7 +112,7 @@ class Host(LeanExecutor):
             sys.stderr.write(f'[ERROR] [{name}]: {trace.strip().splitlines()[-1]}\n{trace}')
             code = 1
         try:
-            stop_node(node, counts, report)
+            stop_node(node, counts, report, own_context=False)
         except Exception:
             sys.stderr.write(f'[ERROR] [{name}]: {traceback.format_exc()}')
             code = code or 1
@@ -106,10 +123,12 @@ class Host(LeanExecutor):
             verb, _, name = line.strip().partition(' ')
             if verb == 'stop' and name in self.stops:
                 self.stops[name].requested = True
+                self.wake()
 
     def stop_all(self, *_) -> None:
         for stop in self.stops.values():
             stop.requested = True
+        self.wake()
 
 
 def main(args: list[str] | None = None) -> int:
@@ -133,6 +152,7 @@ def main(args: list[str] | None = None) -> int:
     for thread in host.stopping:
         while thread.is_alive():        # joined in slices: the signal handlers run in this thread
             thread.join(0.2)
+    rclpy.try_shutdown(context=host.context)
     return 0
 
 
