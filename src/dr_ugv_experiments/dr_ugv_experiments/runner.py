@@ -1,5 +1,5 @@
 """Run a scenario through the real node graph: every node and the recorder as separate processes, or
-hosted in one graph_host process (each node with its own context and command line, all on one executor).
+hosted in one graph_host process (one context and one executor, each node built with its own command line).
 
 The scenario becomes parameter overrides of the installed nodes (``scenario_overrides``); the graph
 runs in lockstep on /clock (docs/architecture.md) as fast as the machine allows, or at wall-clock pace

@@ -125,8 +125,8 @@ def add_jobs(parser: argparse.ArgumentParser, help: str) -> None:
 def add_processes(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--processes', action='store_true',
                         help="lockstep runs with a process per node, as on a robot, instead of each run's "
-                             'nodes in one graph_host process (each node with its own context and command '
-                             'line, all on one executor: the same messages, faster alone and side by side); '
+                             'nodes in one graph_host process (one context and one executor, each node built '
+                             'with its own command line: the same messages, faster alone and side by side); '
                              'a real-time run always has a process per node')
 
 
