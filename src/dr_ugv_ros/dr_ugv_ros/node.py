@@ -121,9 +121,9 @@ class LeanExecutor:
     With a :class:`StopSignal`, a signal ends the spin between callbacks, never inside one.
 
     Several nodes (:meth:`add`, each with its stop; one context, or one each) share one wait set and one
-    thread: a lockstep hop from one to the next is then no thread hand-off. A node whose stop is requested, whose
-    context is shut down or whose callback raises leaves the executor through :meth:`leave`; the others
-    are served on. The spin ends when no node is left. :meth:`wake` (from any thread) ends the current wait
+    thread: a lockstep hop from one to the next is then no thread hand-off. A node whose stop is requested,
+    whose context is shut down or whose callback raises leaves the executor through :meth:`leave`; the
+    others are served on. The spin ends when no node is left. :meth:`wake` (from any thread) ends the current wait
     at once: a stop requested from outside is served then, not at the next wake-up.
     """
 
