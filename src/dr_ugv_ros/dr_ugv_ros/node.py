@@ -123,8 +123,8 @@ class LeanExecutor:
     Several nodes (:meth:`add`, each with its stop; one context, or one each) share one wait set and one
     thread: a lockstep hop from one to the next is then no thread hand-off. A node whose stop is requested,
     whose context is shut down or whose callback raises leaves the executor through :meth:`leave`; the
-    others are served on. The spin ends when no node is left. :meth:`wake` (from any thread) ends the current wait
-    at once: a stop requested from outside is served then, not at the next wake-up.
+    others are served on. The spin ends when no node is left. :meth:`wake` (from any thread) ends the
+    current wait at once: a stop requested from outside is served then, not at the next wake-up.
     """
 
     WAKE_NS = 200_000_000   # re-check the contexts and stops at least this often
