@@ -44,4 +44,4 @@ def test_never_stale_with_max_age_zero_and_the_stop_says_the_age(ugv):
     for k in range(10):
         loop.step(k, 1.0, 0.0 if k == 0 else None, k % N == 0)
         ages.append(loop.stopped_age)
-    assert ages[6] == pytest.approx(0.6) and [a for a in ages if a is not None] == [ages[6]]
+    assert ages[6] == pytest.approx(0.6) and [a for a in ages if not math.isnan(a)] == [ages[6]]

@@ -2,17 +2,19 @@
 
 A :class:`DiscreteTF` is a discrete transfer function as plain coefficients; a :class:`DiscreteBlock` is its
 run-time form: it keeps the state x(k) and advances it one sample per :meth:`DiscreteBlock.step`. The same
-object runs in the offline simulator, in the ROS nodes and in the tests. Neither imports python-control, so
+object runs in the offline simulator, in the ROS nodes and in the tests; a :class:`BlockBank` is many of them
+(one per run of the batched runner) stepped together by the same rule. Neither imports python-control, so
 that a node that is handed its coefficients starts without it (the synthesis, :mod:`.synthesis`, makes them).
 """
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['DiscreteTF', 'DiscreteBlock', 'canonical_form', 'output', 'advance']
+__all__ = ['DiscreteTF', 'DiscreteBlock', 'BlockBank', 'block', 'canonical_form', 'output', 'advance']
 
 
 @dataclass(frozen=True)
@@ -68,7 +70,7 @@ def advance(A: np.ndarray, x: np.ndarray, u) -> np.ndarray:
 
 class DiscreteBlock:
     """A :class:`DiscreteTF` with state, stepped once per sample (:func:`canonical_form`, :func:`output`,
-    :func:`advance`: the rule the batched runner steps on stacks of blocks).
+    :func:`advance`). ``where`` (false: the state stays) is the mask of a :class:`BlockBank`, for one.
     """
 
     def __init__(self, tf: DiscreteTF):
@@ -84,13 +86,59 @@ class DiscreteBlock:
         """C x(k): the output at sample k that does not depend on u(k) (all of it when D = 0)."""
         return float(output(self.C, self.x))
 
-    def step(self, u: float) -> float:
-        """Return y(k) for input u(k) and advance the state to x(k+1)."""
+    def step(self, u: float, where: bool = True) -> float:
+        """Return y(k) for input u(k) and advance the state to x(k+1) (if ``where``)."""
         y = float(output(self.C, self.x)) + self.D * u
-        if self.x.shape[0]:
+        if where and self.x.shape[0]:
             self.x = advance(self.A, self.x, u)
         return y
 
-    def reset(self) -> None:
-        """Set the state to zero."""
-        self.x = np.zeros((self.A.shape[0], 1))
+    def reset(self, where: bool = True) -> None:
+        """Set the state to zero (if ``where``)."""
+        if where:
+            self.x = np.zeros((self.A.shape[0], 1))
+
+
+class BlockBank:
+    """One :class:`DiscreteBlock` per element of ``tfs``, stepped together: inputs, outputs and masks
+    (``where``) are arrays over them. Blocks of one order are stacked, and stacked matmuls round as one
+    block's do (an einsum or a padded order would not: the products would be summed in another order)."""
+
+    def __init__(self, tfs: Sequence[DiscreteTF]):
+        self.size = len(tfs)
+        forms = [canonical_form(tf) for tf in tfs]
+        orders = np.array([f[0].shape[0] for f in forms])
+        self.groups = []                 # (blocks, A, C, D, x) per order
+        for n in np.unique(orders):
+            at = np.flatnonzero(orders == n)
+            A, C, D = (np.stack([forms[b][j] for b in at]) for j in range(3))
+            idx = slice(None) if len(at) == self.size else at      # all of one order: views, not copies
+            self.groups.append((idx, A, C, D, np.zeros((len(at), n, 1))))
+
+    @property
+    def strictly_proper(self) -> bool:
+        return all((D == 0.0).all() for _, _, _, D, _ in self.groups)
+
+    def free_output(self) -> np.ndarray:
+        out = np.zeros(self.size)
+        for idx, _, C, _, x in self.groups:
+            out[idx] = output(C, x)
+        return out
+
+    def step(self, u: np.ndarray, where: np.ndarray) -> np.ndarray:
+        y = self.free_output()
+        for idx, A, _, D, x in self.groups:
+            y[idx] += D * u[idx]
+            if x.shape[1]:
+                on = where[idx]
+                x[on] = advance(A, x, u[idx])[on]
+        return y
+
+    def reset(self, where: np.ndarray) -> None:
+        for idx, _, _, _, x in self.groups:
+            x[where[idx]] = 0.0
+
+
+def block(tf: DiscreteTF | Sequence[DiscreteTF]) -> DiscreteBlock | BlockBank:
+    """The block of ``tf``, or the bank of a sequence of them."""
+    return DiscreteBlock(tf) if isinstance(tf, DiscreteTF) else BlockBank(tf)

@@ -67,8 +67,11 @@ class MeasurementPattern:
         return not self._lost[j]
 
     def mask(self, K: int) -> np.ndarray:
-        """available(k) for k = 0..K-1 as a boolean array."""
-        return np.array([self.available(k) for k in range(K)], dtype=bool)
+        """available(k) for k = 0..K-1 as a boolean array (asked on the slow grid only: off it, no sample)."""
+        out = np.zeros(K, dtype=bool)
+        grid = np.flatnonzero(on_slow_grid(np.arange(K), self.N))
+        out[grid] = [self.available(int(k)) for k in grid]
+        return out
 
     def _draw(self) -> bool:
         u = self._rng.random()

@@ -16,19 +16,30 @@ what it does with a missing one.
   periods (H^{NT,T}); u(k) = G2^T v every period. If the sample due on the slow grid is missing,
   v stays held and G1 is not stepped; samples off the slow grid are not used (counted in
   ``ignored``).
+
+One strategy object runs one loop (numbers; a node, the offline run) or a bank of loops of one strategy
+(arrays over runs, each with its own controllers: the batched runner), by the same lines: a missing sample
+is then NaN, and ``where`` says which loops of the bank are stepped (:mod:`.masks`).
 """
 from __future__ import annotations
 
-from dr_ugv_control.blocks import DiscreteBlock
+from collections.abc import Sequence
+
+import numpy as np
+
+from dr_ugv_control.blocks import block
 from dr_ugv_control.controllers import Controllers
+from dr_ugv_control.masks import measured, negate, select
 from dr_ugv_control.names import STRATEGIES
 from dr_ugv_control.patterns import on_slow_grid
 
-__all__ = ['Strategy', 'FastPI', 'Inferential', 'MBDR', 'STRATEGIES', 'make_strategy']
+__all__ = ['Strategy', 'FastPI', 'Inferential', 'MBDR', 'MixedBank', 'STRATEGIES', 'make_strategy',
+           'make_bank']
 
 
 class Strategy:
-    """Common interface: ``update(r, y) -> u`` once per fast period, ``reset()``.
+    """Common interface: ``update(r, y, where=True) -> u`` once per fast period, ``reset(where=True)``
+    (``where``: the loops of a bank it applies to; the others keep their state).
 
     ``signals`` holds the internal signals of the last update (for logging and ROS topics).
     """
@@ -36,15 +47,15 @@ class Strategy:
     name = 'strategy'
 
     def __init__(self):
-        self.signals: dict[str, float] = {}
+        self.signals: dict = {}
         self.missing = 0   # samples the strategy needed but did not get
 
-    def update(self, r: float, y: float | None) -> float:
+    def update(self, r, y, where=True):
         raise NotImplementedError
 
-    def reset(self) -> None:
+    def reset(self, where=True) -> None:
         self.signals = {}
-        self.missing = 0
+        self.missing = select(where, 0, self.missing)
 
 
 class FastPI(Strategy):
@@ -54,23 +65,22 @@ class FastPI(Strategy):
 
     def __init__(self, GR):
         super().__init__()
-        self.controller = DiscreteBlock(GR)
+        self.controller = block(GR)
         self.y_held = 0.0
 
-    def update(self, r: float, y: float | None) -> float:
-        if y is None:
-            self.missing += 1
-        else:
-            self.y_held = y
+    def update(self, r, y, where=True):
+        has = measured(y)
+        self.missing += where & negate(has)
+        self.y_held = select(where & has, y, self.y_held)
         e = r - self.y_held
-        u = self.controller.step(e)
+        u = self.controller.step(e, where)
         self.signals = {'y_used': self.y_held, 'e': e}
         return u
 
-    def reset(self) -> None:
-        super().reset()
-        self.controller.reset()
-        self.y_held = 0.0
+    def reset(self, where=True) -> None:
+        super().reset(where)
+        self.controller.reset(where)
+        self.y_held = select(where, 0.0, self.y_held)
 
 
 class Inferential(Strategy):
@@ -80,8 +90,8 @@ class Inferential(Strategy):
 
     def __init__(self, GR, model_T, realign: bool = False):
         super().__init__()
-        self.controller = DiscreteBlock(GR)
-        self.model = DiscreteBlock(model_T)
+        self.controller = block(GR)
+        self.model = block(model_T)
         if not self.model.strictly_proper:
             raise ValueError('the IC model must be strictly proper')
         self.realign = realign
@@ -89,26 +99,24 @@ class Inferential(Strategy):
         if realign:
             self.name = 'ic-realign'
 
-    def update(self, r: float, y: float | None) -> float:
+    def update(self, r, y, where=True):
+        has = measured(y)
         y_model = self.model.free_output()
-        if y is None:
-            self.missing += 1
-            y_used = y_model + self.offset
-        else:
-            y_used = y
-            if self.realign:
-                self.offset = y - y_model
+        self.missing += where & negate(has)
+        y_used = select(has, y, y_model + self.offset)
+        if self.realign:
+            self.offset = select(where & has, y_used - y_model, self.offset)
         e = r - y_used
-        u = self.controller.step(e)
-        self.model.step(u)
+        u = self.controller.step(e, where)
+        self.model.step(u, where)
         self.signals = {'y_used': y_used, 'y_model': y_model, 'e': e}
         return u
 
-    def reset(self) -> None:
-        super().reset()
-        self.controller.reset()
-        self.model.reset()
-        self.offset = 0.0
+    def reset(self, where=True) -> None:
+        super().reset(where)
+        self.controller.reset(where)
+        self.model.reset(where)
+        self.offset = select(where, 0.0, self.offset)
 
 
 class MBDR(Strategy):
@@ -116,48 +124,84 @@ class MBDR(Strategy):
 
     name = 'mbdr'
 
-    def __init__(self, G1, G2, N: int):
+    def __init__(self, G1, G2, N):
         super().__init__()
-        self.slow = DiscreteBlock(G1)
-        self.fast = DiscreteBlock(G2)
+        self.slow = block(G1)
+        self.fast = block(G2)
         self.N = N
-        self.k = 0
+        self.k = 0          # periods since the reset: the slow grid is the strategy's own
         self.v = 0.0
         self.ignored = 0
 
-    def update(self, r: float, y: float | None) -> float:
-        if on_slow_grid(self.k, self.N):
-            if y is None:
-                self.missing += 1
-            else:
-                self.v = self.slow.step(r - y)
-        elif y is not None:
-            self.ignored += 1
-        self.k += 1
-        u = self.fast.step(self.v)
+    def update(self, r, y, where=True):
+        has = measured(y)
+        slow = where & on_slow_grid(self.k, self.N)
+        self.missing += slow & negate(has)
+        self.ignored += where & negate(slow) & has
+        step = slow & has
+        v = self.slow.step(r - select(has, y, 0.0), step)
+        self.v = select(step, v, self.v)
+        self.k += where
+        u = self.fast.step(self.v, where)
         self.signals = {'v': self.v}
         return u
 
-    def reset(self) -> None:
-        super().reset()
-        self.slow.reset()
-        self.fast.reset()
-        self.k = 0
-        self.v = 0.0
-        self.ignored = 0
+    def reset(self, where=True) -> None:
+        super().reset(where)
+        self.slow.reset(where)
+        self.fast.reset(where)
+        self.k = select(where, 0, self.k)
+        self.v = select(where, 0.0, self.v)
+        self.ignored = select(where, 0, self.ignored)
 
 
+class MixedBank(Strategy):
+    """Loops of several strategies as one bank: each strategy's own bank steps its loops (``parts``: the
+    indices of its loops among the ``size``, and its bank). ``where`` is an array here."""
+
+    name = 'mixed'
+
+    def __init__(self, parts: Sequence[tuple[np.ndarray, Strategy]], size: int):
+        super().__init__()
+        self.parts, self.size = parts, size
+
+    def update(self, r, y, where):
+        u = np.zeros(self.size)
+        for idx, strategy in self.parts:
+            u[idx] = strategy.update(r[idx], y[idx], where[idx])
+        return u
+
+    def reset(self, where) -> None:
+        for idx, strategy in self.parts:
+            strategy.reset(where[idx])
 
 
-def make_strategy(name: str, controllers: Controllers) -> Strategy:
-    """The strategy ``name`` (one of STRATEGIES) running ``controllers`` (``Design.controllers``)."""
-    c = controllers
+def make_bank(names: Sequence[str], controllers: Sequence[Controllers]) -> Strategy:
+    """One loop per element: the strategy ``names[i]`` running ``controllers[i]``, the loops of each strategy
+    as one bank of it."""
+    names = np.asarray(names)
+    parts = []
+    for name in dict.fromkeys(names.tolist()):
+        at = np.flatnonzero(names == name)
+        idx = slice(at[0], at[-1] + 1) if at[-1] - at[0] + 1 == len(at) else at     # in a row: views
+        parts.append((idx, make_strategy(name, [controllers[i] for i in at])))
+    return MixedBank(parts, len(names))
+
+
+def make_strategy(name: str, controllers: Controllers | Sequence[Controllers]) -> Strategy:
+    """The strategy ``name`` (one of STRATEGIES) running ``controllers`` (``Design.controllers``), or a bank
+    of it with one loop per element of a sequence of them."""
+    bank = not isinstance(controllers, Controllers)
+
+    def part(key: str):
+        return [getattr(c, key) for c in controllers] if bank else getattr(controllers, key)
     if name == 'fast':
-        return FastPI(c.GR)
+        return FastPI(part('GR'))
     if name in ('ic', 'ic-realign'):
-        return Inferential(c.GR, c.model_T, realign=name == 'ic-realign')
+        return Inferential(part('GR'), part('model_T'), realign=name == 'ic-realign')
     if name == 'mbdr':
-        if c.G1 is None or c.G2 is None:
+        G1, G2 = part('G1'), part('G2')
+        if any(x is None for x in (G1 if bank else [G1]) + (G2 if bank else [G2])):
             raise ValueError('these controllers have no usable MBDR pair (see the design\'s mbdr_problem)')
-        return MBDR(c.G1, c.G2, c.N)
+        return MBDR(G1, G2, np.array(part('N')) if bank else controllers.N)
     raise ValueError(f'unknown strategy {name!r} (expected one of {", ".join(STRATEGIES)})')

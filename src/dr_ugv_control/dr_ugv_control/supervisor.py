@@ -7,8 +7,9 @@ periods of the fast grid, in integer nanoseconds as the nodes' stamps are (the l
 """
 from __future__ import annotations
 
-import numpy as np
+import math
 
+from dr_ugv_control.masks import measured, negate, select, some
 from dr_ugv_control.patterns import on_slow_grid
 from dr_ugv_control.strategies import Strategy
 
@@ -18,7 +19,7 @@ __all__ = ['MAX_SAMPLE_AGE', 'LoopSupervisor', 'sample_age', 'stale', 'restarts'
 MAX_SAMPLE_AGE = 1.0
 
 
-# The rule, on scalars or on arrays of runs (the batched runner's): one definition for both.
+# The rule, on one loop's numbers or on arrays of a bank's loops: one definition for both.
 def sample_age(k, since, period_ns):
     """The age (s) at period k of the newest sample, taken at period ``since`` (or the start)."""
     return (k - since) * period_ns * 1e-9
@@ -26,60 +27,59 @@ def sample_age(k, since, period_ns):
 
 def stale(age, max_age):
     """The sample is too old (``max_age`` 0: never)."""
-    return np.logical_and(max_age > 0, age > max_age)
+    return (max_age > 0) & (age > max_age)
 
 
 def restarts(running, is_stale, k, N):
     """A stopped loop (re)starts on the slow grid (k mod N = 0) once its sample is fresh."""
-    waiting = np.logical_and(np.logical_not(running), np.logical_not(is_stale))
-    return np.logical_and(waiting, on_slow_grid(k, N))
+    return negate(running) & negate(is_stale) & on_slow_grid(k, N)
 
 
 class LoopSupervisor:
-    """``strategy`` run at period T (s) with ratio N under the stale-sample rule (0 s: never stale).
+    """``strategy`` run at period T (s) with ratio N under the stale-sample rule (0 s: never stale); for a
+    bank of loops (a strategy bank, N an array), the rule for each loop.
 
     :meth:`step` gives u(k); ``running``, ``signals`` (the strategy's, empty while stopped), ``counts``
     (samples used and missing, stale stops, periods stopped, restarts) and ``stopped_age`` (s, the sample
-    age when the last stop happened, at the step that stopped) say what happened.
+    age when the last stop happened, at the step that stopped; NaN otherwise) say what happened.
     """
 
-    def __init__(self, strategy: Strategy, N: int, period: float, max_age: float = MAX_SAMPLE_AGE):
+    def __init__(self, strategy: Strategy, N, period: float, max_age: float = MAX_SAMPLE_AGE):
         self.strategy, self.N, self.max_age = strategy, N, max_age
         self.period_ns = round(period * 1e9)
         self.running = False
         self.start: int | None = None
-        self.last_sample: int | None = None
-        self.signals: dict[str, float] = {}
-        self.stopped_age: float | None = None
+        self.last_sample = -1           # the period of the newest valid sample (-1: none yet)
+        self.signals: dict = {}
+        self.stopped_age = math.nan
         self.counts = dict.fromkeys(('samples_used', 'samples_missing', 'stale', 'stale_periods', 'restarts',
                                      'periods'), 0)
 
-    def step(self, k: int, r: float, y: float | None, sampled: bool) -> float:
-        """u(k) for reference r and sample y (None when none is valid; ``sampled``: one was due)."""
+    def step(self, k: int, r, y, sampled):
+        """u(k) for reference r and sample y (None or NaN when none is valid; ``sampled``: one was due)."""
         c = self.counts
         if self.start is None:
             self.start = k
-        if y is not None:
-            self.last_sample = k
-        elif sampled:
-            c['samples_missing'] += 1
-        age = sample_age(k, self.last_sample if self.last_sample is not None else self.start, self.period_ns)
-        too_old = bool(stale(age, self.max_age))
-        self.stopped_age = None
-        if self.running and too_old:
-            self.running = False
-            c['stale'] += 1
-            self.stopped_age = age
-        if restarts(self.running, too_old, k, self.N):
-            c['restarts'] += c['periods'] > 0
-            self.strategy.reset()
-            self.running = True
+        has = measured(y)
+        self.last_sample = select(has, k, self.last_sample)
+        c['samples_missing'] += negate(has) & sampled
+        age = sample_age(k, select(self.last_sample >= 0, self.last_sample, self.start), self.period_ns)
+        too_old = stale(age, self.max_age)
+        stops = self.running & too_old
+        c['stale'] += stops
+        self.stopped_age = select(stops, age, math.nan)
+        self.running = self.running & negate(too_old)
+        begins = restarts(self.running, too_old, k, self.N)
+        if some(begins):
+            c['restarts'] += begins & (c['periods'] > 0)
+            self.strategy.reset(begins)
+            self.running = self.running | begins
         c['periods'] += 1
-        if not self.running:
-            c['stale_periods'] += too_old
+        c['stale_periods'] += negate(self.running) & too_old
+        if not some(self.running):
             self.signals = {}
-            return 0.0
-        u = self.strategy.update(r, y)
+            return select(self.running, 0.0, 0.0)      # 0 V (in a bank, for each loop)
+        u = self.strategy.update(r, y, self.running)
         self.signals = self.strategy.signals
-        c['samples_used'] += y is not None
-        return u
+        c['samples_used'] += self.running & has
+        return select(self.running, u, 0.0)

@@ -6,10 +6,9 @@ sample k, pure pursuit on the runs sampled at k, each wheel loop's u(k) (strateg
 rule), then the servos over [t_k, t_k+1) and the pose along their exact speeds. The rules are the cores'
 own functions, called on arrays: the servo, actuator and energy (dr_ugv_sim.servo, dr_ugv_control.actuator,
 dr_ugv_sim.energy), the kinematics and disturbance (.kinematics, .diff_drive), the gate's input and slow-grid
-rules (dr_ugv_sim.gate.finite_input, dr_ugv_control.patterns.on_slow_grid), the blocks' realization and step
-(dr_ugv_control.blocks), the stale-sample rule (.supervisor) and pure pursuit's (dr_ugv_pursuit.pursuit).
-The one rule written here again is the strategies' update (:class:`_Loops`, dr_ugv_control.strategies on
-masks): as banks of one, the nodes' loops cost 8-15 % more (session 11). A run stops recording at its goal;
+rules (dr_ugv_sim.gate.finite_input, dr_ugv_control.patterns.on_slow_grid), the wheel loops (each strategy's
+runs as a bank of dr_ugv_control.strategies under dr_ugv_control.supervisor: the same objects as a node's,
+on arrays) and pure pursuit's (dr_ugv_pursuit.pursuit). A run stops recording at its goal;
 its result is the :class:`.offline.OfflineRun` of the single run, bit for bit (tests/unit/test_batch.py).
 The runs share the period, path, geometry, pursuit settings and duration limit; everything else (strategy,
 N, controllers, servos, disturbance, sensor) is per run.
@@ -23,10 +22,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from dr_ugv_control.actuator import actuate, in_dead_zone, saturated
-from dr_ugv_control.blocks import DiscreteTF, advance, canonical_form, output
 from dr_ugv_control.cmd_vel import limit_wheel_speeds, wheel_speeds
 from dr_ugv_control.patterns import on_slow_grid
-from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, restarts, sample_age, stale
+from dr_ugv_control.strategies import make_bank
+from dr_ugv_control.supervisor import LoopSupervisor
 from dr_ugv_control.synthesis import design
 from dr_ugv_experiments.offline import OfflineRun
 from dr_ugv_experiments.scenario import Scenario
@@ -50,98 +49,19 @@ from dr_ugv_sim.servo import first_order_angle, first_order_speed
 __all__ = ['run_batch']
 
 
-class _Blocks:
-    """One discrete transfer function per run (None: unused there), stepped together by the rule of
-    dr_ugv_control.blocks (canonical_form, output, advance) on stacks of blocks of one order: stacked
-    matmuls round as one block's do (an einsum or a padded order would not: the products are summed in
-    another order)."""
-
-    def __init__(self, tfs: Sequence[DiscreteTF | None]):
-        self.B = len(tfs)
-        forms = [canonical_form(tf) if tf is not None else None for tf in tfs]
-        orders = [f[0].shape[0] if f is not None else -1 for f in forms]
-        self.groups = []                 # (runs, A, C, D, x) per order
-        for n in sorted(set(orders) - {-1}):
-            idx = np.array([b for b, o in enumerate(orders) if o == n])
-            A, C, D = (np.stack([forms[b][j] for b in idx]) for j in range(3))
-            self.groups.append((idx, A, C, D, np.zeros((len(idx), n, 1))))
-
-    def free_output(self) -> np.ndarray:
-        out = np.zeros(self.B)
-        for idx, _, C, _, x in self.groups:
-            out[idx] = output(C, x)
-        return out
-
-    def step(self, u: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        """y(k) for u(k) (every run), advancing x only where ``mask``."""
-        y = self.free_output()
-        for idx, A, _, D, x in self.groups:
-            y[idx] += D * u[idx]
-            if x.shape[1]:
-                on = mask[idx]
-                x[on] = advance(A, x, u[idx])[on]
-        return y
-
-    def reset(self, mask: np.ndarray) -> None:
-        for idx, _, _, _, x in self.groups:
-            x[mask[idx]] = 0.0
-
-
 class _Loops:
-    """One wheel's loop in every run: the strategies of dr_ugv_control.strategies under the
-    stale-sample rule of dr_ugv_control.supervisor.LoopSupervisor, with masks for the strategies."""
+    """One wheel's loop in every run: dr_ugv_control.supervisor.LoopSupervisor over the runs, its strategy
+    the runs of each strategy as one bank of dr_ugv_control.strategies (the nodes' and the offline run's own
+    classes, on arrays)."""
 
-    def __init__(self, scenarios: Sequence[Scenario], wheel: str):
+    def __init__(self, scenarios: Sequence[Scenario], wheel: str, T: float):
         c = [design(s.loops[wheel]).controllers for s in scenarios]
-        strategy = np.array([s.strategy for s in scenarios])
-        self.fast, self.mbdr = strategy == 'fast', strategy == 'mbdr'
-        self.realign = strategy == 'ic-realign'
-        self.ic = (strategy == 'ic') | self.realign
-        if any(m and (x.G1 is None or x.G2 is None) for x, m in zip(c, self.mbdr, strict=True)):
-            raise ValueError("a run's controllers have no usable MBDR pair (see the design's mbdr_problem)")
-        self.GR = _Blocks([x.GR if not m else None for x, m in zip(c, self.mbdr, strict=True)])
-        self.model = _Blocks([x.model_T if i else None for x, i in zip(c, self.ic, strict=True)])
-        self.G1 = _Blocks([x.G1 if m else None for x, m in zip(c, self.mbdr, strict=True)])
-        self.G2 = _Blocks([x.G2 if m else None for x, m in zip(c, self.mbdr, strict=True)])
-        B = len(scenarios)
-        self.N = np.array([s.N for s in scenarios])
-        self.period_ns = np.array([round(s.T * 1e9) for s in scenarios])
-        self.running = np.zeros(B, bool)
-        self.start = np.full(B, -1)
-        self.last_sample = np.full(B, -1)
-        self.y_held, self.offset, self.v = np.zeros(B), np.zeros(B), np.zeros(B)
-        self.kk = np.zeros(B, dtype=np.int64)          # MBDR's own period count since its reset
+        strategy = make_bank([s.strategy for s in scenarios], c)
+        self.loop = LoopSupervisor(strategy, np.array([x.N for x in c]), T)
 
-    def step(self, k: int, r: np.ndarray, y: np.ndarray, has_y: np.ndarray) -> np.ndarray:
-        self.start = np.where(self.start < 0, k, self.start)
-        self.last_sample = np.where(has_y, k, self.last_sample)
-        since = np.where(self.last_sample >= 0, self.last_sample, self.start)
-        too_old = stale(sample_age(k, since, self.period_ns), MAX_SAMPLE_AGE)
-        self.running &= ~too_old
-        restart = restarts(self.running, too_old, k, self.N)
-        if restart.any():
-            for block in (self.GR, self.model, self.G1, self.G2):
-                block.reset(restart)
-            for a in (self.y_held, self.offset, self.v):
-                a[restart] = 0.0
-            self.kk[restart] = 0
-            self.running |= restart
-        run = self.running
-        y0 = np.where(has_y, y, 0.0)
-        # fast: the last measured sample; ic: the model's output where none (ic-realign: shifted)
-        self.y_held = np.where(run & self.fast & has_y, y0, self.y_held)
-        y_model = self.model.free_output()
-        y_used = np.where(self.fast, self.y_held, np.where(has_y, y0, y_model + self.offset))
-        self.offset = np.where(run & self.realign & has_y, y0 - y_model, self.offset)
-        u_pi = self.GR.step(r - y_used, run & ~self.mbdr)
-        self.model.step(u_pi, run & self.ic)
-        # mbdr: G1 on the slow grid when the sample is there, v held, G2 every period
-        slow = run & self.mbdr & on_slow_grid(self.kk, self.N) & has_y
-        v1 = self.G1.step(r - y0, slow)
-        self.v = np.where(slow, v1, self.v)
-        self.kk += run & self.mbdr
-        u_mb = self.G2.step(self.v, run & self.mbdr)
-        return np.where(run, np.where(self.mbdr, u_mb, u_pi), 0.0)
+    def step(self, k: int, r: np.ndarray, y: np.ndarray, sampled: np.ndarray) -> np.ndarray:
+        """u(k) of every run for references r, wheel speeds y and the runs ``sampled``."""
+        return self.loop.step(k, r, np.where(sampled, y, np.nan), sampled)      # NaN: a bank's missing sample
 
 
 class _Pursuit:
@@ -267,7 +187,7 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
     avail = np.stack([s.sensor.pattern().mask(K) for s in scenarios])
     N = np.array([s.N for s in scenarios])
     pursuit, servos = _Pursuit(first, B), _Servos(scenarios, T)
-    loops = [_Loops(scenarios, w) for w in WHEELS]
+    loops = [_Loops(scenarios, w, T) for w in WHEELS]
     pose = np.array([[first.initial_pose.x, first.initial_pose.y, first.initial_pose.yaw]] * B)
     refs = np.zeros((B, 2))
     taken, lost = np.zeros(B), np.zeros(B)

@@ -223,7 +223,7 @@ class WheelControllerNode(Node):
             self.r = have['ref']
         loop = self.loop
         u = loop.step(k, self.r, y, sampled)
-        if loop.stopped_age is not None:
+        if not math.isnan(loop.stopped_age):
             self.get_logger().warn(f'newest sample is {loop.stopped_age:.3g} s old at '
                                    f't = {self.clock_.seconds(k):.3f} s: loop stopped, 0 V')
         stamp = self.clock_.stamp(k)
