@@ -5,12 +5,14 @@ saturation."""
 import numpy as np
 import pytest
 
+from dr_ugv_control.supervisor import MAX_SAMPLE_AGE
 from dr_ugv_experiments.batch import run_batch
 from dr_ugv_experiments.offline import run_offline
 
 from conftest import small_h
 
-FIELDS = ('t', 'pose', 'speed', 'measured', 'reference', 'command', 'current', 'voltage', 'sampled')
+FIELDS = ('t', 'pose', 'speed', 'measured', 'reference', 'command', 'current', 'voltage', 'sampled',
+          'running')
 
 
 @pytest.fixture(scope='module')
@@ -40,14 +42,17 @@ def random_points(base, n: int, seed: int):
 def test_each_run_of_a_batch_is_the_single_run(base, seed):
     scenarios = random_points(base, 12, seed)
     batched = run_batch(scenarios)
+    stopped = 0             # wheel-periods stopped by the stale-sample rule after a start
     for scn, got in zip(scenarios, batched, strict=True):
         want = run_offline(scn)
         assert len(got.t) == len(want.t) and got.goal_reached == want.goal_reached, scn.strategy
+        stopped += int((~got.running[got.running.cumsum(axis=0) > 0]).sum())
         for field in FIELDS:
             np.testing.assert_array_equal(getattr(got, field), getattr(want, field),
                                           err_msg=f'{field} of {scn.strategy}, N = {scn.N}')
         for field in ('motor_energy', 'sensor_energy', 'time_saturated', 'time_dead_zone'):
             assert getattr(got, field) == getattr(want, field), field
+    assert stopped > 0          # the points exercise the watchdog's stops and restarts
 
 
 def test_runs_that_reach_the_goal_stop_there_and_the_rest_go_on(base):
@@ -61,3 +66,14 @@ def test_runs_that_reach_the_goal_stop_there_and_the_rest_go_on(base):
 def test_a_batch_refuses_runs_of_different_periods_or_paths(base):
     with pytest.raises(ValueError, match='shares the period'):
         run_batch([base(), base(T=0.05, controller={'kind': 'pid', 'Kp': 6, 'Ti': 0.12})])
+
+
+def test_the_watchdog_figure_counts_what_the_stale_sample_rule_does(base):
+    # samples every N T = 1.2 s against a maximum age of 1 s (MAX_SAMPLE_AGE): each wheel's loop stops at the
+    # period where its newest sample turns 1.1 s old and restarts on the next sample, one period later
+    assert MAX_SAMPLE_AGE == 1.0
+    run = run_batch([base(strategy='mbdr', N=12, duration_limit=30.0)])[0]
+    K = len(run.t)
+    stopped = sum(1 for k0 in range(0, K, 12) if k0 + 11 < K)        # per wheel: the periods k0 + 11
+    assert run.watchdog() == (2 * stopped, stopped / K)
+    assert run.watchdog() == run_offline(base(strategy='mbdr', N=12, duration_limit=30.0)).watchdog()

@@ -194,7 +194,7 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
     first_t, last_t = np.full(B, np.nan), np.zeros(B)
     active, goal = np.ones(B, bool), np.zeros(B, bool)
     length = np.full(B, K)
-    rows = np.zeros((K, B, 17))
+    rows = np.zeros((K, B, OfflineRun.COLUMNS))
     for k in range(K):
         t = k * T
         true, measured = servos.wheels(t)
@@ -215,6 +215,7 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
         rows[k, :, 4:6], rows[k, :, 6:8], rows[k, :, 8:10], rows[k, :, 10:12] = true, measured, refs, u
         rows[k, :, 12:14], rows[k, :, 14:16] = current, v_term
         rows[k, :, 16] = sampled
+        rows[k, :, 17:19] = np.stack([loop.loop.running for loop in loops], axis=1)
         pose = np.stack(advance_pose(pose[:, 0], pose[:, 1], pose[:, 2], (s_t[:, 0], s_t[:, 1]),
                                      (i_t[:, 0], i_t[:, 1]), (i_end[:, 0], i_end[:, 1]), servos.wq,
                                      first.geometry), axis=1)
@@ -225,12 +226,5 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
     elapsed = np.where(np.isnan(first_t), 0.0, last_t - np.nan_to_num(first_t))
     sensor = sensor_energy(elapsed, taken + lost, np.array([s.sensor.energy_per_sample for s in scenarios]),
                            np.array([s.sensor.idle_power for s in scenarios]))
-    return [_result(rows[:length[b], b], bool(goal[b]), servos.energy[b].sum(), sensor[b],
-                    (servos.n_sat[b] * T).sum(), (servos.n_dead[b] * T).sum()) for b in range(B)]
-
-
-def _result(a: np.ndarray, goal: bool, motor: float, sensor: float, saturated: float,
-            dead: float) -> OfflineRun:
-    return OfflineRun(a[:, 0], a[:, 1:4], a[:, 4:6], a[:, 6:8], a[:, 8:10], a[:, 10:12], a[:, 12:14],
-                      a[:, 14:16], a[:, 16].astype(bool), goal, float(motor), float(sensor), float(saturated),
-                      float(dead))
+    return [OfflineRun.from_rows(rows[:length[b], b], bool(goal[b]), servos.energy[b].sum(), sensor[b],
+                                 (servos.n_sat[b] * T).sum(), (servos.n_dead[b] * T).sum()) for b in range(B)]

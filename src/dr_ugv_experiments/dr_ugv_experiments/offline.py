@@ -38,11 +38,31 @@ class OfflineRun:
     current: np.ndarray         # mean armature current over [t_k, t_k+1) (A)
     voltage: np.ndarray         # voltage applied over [t_k, t_k+1) (V)
     sampled: np.ndarray         # the gate passed sample k
+    running: np.ndarray         # each wheel's loop ran at k (false: stopped by the stale-sample rule, 0 V)
     goal_reached: bool
     motor_energy: float         # J, both wheels
     sensor_energy: float        # J
     time_saturated: float       # s, both wheels
     time_dead_zone: float       # s, both wheels
+
+    COLUMNS = 19    # of a row of :meth:`from_rows`: t, pose (3), then the pairs, sampled, running (2)
+
+    def watchdog(self) -> tuple[int, float]:
+        """What the stale-sample rule did: its stops (both wheels), and the share of the wheel-periods after
+        each wheel's first start that it held at 0 V."""
+        started = np.maximum.accumulate(self.running, axis=0)
+        stops = int((self.running[:-1] & ~self.running[1:]).sum())
+        n = int(started.sum())
+        return stops, float((started & ~self.running).sum() / n) if n else 0.0
+
+    @classmethod
+    def from_rows(cls, a: np.ndarray, goal: bool, motor: float, sensor: float, saturated: float,
+                  dead: float) -> OfflineRun:
+        """The run from its rows, one per period: t, x, y, yaw, then the left and right values of speed,
+        measured, reference, command, current and voltage, then sampled and both wheels' running."""
+        return cls(a[:, 0], a[:, 1:4], a[:, 4:6], a[:, 6:8], a[:, 8:10], a[:, 10:12], a[:, 12:14],
+                   a[:, 14:16], a[:, 16].astype(bool), a[:, 17:19].astype(bool), goal, float(motor),
+                   float(sensor), float(saturated), float(dead))
 
 
 def run_offline(scenario: Scenario) -> OfflineRun:
@@ -71,12 +91,12 @@ def run_offline(scenario: Scenario) -> OfflineRun:
                   for loop, r, m in zip(wheels, refs, measured, strict=True))
         nxt = sim.step(*u)
         rows.append((state.t, *pose, state.left.speed, state.right.speed, *measured, *refs, *u,
-                     nxt.left.current, nxt.right.current, nxt.left.voltage, nxt.right.voltage, sampled))
+                     nxt.left.current, nxt.right.current, nxt.left.voltage, nxt.right.voltage, sampled,
+                     *(loop.running for loop in wheels)))
         state = nxt
         if goal:
             break
     a = np.array(rows, dtype=float)
-    return OfflineRun(a[:, 0], a[:, 1:4], a[:, 4:6], a[:, 6:8], a[:, 8:10], a[:, 10:12], a[:, 12:14],
-                      a[:, 14:16], a[:, 16].astype(bool), goal, state.left.energy + state.right.energy,
-                      gate.energy, state.left.time_saturated + state.right.time_saturated,
-                      state.left.time_dead_zone + state.right.time_dead_zone)
+    return OfflineRun.from_rows(a, goal, state.left.energy + state.right.energy, gate.energy,
+                                state.left.time_saturated + state.right.time_saturated,
+                                state.left.time_dead_zone + state.right.time_dead_zone)

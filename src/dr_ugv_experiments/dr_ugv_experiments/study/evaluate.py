@@ -23,7 +23,7 @@ QFT_SPEC = Spec(mu=0.6, delta_w0=1.5)
 FIGURES = ('stable', 'spectral_radius', 'spectral_radius_per_period', 'sensitivity_peak_dB',
            'qft_margin_ok', 'qft_disturbance_ok', 'goal_reached', 'completion_time_s', 'path_progress',
            'xte_rms_m', 'xte_max_m', 'sensor_energy_J', 'motor_energy_J', 'total_energy_J',
-           'time_saturated_s', 'error')
+           'time_saturated_s', 'watchdog_stops', 'watchdog_stopped_share', 'error')
 
 
 def evaluate(scenario: Scenario) -> dict[str, Any]:
@@ -45,6 +45,7 @@ def evaluate_batch(scenarios: Sequence[Scenario]) -> list[dict[str, Any]]:
                        sensor_energy_J=float(run.sensor_energy), motor_energy_J=float(run.motor_energy),
                        total_energy_J=float(run.sensor_energy + run.motor_energy),
                        time_saturated_s=float(run.time_saturated))
+        rows[i]['watchdog_stops'], rows[i]['watchdog_stopped_share'] = run.watchdog()
     return rows
 
 

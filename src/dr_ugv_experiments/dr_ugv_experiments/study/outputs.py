@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from dr_ugv_control.supervisor import MAX_SAMPLE_AGE
+
 __all__ = ['write_table', 'paired', 'verdict', 'win_rate', 'plot_xte_ratio', 'plot_stability', 'energy_saved',
            'plot_energy', 'write_report', 'PAPER_POWER_CUT', 'BOTH', 'IC_FAILED', 'MBDR_FAILED', 'NEITHER']
 
@@ -209,8 +211,8 @@ def plot_energy(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, dict[st
 def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
     """report.md: where MBDR beats IC, where not and why, and the two questions, with numbers."""
     pairs = paired(rows)
-    lines = (_where_mbdr_wins(pairs, name) + _where_ic_wins(pairs) + _energy_table(rows) + _question1(rows)
-             + _question2(rows))
+    lines = (_where_mbdr_wins(pairs, name) + _where_ic_wins(pairs) + _watchdog_table(rows)
+             + _energy_table(rows) + _question1(rows) + _question2(rows))
     path = out / 'report.md'
     path.write_text('\n'.join(lines) + '\n')
     return path
@@ -281,6 +283,26 @@ def _where_ic_wins(pairs: list) -> list[str]:
                       f'{saturated}; '
                       f'median N {np.median([ic["N"] for ic, _ in fails]):.0f} against '
                       f'{np.median([ic["N"] for ic, _ in pairs]):.0f} over all draws.']
+    return lines
+
+
+def _watchdog_table(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """How often the stale-sample rule (a loop stops at 0 V when its newest sample is older than its maximum
+    age) acted, per N: where it acts, a draw measures the rule as much as the strategy."""
+    runs = [r for r in rows if r['strategy'] in ('ic', 'mbdr')
+            and not math.isnan(r.get('watchdog_stopped_share', math.nan))]      # a run, not a refused loop
+    if not runs:
+        return []
+    lines = ['', '## The stale-sample rule, per N (IC and MBDR runs; maximum sample age '
+                 f'{MAX_SAMPLE_AGE:g} s)',
+             '', '| N | runs | runs it stopped | median share of wheel-periods stopped | largest share |',
+             '|---|---|---|---|---|']
+    for n in sorted({r['N'] for r in runs}):
+        sel = [r for r in runs if r['N'] == n]
+        shares = [r['watchdog_stopped_share'] for r in sel]
+        stopped = sum(r['watchdog_stops'] > 0 for r in sel)
+        lines.append(f"| {n} | {len(sel)} | {stopped} | {_cell(100 * _median(shares), '.1f', ' %')} | "
+                     f"{_cell(100 * max(shares), '.1f', ' %')} |")
     return lines
 
 
