@@ -5,7 +5,7 @@ saturation."""
 import numpy as np
 import pytest
 
-from dr_ugv_control.supervisor import MAX_SAMPLE_AGE
+from dr_ugv_control.supervisor import LOST_IN_A_ROW, MAX_SAMPLE_AGE, default_max_age
 from dr_ugv_experiments.batch import run_batch
 from dr_ugv_experiments.offline import run_offline
 
@@ -69,11 +69,20 @@ def test_a_batch_refuses_runs_of_different_periods_or_paths(base):
 
 
 def test_the_watchdog_figure_counts_what_the_stale_sample_rule_does(base):
-    # samples every N T = 1.2 s against a maximum age of 1 s (MAX_SAMPLE_AGE): each wheel's loop stops at the
-    # period where its newest sample turns 1.1 s old and restarts on the next sample, one period later
-    assert MAX_SAMPLE_AGE == 1.0
-    run = run_batch([base(strategy='mbdr', N=12, duration_limit=30.0)])[0]
-    K = len(run.t)
-    stopped = sum(1 for k0 in range(0, K, 12) if k0 + 11 < K)        # per wheel: the periods k0 + 11
-    assert run.watchdog() == (2 * stopped, stopped / K)
-    assert run.watchdog() == run_offline(base(strategy='mbdr', N=12, duration_limit=30.0)).watchdog()
+    # an independent count from the samples the gate passed: a loop stops in each gap between samples that
+    # outlasts its maximum age (the default, tied to N T), from the first period the age passes it to the next
+    # sample, which restarts it on the slow grid
+    N = 6
+    scn = base(strategy='mbdr', N=N, duration_limit=60.0, seed=4,
+               sensor={'kind': 'random', 'p_loss': 0.5, 'energy_per_sample': 3.9e-3, 'idle_power': 0.01})
+    run = run_batch([scn])[0]
+    max_age, K = default_max_age(N, scn.T), len(run.t)
+    assert max_age == (LOST_IN_A_ROW + 1) * N * scn.T > MAX_SAMPLE_AGE
+    samples = [int(k) for k in np.flatnonzero(run.sampled)] + [K]
+    stops = stopped = 0
+    for a, b in zip(samples, samples[1:], strict=False):
+        late = [k for k in range(a + 1, b) if (k - a) * round(scn.T * 1e9) * 1e-9 > max_age]
+        stops, stopped = stops + bool(late), stopped + len(late)
+    assert stops > 0
+    assert run.watchdog() == (2 * stops, stopped / (K - samples[0]))
+    assert run.watchdog() == run_offline(scn).watchdog()

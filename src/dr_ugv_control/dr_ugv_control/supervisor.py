@@ -1,6 +1,9 @@
 """The wheel loop's safety rule around a strategy, the same in the node and in the offline run.
 
 When the newest valid sample is older than ``max_age`` the loop stops: u = 0 V and the strategy is reset.
+Unless told otherwise a loop's maximum age is tied to its own rate (:func:`default_max_age`): the larger of
+1 s and the time of ``LOST_IN_A_ROW`` lost slow samples in a row, so that a loop with a long slow period N T
+is not stopped by one lost sample.
 It (re)starts on the first slow-grid period (k mod N = 0) with a fresh sample, which is also how it
 starts, so that the MBDR slow grid of the strategy is the sensor's k mod N = 0. The age is counted in
 periods of the fast grid, in integer nanoseconds as the nodes' stamps are (the loop reads no clock).
@@ -13,10 +16,19 @@ from dr_ugv_control.masks import measured, negate, select, some
 from dr_ugv_control.patterns import on_slow_grid
 from dr_ugv_control.strategies import Strategy
 
-__all__ = ['MAX_SAMPLE_AGE', 'LoopSupervisor', 'sample_age', 'stale', 'restarts']
+__all__ = ['MAX_SAMPLE_AGE', 'LOST_IN_A_ROW', 'LoopSupervisor', 'default_max_age', 'sample_age', 'stale',
+           'restarts']
 
-# s: the default of the wheel controller's max_sample_age, and of the offline run
+# s: the least default maximum age (the wheel controller's max_sample_age, the offline run)
 MAX_SAMPLE_AGE = 1.0
+LOST_IN_A_ROW = 2      # slow samples a loop rides through on its own rate before the default age stops it
+
+
+def default_max_age(N, period: float):
+    """The maximum sample age (s) of a loop at ratio N and period T unless told: the larger of
+    MAX_SAMPLE_AGE and (LOST_IN_A_ROW + 1) N T (N: a number or an array of a bank's loops)."""
+    rate = (LOST_IN_A_ROW + 1) * N * period
+    return select(rate > MAX_SAMPLE_AGE, rate, MAX_SAMPLE_AGE)
 
 
 # The rule, on one loop's numbers or on arrays of a bank's loops: one definition for both.
@@ -36,16 +48,18 @@ def restarts(running, is_stale, k, N):
 
 
 class LoopSupervisor:
-    """``strategy`` run at period T (s) with ratio N under the stale-sample rule (0 s: never stale); for a
-    bank of loops (a strategy bank, N an array), the rule for each loop.
+    """``strategy`` run at period T (s) with ratio N under the stale-sample rule (``max_age``, s: 0 never
+    stale, None :func:`default_max_age`); for a bank of loops (a strategy bank, N an array), the rule for
+    each loop.
 
     :meth:`step` gives u(k); ``running``, ``signals`` (the strategy's, empty while stopped), ``counts``
     (samples used and missing, stale stops, periods stopped, restarts) and ``stopped_age`` (s, the sample
     age when the last stop happened, at the step that stopped; NaN otherwise) say what happened.
     """
 
-    def __init__(self, strategy: Strategy, N, period: float, max_age: float = MAX_SAMPLE_AGE):
-        self.strategy, self.N, self.max_age = strategy, N, max_age
+    def __init__(self, strategy: Strategy, N, period: float, max_age: float | None = None):
+        self.strategy, self.N = strategy, N
+        self.max_age = default_max_age(N, period) if max_age is None else max_age
         self.period_ns = round(period * 1e9)
         self.running = False
         self.start: int | None = None

@@ -42,7 +42,7 @@ from dr_ugv_base.limits import KP, ND, PERIOD_S, RATIO_N, TD_S, TI_S
 from dr_ugv_control.controllers import Controllers, ControllersFileError, load_controllers
 from dr_ugv_control.loopfile import DEFAULT_ND, LoopFileError
 from dr_ugv_control.strategies import STRATEGIES, make_strategy
-from dr_ugv_control.supervisor import MAX_SAMPLE_AGE, LoopSupervisor
+from dr_ugv_control.supervisor import LOST_IN_A_ROW, LoopSupervisor, default_max_age
 from dr_ugv_control.ugv import EQ12
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
@@ -83,8 +83,10 @@ class WheelControllerNode(Node):
         loop = self._loop_parameters(p, T, N)
         controllers_file = p.string('controllers_file', '', 'discrete controllers (dr-ugv design '
                                     '--controllers-out); empty: synthesised from plant, model, pid, mbdr')
-        self.max_age = p.double('max_sample_age', MAX_SAMPLE_AGE, 'newest valid sample older than this (s) '
-                                'stops the loop: u = 0 V (0 disables)', 0.0, 3600.0)
+        self.max_age = p.double('max_sample_age', default_max_age(N, T),
+                                'newest valid sample older than this (s) stops the loop: u = 0 V (0 '
+                                f'disables; default: the larger of 1 s and {LOST_IN_A_ROW + 1} N T, '
+                                f'{LOST_IN_A_ROW} lost slow samples in a row)', 0.0, 3600.0)
         self.sampled_refs = p.string('reference_mode', 'sampled', "sampled: a reference on every sample "
                                      "period, waited for (the stack's planner); latest: the newest reference "
                                      'stamped at or before the period, never waited for (cmd_vel_bridge, any '

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from dr_ugv_control.supervisor import MAX_SAMPLE_AGE
+from dr_ugv_control.supervisor import LOST_IN_A_ROW, MAX_SAMPLE_AGE
 
 __all__ = ['write_table', 'paired', 'verdict', 'win_rate', 'plot_xte_ratio', 'plot_stability', 'energy_saved',
            'plot_energy', 'write_report', 'PAPER_POWER_CUT', 'BOTH', 'IC_FAILED', 'MBDR_FAILED', 'NEITHER']
@@ -293,8 +293,8 @@ def _watchdog_table(rows: Sequence[dict[str, Any]]) -> list[str]:
             and not math.isnan(r.get('watchdog_stopped_share', math.nan))]      # a run, not a refused loop
     if not runs:
         return []
-    lines = ['', '## The stale-sample rule, per N (IC and MBDR runs; maximum sample age '
-                 f'{MAX_SAMPLE_AGE:g} s)',
+    lines = ['', '## The stale-sample rule, per N (IC and MBDR runs; maximum sample age the larger of '
+                 f'{MAX_SAMPLE_AGE:g} s and {LOST_IN_A_ROW + 1} N T)',
              '', '| N | runs | runs it stopped | median share of wheel-periods stopped | largest share |',
              '|---|---|---|---|---|']
     for n in sorted({r['N'] for r in runs}):
