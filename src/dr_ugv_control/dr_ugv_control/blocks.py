@@ -130,8 +130,7 @@ class BlockBank:
         for idx, A, _, D, x in self.groups:
             y[idx] += D * u[idx]
             if x.shape[1]:
-                on = where[idx]
-                x[on] = advance(A, x, u[idx])[on]
+                np.copyto(x, advance(A, x, u[idx]), where=where[idx][:, None, None])
         return y
 
     def reset(self, where: np.ndarray) -> None:

@@ -176,6 +176,13 @@ class _Servos:
 
 def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
     """:func:`.offline.run_offline` of each scenario, computed together."""
+    # the runs of one strategy side by side: each strategy's bank of loops is then a slice of the arrays
+    order = sorted(range(len(scenarios)), key=lambda b: scenarios[b].strategy)
+    runs = dict(zip(order, _run_batch([scenarios[b] for b in order]), strict=True))
+    return [runs[b] for b in range(len(scenarios))]
+
+
+def _run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
     first = scenarios[0]
     shared = [(s.T, s.duration_limit, s.geometry, s.initial_pose, tuple(map(tuple, s.path.points)),
                s.pursuit) for s in scenarios]
@@ -215,7 +222,7 @@ def run_batch(scenarios: Sequence[Scenario]) -> list[OfflineRun]:
         rows[k, :, 4:6], rows[k, :, 6:8], rows[k, :, 8:10], rows[k, :, 10:12] = true, measured, refs, u
         rows[k, :, 12:14], rows[k, :, 14:16] = current, v_term
         rows[k, :, 16] = sampled
-        rows[k, :, 17:19] = np.stack([loop.loop.running for loop in loops], axis=1)
+        rows[k, :, 17], rows[k, :, 18] = (loop.loop.running for loop in loops)
         pose = np.stack(advance_pose(pose[:, 0], pose[:, 1], pose[:, 2], (s_t[:, 0], s_t[:, 1]),
                                      (i_t[:, 0], i_t[:, 1]), (i_end[:, 0], i_end[:, 1]), servos.wq,
                                      first.geometry), axis=1)
