@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dr_ugv_control.masks import positions
+
 __all__ = ['DiscreteTF', 'DiscreteBlock', 'BlockBank', 'block', 'canonical_form', 'output', 'advance']
 
 
@@ -112,8 +114,7 @@ class BlockBank:
         for n in np.unique(orders):
             at = np.flatnonzero(orders == n)
             A, C, D = (np.stack([forms[b][j] for b in at]) for j in range(3))
-            idx = slice(None) if len(at) == self.size else at      # all of one order: views, not copies
-            self.groups.append((idx, A, C, D, np.zeros((len(at), n, 1))))
+            self.groups.append((positions(at), A, C, D, np.zeros((len(at), n, 1))))
 
     @property
     def strictly_proper(self) -> bool:

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-__all__ = ['select', 'negate', 'some', 'measured']
+__all__ = ['select', 'negate', 'some', 'measured', 'positions']
 
 
 def select(cond, a, b):
@@ -36,3 +36,9 @@ def measured(y):
     if y is None:
         return False
     return not math.isnan(y) if isinstance(y, float) else np.logical_not(np.isnan(y))
+
+
+def positions(at: np.ndarray):
+    """The loops ``at`` (sorted indices into a bank) as an index: a slice where they are in a row (numpy
+    then gives views, not copies), else the indices."""
+    return slice(int(at[0]), int(at[-1]) + 1) if len(at) and at[-1] - at[0] + 1 == len(at) else at

@@ -29,7 +29,7 @@ import numpy as np
 
 from dr_ugv_control.blocks import block
 from dr_ugv_control.controllers import Controllers
-from dr_ugv_control.masks import measured, negate, select
+from dr_ugv_control.masks import measured, negate, positions, select, some
 from dr_ugv_control.names import STRATEGIES
 from dr_ugv_control.patterns import on_slow_grid
 
@@ -139,8 +139,8 @@ class MBDR(Strategy):
         self.missing += slow & negate(has)
         self.ignored += where & negate(slow) & has
         step = slow & has
-        v = self.slow.step(r - select(has, y, 0.0), step)
-        self.v = select(step, v, self.v)
+        if some(step):          # G1 only on the slow grid (off it, N - 1 of N periods, nothing to compute)
+            self.v = select(step, self.slow.step(r - select(has, y, 0.0), step), self.v)
         self.k += where
         u = self.fast.step(self.v, where)
         self.signals = {'v': self.v}
@@ -183,8 +183,7 @@ def make_bank(names: Sequence[str], controllers: Sequence[Controllers]) -> Strat
     parts = []
     for name in dict.fromkeys(names.tolist()):
         at = np.flatnonzero(names == name)
-        idx = slice(at[0], at[-1] + 1) if at[-1] - at[0] + 1 == len(at) else at     # in a row: views
-        parts.append((idx, make_strategy(name, [controllers[i] for i in at])))
+        parts.append((positions(at), make_strategy(name, [controllers[i] for i in at])))
     return MixedBank(parts, len(names))
 
 
@@ -200,8 +199,8 @@ def make_strategy(name: str, controllers: Controllers | Sequence[Controllers]) -
     if name in ('ic', 'ic-realign'):
         return Inferential(part('GR'), part('model_T'), realign=name == 'ic-realign')
     if name == 'mbdr':
-        G1, G2 = part('G1'), part('G2')
-        if any(x is None for x in (G1 if bank else [G1]) + (G2 if bank else [G2])):
+        G1, G2, N = part('G1'), part('G2'), part('N')
+        if any(tf is None for tf in (G1 + G2 if bank else [G1, G2])):
             raise ValueError('these controllers have no usable MBDR pair (see the design\'s mbdr_problem)')
-        return MBDR(G1, G2, np.array(part('N')) if bank else controllers.N)
+        return MBDR(G1, G2, np.array(N) if bank else N)
     raise ValueError(f'unknown strategy {name!r} (expected one of {", ".join(STRATEGIES)})')
