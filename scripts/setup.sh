@@ -21,22 +21,27 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   } >"$log" 2>&1 || { tail -20 "$log" >&2; echo "setup: pip install failed (full log: $log)" >&2; exit 1; }
   echo "$want" > "$stamp"
 fi
-# colcon keeps ros2_ws/install in step with the sources. Its install is symlinked, so only a new or removed
-# file or a changed setup.py, setup.cfg or package.xml needs a build; the stamp says whether one is due.
+# The pip rosidl wheels' CMake files must name this interpreter's include folders before an interface builds.
+.venv/bin/python scripts/setup_workspace.py fix-cmake
+# The stand-in interface packages the system lacks (ros2_ws/stand_ins) build beside the project's.
+stand_ins=$(.venv/bin/python scripts/setup_workspace.py stand-ins ros2_ws)
+# colcon keeps ros2_ws/install in step with the sources. Its install is symlinked, so for a Python package
+# only a new or removed file or a changed setup.py, setup.cfg or package.xml needs a build, for an interface
+# package any change of its files: the stamp says whether one is due.
 built=ros2_ws/install/.dr-ugv-built
-sources=$({ find src -type f ! -path '*/__pycache__/*' ! -path '*.egg-info/*' | sort
-            cat src/*/setup.py src/*/setup.cfg src/*/package.xml; } | sha1sum | cut -d' ' -f1)
+sources=$({ find src ros2_ws/stand_ins -type f ! -path '*/__pycache__/*' ! -path '*.egg-info/*' | sort
+            cat src/*/setup.py src/*/setup.cfg src/*/package.xml
+            find ros2_ws/stand_ins src/*/msg src/*/action src/*/CMakeLists.txt -type f 2>/dev/null | sort | xargs cat
+            echo "$stand_ins"; } | sha1sum | cut -d' ' -f1)
 if [ "$(cat "$built" 2>/dev/null)" != "$sources" ]; then
-  (cd ros2_ws && COLCON_DEFAULTS_FILE="$PWD/colcon_defaults.yaml" ../.venv/bin/colcon --log-base log build >/dev/null) \
-    || { echo "setup: colcon build failed; see ros2_ws/log/latest_build" >&2; exit 1; }
+  paths=("../src"); for p in $stand_ins; do paths+=("stand_ins/$p"); done
+  (cd ros2_ws && AMENT_PREFIX_PATH="$root/.venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" \
+     COLCON_DEFAULTS_FILE="$PWD/colcon_defaults.yaml" ../.venv/bin/colcon --log-base log build \
+     --base-paths "${paths[@]}" --cmake-args -DPython3_EXECUTABLE="$root/.venv/bin/python" -DBUILD_TESTING=OFF \
+     >/dev/null 2>log/setup-build.err) \
+    || { tail -20 ros2_ws/log/setup-build.err >&2; echo "setup: colcon build failed; see ros2_ws/log/latest_build" >&2
+         exit 1; }
   echo "$sources" > "$built"
 fi
 # The venv finds the workspace's installs through the ament index, as `source install/setup.bash` would.
-.venv/bin/python - "$root/ros2_ws/install" $packages <<'PY'
-import os, sys, sysconfig
-prefixes = os.pathsep.join(os.path.join(sys.argv[1], p) for p in sys.argv[2:])
-line = ("import os; os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join(dict.fromkeys("
-        f"{prefixes!r}.split(os.pathsep) + [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]))\n")
-with open(os.path.join(sysconfig.get_paths()['purelib'], 'dr_ugv_workspace.pth'), 'w') as f:
-    f.write(line)
-PY
+.venv/bin/python scripts/setup_workspace.py pth "$root/ros2_ws/install" $packages $stand_ins

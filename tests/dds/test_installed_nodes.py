@@ -40,6 +40,6 @@ def test_an_installed_node_comes_up_on_its_defaults_anywhere(package, executable
     assert up, ''.join(lines)
     assert proc.returncode == 0, ''.join(lines)
     if executable == 'recorder':                 # a bag named for the time, with the stack's topics
-        bag, = (tmp_path / 'bags').iterdir()       # and /tf, which it makes from /odom without tf2_msgs
+        bag, = (tmp_path / 'bags').iterdir()
         stack_topics = {t.split(':')[0] for t in recorded_topics()[0]}
-        assert sorted(open_bag(bag).topics) == sorted(stack_topics | {'/tf'})
+        assert sorted(open_bag(bag).topics) == sorted(stack_topics) and '/tf' in stack_topics

@@ -16,7 +16,7 @@ from conftest import ROOT
 CORE_PACKAGES = ('dr_ugv_base', 'dr_ugv_control', 'dr_ugv_sim', 'dr_ugv_pursuit', 'dr_ugv_analysis')
 # The modules of the other packages that work on files and arrays only (the rest run or talk to nodes).
 FILE_MODULES = ('dr_ugv_bag', 'dr_ugv_bag.stamps', 'dr_ugv_bag.verify', 'dr_ugv_bag.comparison',
-                'dr_ugv_bag.odom_tf', 'dr_ugv_bringup.stack', 'dr_ugv_experiments.scenario',
+                'dr_ugv_bringup.stack', 'dr_ugv_experiments.scenario',
                 'dr_ugv_experiments.offline', 'dr_ugv_experiments.batch', 'dr_ugv_experiments.fingerprint',
                 'dr_ugv_experiments.study.spec', 'dr_ugv_experiments.study.evaluate', 'dr_ugv_ros.interfaces')
 NODES = ('dr_ugv_control.nodes.wheel_controller', 'dr_ugv_control.nodes.cmd_vel_bridge',

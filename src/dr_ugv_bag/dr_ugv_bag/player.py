@@ -4,7 +4,7 @@
 simulated time); a bag without one gets ``/clock`` published at each message's receive time, so nodes
 with ``use_sim_time`` see the recorded time line. Each topic is offered the QoS it was recorded with
 when all its publishers agreed (``rosio.ros_qos``). A topic whose message type is not installed here
-(``tf2_msgs`` has no pip wheel) is skipped and named in ``ReplayResult.skipped``.
+(a bag from a robot with message packages of its own) is skipped and named in ``ReplayResult.skipped``.
 """
 from __future__ import annotations
 

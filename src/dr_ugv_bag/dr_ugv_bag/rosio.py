@@ -70,7 +70,7 @@ def ros_qos(offers: Sequence[Qos]) -> QoSProfile:
 
 def topic_types() -> dict[str, tuple[type, QoSProfile]]:
     """Every topic of the interface table that this installation can carry: message class and the QoS its
-    publisher offers (tf2_msgs has no pip wheel: /tf only where it is installed)."""
+    publisher offers."""
     table = {}
     for t in TOPICS:
         try:

@@ -11,9 +11,7 @@ publishers. Subscriptions are reliable and keep-all, so the reader never drops w
 transient local for ``durable_topics``, so what was published before the recorder matched (a latched
 /path) is recorded too, volatile otherwise (a transient-local reader would not match a volatile publisher).
 The offered QoS stored for each topic is read from the graph when its first message arrives (or at close
-for a topic that stayed silent). With ``tf_from_odom`` (default) and /odom but no /tf among the topics
-(tf2_msgs has no pip wheel, so no node publishes /tf), the recorder writes /tf itself from each /odom
-(dr_ugv_bag.odom_tf), stamped alike; the custom data ``tf`` says so.
+for a topic that stayed silent.
 
 Run integrity (docs/architecture.md):
 * ``period_topics`` (with ``period``, T in s, and ``first_period``): topics that carry one message per
@@ -45,7 +43,6 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import TimeReference
 
 from dr_ugv_bag import BagWriter
-from dr_ugv_bag.odom_tf import TF_TYPE, tf_from_odometry
 from dr_ugv_bag.rosio import bag_qos, message_class, recorded_topics
 from dr_ugv_bag.stamps import stamp_ns
 from dr_ugv_bag.verify import count_mismatches, published_totals
@@ -160,8 +157,6 @@ class Recorder(Node):
                                         '/publish_counts when they stop')
         self.close_timeout = p.double('close_timeout', 10.0, 'at a stop, wait at most this long (s, wall) '
                                       'for the expected reports and their messages', 0.0, 3600.0)
-        tf_from_odom = p.boolean('tf_from_odom', True, 'write /tf from /odom when /tf is not recorded (no '
-                                 'node can publish it without tf2_msgs)')
         if not output:       # as `ros2 bag record`: a new folder named for the time, here under bags/
             output = time.strftime('bags/dr_ugv_%Y_%m_%d-%H_%M_%S')
         # the names are the stack's; under a namespace the topics are there (and so named in the bag)
@@ -171,7 +166,7 @@ class Recorder(Node):
         if namespace != '/':
             custom.append(f'namespace={namespace}')
         self.grid = PeriodClock(period)
-        self._open_bag(p, output, custom, tf_from_odom)
+        self._open_bag(p, output, custom)
         self.progress = PeriodProgress(period_topics, first if first >= 0 else None)
         self.latest_ns = 0                       # newest stamp seen: the log time of a stamp-less message
         self.reports: dict[str, dict[str, int]] = {}    # node -> topic -> messages it published
@@ -199,8 +194,8 @@ class Recorder(Node):
         if self.ready_node:
             self._poll = self.create_timer(0.02, self._announce_when_matched, clock=steady)
 
-    def _open_bag(self, p: Params, output: str, custom: list[str], tf_from_odom: bool) -> None:
-        """The bag folder ``output`` with its custom data, and /tf from /odom when asked and possible."""
+    def _open_bag(self, p: Params, output: str, custom: list[str]) -> None:
+        """The bag folder ``output`` with its custom data."""
         try:
             custom_data = parse_custom_data(custom)
         except ValueError as exc:
@@ -209,12 +204,6 @@ class Recorder(Node):
             self.bag = BagWriter(output, custom_data=custom_data)
         except (OSError, ValueError) as exc:
             raise p.error('output', str(exc)) from None
-        self.tf_topic = self.here('/tf')
-        self.tf_from_odom = (tf_from_odom and self.here('/odom') in self.topics
-                             and self.tf_topic not in self.topics)
-        if self.tf_from_odom:
-            self.bag.add_topic(self.tf_topic, TF_TYPE)
-            self.bag.custom_data['tf'] = 'from /odom, by the recorder'
 
     def _topics(self, p: Params, entries: list[str], durable: list[str], period_topics: list[str],
                 expect: list[str]) -> tuple[list[str], list[str]]:
@@ -257,7 +246,6 @@ class Recorder(Node):
     def _callback(self, name: str, msgtype: str):
         by_period = name in self.progress.next
         stamped = self.log_time == 'stamp'
-        tf = self.tf_from_odom and name == self.here('/odom')
         report, outcome = name == self.here(PUBLISH_COUNTS), name == self.here(RUN_OUTCOME)
 
         def record(data: bytes) -> None:
@@ -273,9 +261,6 @@ class Recorder(Node):
             log = (stamp if stamp is not None else self.latest_ns) if stamped \
                 else self.get_clock().now().nanoseconds
             self.bag.write(name, log, data, stamp if stamp is not None else log)
-            if tf:
-                self.bag.write(self.tf_topic, log, tf_from_odometry(data),
-                               stamp if stamp is not None else log)
             self.last_arrival = time.monotonic()
             if report:
                 self._take_report(data)

@@ -41,11 +41,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState, TimeReference
-
-try:  # part of every ROS 2 install; missing from the pip wheels this workspace is tested with
-    from tf2_msgs.msg import TFMessage
-except ImportError:  # pragma: no cover - depends on the installation
-    TFMessage = None
+from tf2_msgs.msg import TFMessage
 
 from dr_ugv_base.limits import DURATION_S, PERIOD_S, PHYSICAL
 from dr_ugv_ros.diagnostics import Counters
@@ -148,9 +144,7 @@ class DiffDriveSimNode(Node):
         self.pub_clock = publisher(self, '/clock', ClockMsg) if self.lockstep else None
         self.pub_enc = publisher(self, '/wheel_encoders', JointState)
         self.pub_odom = publisher(self, '/odom', Odometry)
-        self.pub_tf = publisher(self, '/tf', TFMessage) if TFMessage else None
-        if TFMessage is None:
-            self.get_logger().warn('tf2_msgs is not installed: no /tf (odom -> base_link is still on /odom)')
+        self.pub_tf = publisher(self, '/tf', TFMessage)
         self.pub_joints = publisher(self, '/joint_states', JointState)
         self.pub_currents = publisher(self, '/wheel_currents', JointState)
         for w in WHEELS:
@@ -257,12 +251,11 @@ class DiffDriveSimNode(Node):
         odom.twist.twist.linear.x, odom.twist.twist.angular.z = v, omega
         odom.pose.covariance, odom.twist.covariance = self.covariance['pose'], self.covariance['twist']
         self.pub_odom.publish(odom)
-        if self.pub_tf is not None:
-            tf = TransformStamped(child_frame_id=self.base_frame)
-            tf.header = odom.header
-            tf.transform.translation.x, tf.transform.translation.y = st.pose.x, st.pose.y
-            tf.transform.rotation = pose.orientation
-            self.pub_tf.publish(TFMessage(transforms=[tf]))
+        tf = TransformStamped(child_frame_id=self.base_frame)
+        tf.header = odom.header
+        tf.transform.translation.x, tf.transform.translation.y = st.pose.x, st.pose.y
+        tf.transform.rotation = pose.orientation
+        self.pub_tf.publish(TFMessage(transforms=[tf]))
         joints = JointState(name=self.joints, position=[w.angle for w in wheels],
                             velocity=[w.speed for w in wheels], effort=[w.voltage for w in wheels])
         joints.header.stamp = stamp
