@@ -14,7 +14,7 @@ from dr_ugv_bag.rosio import topic_types
 from dr_ugv_bringup.stack import stack
 from dr_ugv_experiments.domains import claim_domain
 from dr_ugv_experiments.graph import Graph, Probe
-from dr_ugv_ros.interfaces import BY_NAME, publishers
+from dr_ugv_ros.interfaces import ACTIONS, BY_NAME, publishers
 from dr_ugv_ros.qos import PROFILES
 
 K = 150
@@ -75,7 +75,8 @@ def run() -> dict[str, list[str]]:
     assert clock_readers == {'pure_pursuit'}
     # every node publishes what the interface table says, with the type and QoS it says, and nothing else
     nodes = set(cpus)
-    assert graph_topics - set(BY_NAME) <= {'/parameter_events', '/rosout'}
+    actions = {t for a in ACTIONS for t in a.topics}
+    assert graph_topics - set(BY_NAME) - actions <= {'/parameter_events', '/rosout'}
     for t, offered in offers.items():
         qos = PROFILES[BY_NAME[t].qos]
         assert offered == {(n, BY_NAME[t].type, qos.reliability, qos.durability)

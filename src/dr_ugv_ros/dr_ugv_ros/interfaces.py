@@ -23,7 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ['Topic', 'TOPICS', 'BY_NAME', 'PERIOD_TOPICS', 'PUBLISH_COUNTS', 'HELD_REPORTS', 'PROGRESS',
+__all__ = ['Action', 'ACTIONS', 'FOLLOW_PATH',
+           'Topic', 'TOPICS', 'BY_NAME', 'PERIOD_TOPICS', 'PUBLISH_COUNTS', 'HELD_REPORTS', 'PROGRESS',
            'RUN_OUTCOME', 'EVERY_NODE', 'OUTSIDE', 'WHEELS', 'DEPTH', 'POLICIES', 'GLOBAL', 'topic',
            'publishers', 'subscription_profile', 'graph_qos_overrides', 'resolved', 'canonical',
            'markdown_table']
@@ -106,7 +107,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic('/wheel_currents', 'sensor_msgs/msg/JointState', 'stream', SIM, 'every T',
           'mean armature current of the period (effort, A)', True),
     Topic('/tf', 'tf2_msgs/msg/TFMessage', 'stream', SIM, 'every T',
-          '`odom` → `base_link` (where tf2_msgs is installed: it has no pip wheel)', True),
+          '`odom` → `base_link`, at the pose of /odom', True),
     Topic('/sensor/pose', 'geometry_msgs/msg/PoseStamped', 'stream', GATE, 'passed samples',
           'the position sample → pure_pursuit', subscribers=PLANNER, inlet='sensor'),
     Topic('/sensor/wheel_speeds', 'sensor_msgs/msg/JointState', 'stream', GATE, 'passed samples',
@@ -151,6 +152,27 @@ TOPICS: tuple[Topic, ...] = (
           '`goal`, `duration_limit` or `aborted` (node, exit code, error line), said by the runner'),
 )
 BY_NAME = {t.name: t for t in TOPICS}
+
+
+@dataclass(frozen=True)
+class Action:
+    """An action the stack serves (relative in its server, as the topics): name, type, server, meaning."""
+
+    name: str
+    type: str
+    server: str
+    what: str
+
+    @property
+    def topics(self) -> tuple[str, str]:
+        """The topics its server publishes (rcl_action's names): feedback and goal status."""
+        return f'{self.name}/_action/feedback', f'{self.name}/_action/status'
+
+
+FOLLOW_PATH = Action('/follow_path', 'nav2_msgs/action/FollowPath', 'pure_pursuit',
+                     'follow a path (as Nav2\'s controller_server): feedback at each position sample, '
+                     'succeeded at the goal, aborted by a new goal or a /plan, a cancel stops the robot')
+ACTIONS = (FOLLOW_PATH,)
 PERIOD_TOPICS = tuple(t.name for t in TOPICS if t.per_period)
 
 

@@ -20,12 +20,15 @@ from contextlib import contextmanager
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.event_handler import EventHandler
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Task
+from rclpy.waitable import NumberOfEntities
 
 from .endpoints import publisher, subscription
 from .interfaces import BY_NAME, HELD_REPORTS, PUBLISH_COUNTS
@@ -73,6 +76,8 @@ class _Member:
         self.timers = [t for t in node.timers if not t.is_canceled()]
         self.guards = [(g.handle, g.handle.pointer, g.callback) for g in node.guards]
         self.services = [(s.handle, s.handle.pointer, s) for s in node.services]
+        # action servers and clients; not the QoS event handlers of every endpoint (warnings only)
+        self.waitables = [w for w in node.waitables if not isinstance(w, EventHandler)]
 
     def stopped(self) -> bool:
         return bool(self.stop and self.stop.requested)
@@ -88,9 +93,12 @@ class _Member:
             wait_set.add_timer(tmr.handle)
         for handle, *_ in self.services:
             wait_set.add_service(handle)
+        for waitable in self.waitables:
+            waitable.add_to_wait_set(wait_set)
 
-    def serve(self, ready: dict[str, list]) -> None:
-        """Every callback the wake-up made ready: each subscription drained, in arrival order."""
+    def serve(self, ready: dict[str, list], wait_set, tasks) -> bool:
+        """Every callback the wake-up made ready: each subscription drained, in arrival order; a ready
+        waitable's work handed to ``tasks`` (rclpy runs it as a task too). Whether a waitable was ready."""
         for tmr in self.timers:
             if tmr.handle.pointer in ready['timer'] and tmr.handle.is_timer_ready():
                 tmr.handle.call_timer()
@@ -107,6 +115,10 @@ class _Member:
                 request, header = handle.service_take_request(srv.srv_type.Request)
                 if header is not None:
                     srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+        ready_waitables = [w for w in self.waitables if w.is_ready(wait_set)]
+        for waitable in ready_waitables:
+            tasks(waitable.execute, waitable.take_data())
+        return bool(ready_waitables)
 
 
 class LeanExecutor:
@@ -115,8 +127,10 @@ class LeanExecutor:
     rclpy's SingleThreadedExecutor rebuilds its wait set and wraps every callback in a Task on each
     wake-up; in lockstep that cost is paid on every hop of every period (docs/performance.md).
     This one reuses the wait set, drains every ready subscription and calls the callbacks directly.
-    It serves subscriptions, timers, guard conditions and services (the parameter services, so
-    ``ros2 param`` works); waitables (QoS event handlers: incompatible-QoS warnings) are not served.
+    It serves subscriptions, timers, guard conditions, services (the parameter services, so ``ros2 param``
+    works) and action servers (waitables, whose work and callbacks run as rclpy :class:`Task` s, stepped
+    after each wake-up: a goal's execute coroutine waits there for the node to end it); the QoS event
+    handlers (incompatible-QoS warnings) are not served.
     Callbacks run in arrival order per topic, which is all the nodes rely on (they buffer by stamp).
     With a :class:`StopSignal`, a signal ends the spin between callbacks, never inside one.
 
@@ -134,12 +148,38 @@ class LeanExecutor:
         self.members: list[_Member] = []
         self._changed = True    # the members changed: the wait set is to be made again
         self._wake = None       # the guard condition of wake(), made with the first wait set
+        self.tasks: list[Task] = []
         if node is not None:
             self.add(node, stop)
 
     def add(self, node: Node, stop) -> None:
         self.members.append(_Member(node, stop))
         self._changed = True
+        node.executor = self         # an action server schedules its goals' execution on it
+
+    def add_node(self, node: Node) -> bool:
+        """rclpy's hook, called by ``node.executor = self`` (:meth:`add` has added it)."""
+        return True
+
+    def remove_node(self, node: Node) -> None:
+        """rclpy's hook, called when the node moves to another executor (a node leaves by :meth:`leave`)."""
+
+    def create_task(self, callback, *args, **kwargs) -> Task:
+        """rclpy's executor API: run ``callback`` (a coroutine function: stepped until done) in the spin."""
+        task = Task(callback, args, kwargs, executor=self)
+        self.tasks.append(task)
+        return task
+
+    def _step_tasks(self) -> None:
+        """Step every pending task once (a new one made meanwhile too); an exception of one is raised."""
+        while pending := [t for t in self.tasks if not t.done()]:
+            for task in pending:
+                task()
+                if task.exception() is not None:
+                    raise task.exception()
+            self.tasks = [t for t in self.tasks if not t.done()]
+            if all(t in pending for t in self.tasks):
+                break
 
     def wake(self) -> None:
         """End the executor's current wait (its stops are looked at then)."""
@@ -170,8 +210,13 @@ class LeanExecutor:
                 self._changed = False
                 sizes = [sum(len(getattr(m, kind)) for m in self.members)
                          for kind in ('subs', 'guards', 'timers', 'services')]
+                extra = sum((w.get_num_entities() for m in self.members for w in m.waitables),
+                            NumberOfEntities())
                 context = self.members[0].context.handle
-                wait_set = _rclpy.WaitSet(sizes[0], sizes[1] + 1, sizes[2], 0, sizes[3], 0, context)
+                wait_set = _rclpy.WaitSet(
+                    sizes[0] + extra.num_subscriptions, sizes[1] + 1 + extra.num_guard_conditions,
+                    sizes[2] + extra.num_timers, extra.num_clients, sizes[3] + extra.num_services,
+                    extra.num_events, context)
                 if self._wake is None:
                     self._wake = _rclpy.GuardCondition(context)
             wait_set.clear_entities()
@@ -186,7 +231,9 @@ class LeanExecutor:
                 break
             for member in list(self.members):
                 try:
-                    member.serve(ready)
+                    idle &= not member.serve(ready, wait_set, self.create_task)
+                    if self.tasks:
+                        self._step_tasks()
                 except (_rclpy.RCLError, RuntimeError, InvalidHandle) as err:
                     # a shutdown race (SIGINT while taking a message) is an end; else a real error
                     self._drop(member, err if member.context.ok() else None)

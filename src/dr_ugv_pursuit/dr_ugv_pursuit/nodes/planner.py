@@ -1,21 +1,25 @@
 """pure_pursuit: the planner (dr_ugv_pursuit.pursuit) on the slow position samples.
 
-It follows the path of ``path_file`` (default: the H path of sec. 7), published once on ``/path``
-(nav_msgs/Path, transient local). It runs when a position sample arrives on ``/sensor/pose``, as in
-the paper: one ``PurePursuit.update`` per sample, whose wheel-speed references go out on
-``/wheel_speed_ref`` (sensor_msgs/JointState, velocity, rad/s) stamped with the sample's t_k, with the
-carrot on ``/pursuit/lookahead_point`` and the tracking feedback on ``/pursuit/tracking``
-(diagnostic_msgs/DiagnosticArray stamped t_k, one status whose values are numbers that plotting tools read:
-cross_track_error m (+ left), heading_error rad, progress m, remaining_length m, v m/s, omega rad/s,
-path_index (segment); and mode track|rotate|goal, goal_reached true|false).
-Between samples it publishes nothing: the wheel controllers hold the last references. With
-``publish_cmd_vel`` it also publishes the body twist (v, omega) on ``/cmd_vel`` (geometry_msgs/TwistStamped,
-``base_link``), so that it can drive another robot's velocity interface.
+It follows the path of ``path_file`` (default: the H path of sec. 7; empty: none, the robot stands still
+until it gets one), published once on ``/path`` (nav_msgs/Path, transient local). It runs when a position
+sample arrives on ``/sensor/pose``, as in the paper: one ``PurePursuit.update`` per sample, whose
+wheel-speed references go out on ``/wheel_speed_ref`` (sensor_msgs/JointState, velocity, rad/s) stamped with
+the sample's t_k, with the carrot on ``/pursuit/lookahead_point`` and the tracking feedback on
+``/pursuit/tracking`` (diagnostic_msgs/DiagnosticArray stamped t_k, one status whose values are numbers that
+plotting tools read: cross_track_error m (+ left), heading_error rad, progress m, remaining_length m, v m/s,
+omega rad/s, path_index (segment); and mode track|rotate|goal, goal_reached true|false). Between samples it
+publishes nothing: the wheel controllers hold the last references. With ``publish_cmd_vel`` it also
+publishes the body twist (v, omega) on ``/cmd_vel`` (geometry_msgs/TwistStamped, ``base_link``), so that it
+can drive another robot's velocity interface.
 
 A new path at run time: a nav_msgs/Path on ``/plan`` (in the path's frame, at least two distinct points),
 followed from the first position sample stamped at or after the path's stamp (at once for a zero stamp):
 a slow-grid boundary, so a period never mixes two paths. The planner starts over on it (progress, cusps,
 goal) and republishes ``/path``. A path it cannot follow is rejected with a warning and counted.
+The same through the ``follow_path`` action (nav2_msgs/action/FollowPath, as Nav2's controller_server;
+dr_ugv_pursuit.nodes.follow_path): a goal's path is followed from the next position sample, with feedback
+at each sample, until the goal (succeeded), a new goal or a path on /plan (aborted), or a cancel (the
+robot stops).
 
 The pursuit settings (all but the wheel geometry) may be set while the node runs (``ros2 param set``):
 rclpy checks each against the range of its descriptor, the planner against the settings' own rules
@@ -39,6 +43,7 @@ from sensor_msgs.msg import JointState
 
 from dr_ugv_base.limits import PERIOD_S
 from dr_ugv_base.share import resolve
+from dr_ugv_pursuit.nodes.follow_path import FollowPathServer
 from dr_ugv_pursuit.path import PathFileError, Polyline, load_path
 from dr_ugv_pursuit.pursuit import PurePursuit, PursuitParams
 from dr_ugv_ros.convert import quaternion_to_yaw
@@ -60,7 +65,9 @@ class PurePursuitNode(Node):
         T = p.double('period', 0.1, 'fast period T, s (stamps are on its grid)', *PERIOD_S)
         path_file = p.string('path_file', 'package://dr_ugv_pursuit/paths/h_path.yaml',
                              'path YAML (dr_ugv_pursuit.path): package://<pkg>/<file> (installed) or a path, '
-                             'relative to the working directory')
+                             'relative to the working directory; empty: wait for a path (/plan, follow_path)')
+        self.frame_id = p.string('frame_id', 'odom', 'the frame the robot is tracked in (REP-105), when '
+                                 'path_file is empty (else the path file\'s)')
         self.max_age = p.double('max_pose_age', 0.5, 'a pose older than this by the node clock, s, stops the '
                                                     'robot (0 disables)', 0.0, 3600.0)
         self.joints = [p.string(f'{w}.joint', f'{w}_wheel_joint', 'joint name') for w in ('left', 'right')]
@@ -69,34 +76,40 @@ class PurePursuitNode(Node):
         self.cmd_vel = p.boolean('publish_cmd_vel', False, 'also publish the body twist on /cmd_vel')
         self.base_frame = p.string('base_frame_id', 'base_link', 'the frame of /cmd_vel (REP-105)')
         self.params = p
-        params = p.dataclass(PursuitParams)
+        self.pursuit_params = p.dataclass(PursuitParams)
         p.on_set(self._retune)
         try:
-            path = load_path(resolve(path_file, FilePath.cwd()))
+            path = load_path(resolve(path_file, FilePath.cwd())) if path_file else None
         except (PathFileError, ValueError) as err:
             raise ConfigError(self.get_name(), f"parameter 'path_file': {err}") from None
-        self.pursuit = PurePursuit(path, params)
+        self.pursuit = PurePursuit(path, self.pursuit_params) if path else None      # None: stand still
         self.clock_ = PeriodClock(T)
         self.held = [0.0, 0.0]
         self.counters = Counters(self, self.clock_, diag, [
             'samples', 'rejected_nonfinite', 'rejected_out_of_order', 'rejected_off_grid', 'repeated',
             'stale', 'paths', 'rejected_paths'])
-        self.next_path: tuple[int, Polyline] | None = None     # (stamp ns, path) of a path from /plan
+        # (stamp ns, path, from the action) of a path to follow from the first sample at or after its stamp
+        self.next_path: tuple[int, Polyline, bool] | None = None
         self.inputs = PeriodInputs(('pose',), count=self.counters.inc)
         self.pub_ref = publisher(self, '/wheel_speed_ref', JointState)
         self.pub_carrot = publisher(self, '/pursuit/lookahead_point', PointStamped)
         self.pub_tracking = publisher(self, '/pursuit/tracking', DiagnosticArray)
         self.pub_cmd_vel = publisher(self, '/cmd_vel', TwistStamped)
         self.pub_path = publisher(self, '/path', Path)
-        self.publish_path(path)
-        self.frame_id = path.frame_id
+        if path:
+            self.publish_path(path)
+            self.frame_id = path.frame_id
         subscription(self, '/sensor/pose', PoseStamped, self.on_pose)
         subscription(self, '/plan', Path, self.on_plan)
+        self.action = FollowPathServer(self, self.take_goal)
         self.get_logger().info(f'following {path_file} ({path.length:.2f} m) at '
-                               f'{params.desired_linear_vel} m/s')
+                               f'{self.pursuit_params.desired_linear_vel} m/s' if path else
+                               'waiting for a path on /plan or follow_path')
 
     def _retune(self, changes: dict) -> None:
-        self.pursuit.params = self.params.updated(self.pursuit.params, changes)
+        self.pursuit_params = self.params.updated(self.pursuit_params, changes)
+        if self.pursuit is not None:
+            self.pursuit.params = self.pursuit_params
 
     def publish_path(self, path: Polyline, stamp=None) -> None:
         msg = Path()
@@ -111,32 +124,51 @@ class PurePursuitNode(Node):
             msg.poses.append(pose)
         self.pub_path.publish(msg)
 
-    def on_plan(self, msg: Path) -> None:
+    def polyline(self, msg: Path) -> Polyline:
+        """The path of ``msg``; ValueError for one that cannot be followed."""
         points = [(q.pose.position.x, q.pose.position.y) for q in msg.poses]
         frame = msg.header.frame_id or self.frame_id
+        if frame != self.frame_id:
+            raise ValueError(f'its frame is {frame!r}, the robot is tracked in {self.frame_id!r}')
+        return Polyline(points, frame)
+
+    def on_plan(self, msg: Path) -> None:
         try:
-            if frame != self.frame_id:
-                raise ValueError(f'its frame is {frame!r}, the robot is tracked in {self.frame_id!r}')
-            path = Polyline(points, frame)
+            path = self.polyline(msg)
         except ValueError as err:
             self.counters.inc('rejected_paths')
             self.get_logger().warn(f'/plan rejected: {err}')
             return
-        self.next_path = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, path)
+        self.next_path = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, path, False)
+
+    def take_goal(self, msg: Path) -> None:
+        """A follow_path goal's path, followed from the next sample (ValueError: it cannot be)."""
+        try:
+            self.next_path = (0, self.polyline(msg), True)
+        except ValueError:
+            self.counters.inc('rejected_paths')
+            raise
 
     def on_pose(self, msg: PoseStamped) -> None:
         if self.inputs.offer('pose', self.clock_.index(msg.header.stamp), msg) != 'new':
             return
         k, _ = self.inputs.take_latest()      # a pose comes on sample periods only: each is taken as it comes
         self.counters.inc('samples')
+        if self.action.cancel_requested():
+            self.action.canceled()
+            self.pursuit = None
+            if self.next_path is not None and self.next_path[2]:
+                self.next_path = None
         if self.next_path is not None and k * self.clock_.period_ns >= self.next_path[0]:
-            path = self.next_path[1]
+            _, path, from_goal = self.next_path
             self.next_path = None
-            self.pursuit = PurePursuit(path, self.pursuit.params)
+            if not from_goal:
+                self.action.replaced()
+            self.pursuit = PurePursuit(path, self.pursuit_params)
             self.counters.inc('paths')
             self.publish_path(path, self.clock_.stamp(k))
-            self.get_logger().info(f'new path from /plan ({path.length:.2f} m), from t = '
-                                   f'{self.clock_.seconds(k):.3f} s')
+            self.get_logger().info(f'new path from {"follow_path" if from_goal else "/plan"} '
+                                   f'({path.length:.2f} m), from t = {self.clock_.seconds(k):.3f} s')
         q, pos = msg.pose.orientation, msg.pose.position
         values = (pos.x, pos.y, q.x, q.y, q.z, q.w)
         age = (self.get_clock().now().nanoseconds - k * self.clock_.period_ns) * 1e-9
@@ -147,8 +179,14 @@ class PurePursuitNode(Node):
             self.counters.inc('stale')
             self.get_logger().warn(f'pose sampled at {self.clock_.seconds(k):.3f} s is {age:.3g} s old: stop')
             self.publish_ref(k, [0.0, 0.0])
+        elif self.pursuit is None:       # no path (yet, or a cancel): stand still
+            self.publish_ref(k, [0.0, 0.0])
         else:
             cmd = self.pursuit.update(pos.x, pos.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
+            if self.action.following:
+                self.action.feedback(cmd.remaining_length, cmd.v)
+                if cmd.goal_reached:
+                    self.action.succeed()
             self.publish_ref(k, [cmd.wheel_left, cmd.wheel_right])
             stamp = self.clock_.stamp(k)
             carrot = PointStamped()
