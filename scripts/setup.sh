@@ -35,6 +35,7 @@ sources=$({ find src ros2_ws/stand_ins -type f ! -path '*/__pycache__/*' ! -path
             echo "$stand_ins"; } | sha1sum | cut -d' ' -f1)
 if [ "$(cat "$built" 2>/dev/null)" != "$sources" ]; then
   paths=("../src"); for p in $stand_ins; do paths+=("stand_ins/$p"); done
+  mkdir -p ros2_ws/log
   (cd ros2_ws && AMENT_PREFIX_PATH="$root/.venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" \
      COLCON_DEFAULTS_FILE="$PWD/colcon_defaults.yaml" ../.venv/bin/colcon --log-base log build \
      --base-paths "${paths[@]}" --cmake-args -DPython3_EXECUTABLE="$root/.venv/bin/python" -DBUILD_TESTING=OFF \
