@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Idempotent set-up on a fresh machine: a venv in .venv with the pinned dependencies, the project's
-# ament_python packages installed in it (editable) and built by colcon into ros2_ws/install
-# (so that lib/<pkg>/<exe> exists exactly as `ros2 run` expects it). A second run is fast.
+# ament_python packages installed in it (editable) and built by colcon into ros2_ws/install with its
+# interface package and the stand-ins the system lacks (so that lib/<pkg>/<exe> exists exactly as
+# `ros2 run` expects it). A second run is fast.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 py=${PYTHON:-python3}
 packages=$(for f in src/*/package.xml; do basename "$(dirname "$f")"; done)
+python_packages=$(for f in src/*/setup.py; do basename "$(dirname "$f")"; done)     # the rest: interfaces
 [ -x .venv/bin/python ] || "$py" -m venv .venv
 stamp=.venv/.dr-ugv-installed
 want=$(cat requirements.txt src/*/setup.py src/*/setup.cfg src/*/package.xml | sha1sum | cut -d' ' -f1)
@@ -17,7 +19,7 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
     # the project's packages afresh, so that a console script that moved to another is not removed with the old
     { old=$(.venv/bin/python -m pip list --format freeze | grep -o '^dr[-_]ugv[-_][a-z_-]*' || true)
       [ -z "$old" ] || .venv/bin/python -m pip uninstall -y $old; } &&
-    .venv/bin/python -m pip install --no-deps $(printf -- '-e src/%s ' $packages)
+    .venv/bin/python -m pip install --no-deps $(printf -- '-e src/%s ' $python_packages)
   } >"$log" 2>&1 || { tail -20 "$log" >&2; echo "setup: pip install failed (full log: $log)" >&2; exit 1; }
   echo "$want" > "$stamp"
 fi

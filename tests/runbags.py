@@ -9,12 +9,12 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
 
 from dr_ugv_bag import BagWriter, qos_profile
+from dr_ugv_bag.types import typestore
 from dr_ugv_ros.interfaces import BY_NAME, PUBLISH_COUNTS, RUN_OUTCOME, WHEELS
 
-TS = get_typestore(Stores.ROS2_JAZZY)
+TS = typestore()
 M = TS.types
 SENSOR_QOS = [qos_profile(5)]
 RELIABLE = [qos_profile(10)]
@@ -110,8 +110,6 @@ def write_run(
     """
     types = {t: m for t, (m, _) in TOPICS.items()}
 
-    def feedback(t: float, name: str, values: dict[str, str]):
-        return M['diagnostic_msgs/msg/DiagnosticArray'](header=header(t, ''), status=[status(name, values)])
     data = {'strategy': 'MBDR', 'N': str(N), 'scenario': 'synthetic', 'dead_zone_V': '0.5',
             'saturation_V': '6', 'period_ns': str(round(T * 1e9)),
             'period_topics': ','.join(t for t in PERIOD_TOPICS if t not in skip), 'publishers': PUBLISHER}
@@ -166,17 +164,21 @@ def write_run(
                     header=header(t),
                     point=M['geometry_msgs/msg/Point'](x=float(x) + 0.3, y=float(y), z=0.0)))
                 reached = reached or (goal_at_s is not None and tr >= goal_at_s)
-                put('/pursuit/tracking', t, feedback(t, 'pursuit', {
-                    'cross_track_error_m': f'{offset(tr):.6f}',
-                    'heading_error_rad': f'{heading_offset:.6f}',
-                    'goal_reached': 'true' if reached else 'false'}))
+                put('/pursuit/tracking', t, M['dr_ugv_msgs/msg/PursuitTracking'](
+                    header=header(t), cross_track_error=offset(tr), heading_error=heading_offset,
+                    progress=speed * tr, remaining_length=0.0, linear_velocity=speed, angular_velocity=0.0,
+                    path_index=0, mode=2 if reached else 0, goal_reached=reached))
             for side in WHEELS:
+                joint = header(t, f'{side}_wheel_joint')
                 put(f'/{side}/voltage_cmd', t,
-                    joint_state(t, [f'{side}_wheel_joint'], (), (), [voltage(tr)]))
-                put(f'/{side}/controller_state', t, joint_state(
-                    t, ['e', 'u_fb', 'u_ff'], (), (), [float(v) for v in rng.normal(0, 1, 3)]))
-            put('/sensor/energy', t, feedback(t, 'sensor_gate', {
-                'samples': str(samples), 'energy_J': repr(samples * energy_per_sample)}))
+                    M['dr_ugv_msgs/msg/WheelCommand'](header=joint, voltage=voltage(tr)))
+                r, y, e = (float(v) for v in rng.normal(0, 1, 3))
+                put(f'/{side}/controller_state', t, M['dr_ugv_msgs/msg/ControllerState'](
+                    header=joint, reference=r, measurement=y, command=voltage(tr), running=True,
+                    output_used=y, model_output=np.nan, error=e, slow_output=np.nan))
+            put('/sensor/energy', t, M['dr_ugv_msgs/msg/SensorEnergy'](
+                header=header(t, ''), samples=samples, lost=0, triggered=samples,
+                energy=samples * energy_per_sample))
             if k % round(1 / T) == 0:
                 put('/diagnostics', t, M['diagnostic_msgs/msg/DiagnosticArray'](
                     header=header(t, ''), status=[status('sim', {'rejected_nan': '0', 'stale': '0'})]))

@@ -11,6 +11,8 @@
   <exec_depend>dr_ugv_ros</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>dr_ugv_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
 
   <exec_depend>python-control-pip</exec_depend>

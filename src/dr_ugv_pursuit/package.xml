@@ -9,12 +9,13 @@
 
   <exec_depend>dr_ugv_base</exec_depend>
   <exec_depend>dr_ugv_ros</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>dr_ugv_control</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>nav2_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>dr_ugv_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
 
   <exec_depend>python3-numpy</exec_depend>

@@ -9,11 +9,11 @@
 
   <exec_depend>dr_ugv_base</exec_depend>
   <exec_depend>dr_ugv_ros</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>dr_ugv_control</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>dr_ugv_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>

@@ -70,7 +70,7 @@ PUBLISHERS = (
     Neighbour('another planner (default QoS, depth 10)', '/wheel_speed_ref', 'sensor_msgs/msg/JointState',
               keep_last(10), 'rclpy create_publisher(type, topic, 10)'),
     Neighbour('a motor driver harness (default QoS, depth 10)', '/left/voltage_cmd',
-              'sensor_msgs/msg/JointState', keep_last(10), 'rclpy create_publisher(type, topic, 10)'),
+              'dr_ugv_msgs/msg/WheelCommand', keep_last(10), 'rclpy create_publisher(type, topic, 10)'),
 )
 
 # Subscribers that read what the stack publishes (any topic).

@@ -16,6 +16,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rosbags.typesys import Stores, get_typestore
 from typehashes import advertised, rosidl_hashes
 
+from dr_ugv_bag.types import typestore
 from dr_ugv_bringup.stack import stack
 from dr_ugv_experiments.graph import Graph, Probe, domain_id
 
@@ -84,6 +85,9 @@ def test_goals_are_followed_preempted_cancelled_reached_and_refused():
             # the stand-ins announce Jazzy's types: /tf as rosbags' Jazzy store hashes it, the feedback as
             # rosidl hashed the installed definition (tests/unit/test_interface_packages.py ties both)
             assert advertised(probe.node, '/tf') == {JAZZY.hash_rihs01('tf2_msgs/msg/TFMessage')}
+            # and the stack's own as a bag's schema has them (tests/unit/test_interface_packages.py)
+            assert advertised(probe.node, '/left/voltage_cmd') == \
+                {typestore().hash_rihs01('dr_ugv_msgs/msg/WheelCommand')}
             assert advertised(probe.node, '/follow_path/_action/feedback') == \
                 {rosidl_hashes('nav2_msgs', 'action', 'FollowPath')[FEEDBACK]}
             # no path yet: the robot stands still

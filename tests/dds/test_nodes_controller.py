@@ -15,6 +15,7 @@ from dr_ugv_control.simulate import simulate
 from dr_ugv_control.strategies import make_strategy
 from dr_ugv_control.synthesis import design
 from dr_ugv_experiments.graph import Graph, Probe
+from dr_ugv_msgs.msg import WheelCommand
 from dr_ugv_ros.periods import PeriodClock
 
 T = 0.1
@@ -57,7 +58,7 @@ def closed_loop(strategies: dict[str, str], N: int, K: int, r: dict[str, float],
         for i, w in enumerate(('left', 'right')):
             cmds = probe.by_period(f'/{w}/voltage_cmd')
             assert sorted(cmds)[:K] == list(range(K)), 'every period computed once, in order'
-            out[w] = (np.array([cmds[k].effort[0] for k in range(K)]),
+            out[w] = (np.array([cmds[k].voltage for k in range(K)]),
                       np.array([joints[k].velocity[i] for k in range(K)]))
         return out
 
@@ -123,7 +124,7 @@ def test_nan_sample_is_a_lost_sample_and_a_stale_sensor_stops_the_loop(strategy)
             sched.header.stamp = stamp
             pubs['/sensor/schedule'].publish(sched)
 
-        def on_command(msg: JointState) -> None:
+        def on_command(msg: WheelCommand) -> None:
             k = CLOCK.index(msg.header.stamp)
             if k + 1 < K:
                 send(k + 1)
@@ -134,9 +135,10 @@ def test_nan_sample_is_a_lost_sample_and_a_stale_sensor_stops_the_loop(strategy)
         probe.wait_periods(['/left/voltage_cmd', '/left/controller_state'], K, 30, graph)
         probe.wait_for(lambda: any(m.header.stamp.sec >= 3 for m in probe.get('/diagnostics')), 10, graph,
                        'diagnostics')
-        u = [probe.by_period('/left/voltage_cmd')[k].effort[0] for k in range(K)]
+        u = [probe.by_period('/left/voltage_cmd')[k].voltage for k in range(K)]
         states = probe.by_period('/left/controller_state')
-        running = [states[k].position[list(states[k].name).index('running')] for k in range(K)]
+        running = [float(states[k].running) for k in range(K)]
+        assert all(states[k].command == u[k] and states[k].reference == 1.0 for k in range(K))
         diag = counters(probe, 'left_wheel_controller')
         assert {n: r.returncode for n, r in graph.stop().items()} == {'left_wheel_controller': 0}
 

@@ -33,11 +33,10 @@ def distance_to_polyline(points: np.ndarray, vertices: np.ndarray) -> np.ndarray
 def test_the_robot_follows_the_h_path_to_its_end(strategy):
     topics = ['/odom', '/wheel_encoders', '/pursuit/tracking', '/left/voltage_cmd', '/wheel_speed_ref']
     overrides = {'diff_drive_sim': {'duration': 600.0, 'wait_for_subscribers': 2}}
-    goal = lambda m: any(kv.key == 'goal_reached' and kv.value == 'true'  # noqa: E731
-                         for s in m.status for kv in s.values)
     with Probe(topics, announce=False) as probe, Graph(stack(strategy, overrides=overrides)) as graph:
         graph.start(probe)
-        probe.wait_for(lambda: any(goal(m) for m in probe.get('/pursuit/tracking')), 120, graph, 'the goal')
+        probe.wait_for(lambda: any(m.goal_reached for m in probe.get('/pursuit/tracking')), 120, graph,
+                       'the goal')
         # and stops there: the references after the goal are zero (they may come in after its feedback)
         probe.wait_for(lambda: list(probe.get('/wheel_speed_ref')[-1].velocity) == [0.0, 0.0], 10, graph,
                        'zero references')

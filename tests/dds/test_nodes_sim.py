@@ -15,6 +15,7 @@ from std_msgs.msg import Header
 from dr_ugv_bringup.stack import CONFIG, NodeSpec, stack
 from dr_ugv_control.patterns import MeasurementPattern
 from dr_ugv_experiments.graph import Graph, Probe, domain_id
+from dr_ugv_msgs.msg import WheelCommand
 from dr_ugv_ros.periods import PeriodClock
 
 T = 0.1
@@ -30,9 +31,8 @@ def drive(probe: Probe, voltages) -> None:
     def on_state(msg: JointState) -> None:
         k = CLOCK.index(msg.header.stamp)
         for w, u in zip(('left', 'right'), voltages(k), strict=True):
-            cmd = JointState(name=[f'{w}_wheel_joint'], effort=[u])
-            cmd.header.stamp = msg.header.stamp
-            pubs[w].publish(cmd)
+            pubs[w].publish(WheelCommand(header=Header(stamp=msg.header.stamp, frame_id=f'{w}_wheel_joint'),
+                                         voltage=float(u)))
     probe.subscribe('/wheel_encoders', on_state)
 
 
@@ -118,8 +118,8 @@ def test_stale_commands_give_zero_volts_in_real_time():
         probe.wait_for(lambda: len(probe.get('/joint_states')) > 5, 30, graph, 'real-time states')
         k_cmd = CLOCK.index(probe.get('/joint_states')[-1].header.stamp)
         for w in ('left', 'right'):
-            cmd = JointState(name=[f'{w}_wheel_joint'], effort=[5.0])
-            cmd.header.stamp = CLOCK.stamp(k_cmd)
+            cmd = WheelCommand(header=Header(stamp=CLOCK.stamp(k_cmd), frame_id=f'{w}_wheel_joint'),
+                               voltage=5.0)
             probe.publisher(f'/{w}/voltage_cmd').publish(cmd)
         time.sleep(1.2)
         joints = probe.by_period('/joint_states')
@@ -172,7 +172,7 @@ def test_gate_passes_the_scheduled_samples_stamped_and_counts_their_energy():
         sched = probe.by_period('/sensor/schedule')
         pose, speeds = probe.by_period('/sensor/pose'), probe.by_period('/sensor/wheel_speeds')
         odom, enc = probe.by_period('/odom'), probe.by_period('/wheel_encoders')
-        energy = {kv.key: kv.value for kv in probe.get('/sensor/energy')[-1].status[0].values}
+        energy = probe.get('/sensor/energy')[-1]
         assert {n: r.returncode for n, r in graph.stop().items()} == {'diff_drive_sim': 0, 'sensor_gate': 0}
     pattern = MeasurementPattern(N=N, kind='random', p_loss=p_loss, seed=seed)
     expected = [k for k in range(K + 1) if pattern.available(k)]
@@ -186,8 +186,8 @@ def test_gate_passes_the_scheduled_samples_stamped_and_counts_their_energy():
         assert CLOCK.index(pose[k].header.stamp) == k == CLOCK.index(sched[k].time_ref)
     # energy: idle 0.02 W over t_K - t_0 plus 4 mJ per measurement fired (taken + lost scheduled ones)
     fired = sum(1 for k in range(K + 1) if k % N == 0)
-    assert int(energy['samples']) == len(expected) and int(energy['triggered']) == fired
-    assert float(energy['energy_J']) == pytest.approx(0.02 * K * T + 0.004 * fired, rel=1e-12)
+    assert energy.samples == len(expected) and energy.triggered == fired == energy.samples + energy.lost
+    assert energy.energy == pytest.approx(0.02 * K * T + 0.004 * fired, rel=1e-12)
 
 
 def test_gate_rejects_nan_and_out_of_order_states():

@@ -4,6 +4,8 @@ A small H (0.3 m legs) keeps each run to a few seconds of wall time.
 """
 import numpy as np
 import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
@@ -35,7 +37,7 @@ def commands(bag):
         for conn, _, raw in reader.messages(wanted):
             msg = reader.deserialize(raw, conn.msgtype)
             k = round((msg.header.stamp.sec * 1e9 + msg.header.stamp.nanosec) / 1e8)
-            out[(conn.topic, k)] = msg.effort[0]
+            out[(conn.topic, k)] = msg.voltage
         return out
 
 
@@ -95,21 +97,33 @@ def test_a_discrete_controller_is_refused_by_the_runner_naming_the_key(small_h, 
 
 
 def test_the_recorded_feedback_decodes_into_numbers_and_tf_is_the_odometry(small_h, tmp_path):
-    """What a viewer plots: stamped feedback whose values are numbers; /tf with the pose of /odom."""
+    """What a viewer plots: stamped feedback with numeric fields, decoded by rosbags with the stack's types
+    registered from the bag's own schemas (its default store is Jazzy's alone); /tf with the pose of /odom."""
     run_scenario(small_h(strategy='mbdr', N=3), tmp_path / 'bag')
     with AnyReader([tmp_path / 'bag'], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         msgs = {}
         for conn, _, raw in reader.messages():
             msgs.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
-    stamps = {}
-    for topic, numeric in (('/pursuit/tracking', ('cross_track_error', 'heading_error', 'progress', 'v')),
-                           ('/sensor/energy', ('samples', 'lost', 'energy_J'))):
-        values = [{kv.key: kv.value for kv in m.status[0].values} for m in msgs[topic]]
-        table = np.array([[float(v[key]) for key in numeric] for v in values])
+    # mcap's ROS 2 decoder (Foxglove's) reads them from the bag's schemas too, field for field
+    with open(next((tmp_path / 'bag').glob('*.mcap')), 'rb') as fh:
+        foxglove = {}
+        for _, channel, _, m in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            foxglove.setdefault(channel.topic, []).append(m)
+    for topic in ('/left/controller_state', '/pursuit/tracking', '/sensor/energy', '/right/voltage_cmd'):
+        fields = [f for f in msgs[topic][0].__dataclass_fields__ if f not in ('header', '__msgtype__')]
+        np.testing.assert_equal([[getattr(m, f) for f in fields] for m in foxglove[topic]],
+                                [[getattr(m, f) for f in fields] for m in msgs[topic]])
+    stamps, tables = {}, {}
+    for topic, numeric in (('/pursuit/tracking', ('cross_track_error', 'heading_error', 'progress',
+                                                  'linear_velocity')),
+                           ('/sensor/energy', ('samples', 'lost', 'energy')),
+                           ('/left/controller_state', ('reference', 'command', 'slow_output')),
+                           ('/right/voltage_cmd', ('voltage',))):
+        tables[topic] = table = np.array([[getattr(m, key) for key in numeric] for m in msgs[topic]], float)
         assert np.isfinite(table).all() and len(table) == len(msgs[topic]), topic
         stamps[topic] = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in msgs[topic]]
         assert stamps[topic] == sorted(stamps[topic]) and len(set(stamps[topic])) == len(stamps[topic])
-    assert np.all(np.diff(table[:, 2]) >= 0)                    # the sensor's energy only grows
+    assert np.all(np.diff(tables['/sensor/energy'][:, 2]) >= 0)       # the sensor's energy only grows
     odom, tf = msgs['/odom'], msgs['/tf']
     assert len(tf) == len(odom)
     for o, t in zip(odom, tf, strict=True):

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
-from runbags import TS, joint_state, odometry, status, write_run
+from runbags import TS, joint_state, odometry, write_run
 
 from dr_ugv_analysis import (
     analyze,
@@ -26,6 +26,7 @@ from dr_ugv_bag import BagWriter, MissingTopicError, open_bag, read_raw
 
 L_PATH = np.array([[0.0, 0.0], [8.0, 0.0], [8.0, 8.0]])
 
+STATE = 'dr_ugv_msgs/msg/ControllerState'
 
 def test_decoder_matches_rosbags(tmp_path: Path) -> None:
     """Template (vectorised) and one-by-one decoding give rosbags' values, also for mixed layouts."""
@@ -36,7 +37,7 @@ def test_decoder_matches_rosbags(tmp_path: Path) -> None:
         w.add_topic('/odom', 'nav_msgs/msg/Odometry')
         w.add_topic('/js', js_type)
         w.add_topic('/tr', ts_type)
-        w.add_topic('/diag', 'diagnostic_msgs/msg/DiagnosticStatus')
+        w.add_topic('/state', STATE)
         for k in range(300):
             t = 5.0 + 0.1 * k
             frame = 'odom' if k % 7 else 'map_long_name'
@@ -50,16 +51,20 @@ def test_decoder_matches_rosbags(tmp_path: Path) -> None:
             source = 'sample' if k % 4 else 'none'
             tr = TS.types[ts_type](header=o.header, time_ref=o.header.stamp, source=source)
             w.write('/tr', k, TS.serialize_cdr(tr, ts_type))
-            w.write('/diag', k, TS.serialize_cdr(status('g', {'samples': str(k), 'energy_J': repr(k * 0.1)}),
-                                                 'diagnostic_msgs/msg/DiagnosticStatus'))
-    raw = read_raw(open_bag(bag), ['/odom', '/js', '/tr', '/diag'])
+            r, y, u = rng.normal(size=3)
+            state = TS.types[STATE](header=o.header, reference=r, measurement=y if k % 3 else math.nan,
+                                    command=u, running=bool(k % 2), output_used=y, model_output=math.nan,
+                                    error=r - y, slow_output=u / 2)
+            w.write('/state', k, TS.serialize_cdr(state, STATE))
+    raw = read_raw(open_bag(bag), ['/odom', '/js', '/tr', '/state'])
     for vectorize in (True, False):
         odom, lab = decode_topic(raw['/odom'], 'nav_msgs/msg/Odometry',
                                  ['sec', 'nanosec', 'x', 'y', 'qz', 'qw', 'vx'], vectorize=vectorize)
         js, js_lab = decode_topic(raw['/js'], js_type, ['sec', 'velocity[0]', 'velocity[1]', 'effort[1]'],
                                   vectorize=vectorize)
         tr, tr_lab = decode_topic(raw['/tr'], ts_type, ['nanosec', 'ref_sec'], vectorize=vectorize)
-        _, d_lab = decode_topic(raw['/diag'], 'diagnostic_msgs/msg/DiagnosticStatus', [], vectorize=vectorize)
+        fields = [f for f, _ in TS.fielddefs[STATE][1]][1:]        # the stack's own: numbers after a header
+        st, _ = decode_topic(raw['/state'], STATE, ['sec', *fields], vectorize=vectorize)
         for i in range(300):
             o = TS.deserialize_cdr(bytes(raw['/odom'].message(i)), 'nav_msgs/msg/Odometry')
             p = o.pose.pose
@@ -74,8 +79,9 @@ def test_decoder_matches_rosbags(tmp_path: Path) -> None:
             r = TS.deserialize_cdr(bytes(raw['/tr'].message(i)), ts_type)
             assert (tr_lab[i]['source'], tr['nanosec'][i], tr['ref_sec'][i]) == (
                 r.source, r.header.stamp.nanosec, r.time_ref.sec)
-            d = TS.deserialize_cdr(bytes(raw['/diag'].message(i)), 'diagnostic_msgs/msg/DiagnosticStatus')
-            assert d_lab[i]['values'] == {kv.key: kv.value for kv in d.values}
+            s = TS.deserialize_cdr(bytes(raw['/state'].message(i)), STATE)
+            np.testing.assert_equal([st[f][i] for f in ['sec', *fields]],
+                                    [s.header.stamp.sec, *(float(getattr(s, f)) for f in fields)])
 
 
 def test_cross_track_l_path() -> None:
@@ -130,8 +136,7 @@ def test_figures_against_raw_messages(tmp_path: Path) -> None:
         return h.stamp.sec + h.stamp.nanosec * 1e-9
 
     t0 = sec(topics['/odom'][0][1].header)
-    goal_log = min(t for t, m in topics['/pursuit/tracking']
-                   if {v.key: v.value for v in m.status[0].values}['goal_reached'] == 'true')
+    goal_log = min(t for t, m in topics['/pursuit/tracking'] if m.goal_reached)
     t_end = max(sec(m.header) for t, m in topics['/odom'] if t <= goal_log) - t0
     path = [(p.pose.position.x, p.pose.position.y) for p in topics['/path'][-1][1].poses]
     errs, heads = [], []
@@ -186,8 +191,7 @@ def test_figures_against_raw_messages(tmp_path: Path) -> None:
 
     samples = sum(1 for _, m in topics['/sensor/schedule']
                   if m.source == 'sample' and sec(m.header) - t0 <= t_end + 1e-9)
-    energies = [float({v.key: v.value for v in m.status[0].values}['energy_J'])
-                for t, m in topics['/sensor/energy'] if t <= goal_log]
+    energies = [m.energy for t, m in topics['/sensor/energy'] if t <= goal_log]
     assert r.sensor_samples == samples and r.sensor_energy_J == pytest.approx(energies[-1])
 
 

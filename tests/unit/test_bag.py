@@ -65,6 +65,9 @@ def test_bag_opens_in_anyreader_and_mcap(tmp_path: Path, compression: str) -> No
     assert len(decoded) == n
     odom = [m for _, ch, _, m in decoded if ch.topic == '/odom']
     assert odom[3].child_frame_id == 'base_link'
+    # the stack's own types, from the bag's schemas alone (mcap's ROS 2 decoder, as Foxglove's)
+    by_mcap = [(m.samples, m.energy) for _, ch, _, m in decoded if ch.topic == '/sensor/energy']
+    assert by_mcap and by_mcap == [(m.samples, m.energy) for topic, m in msgs if topic == '/sensor/energy']
 
 
 def test_read_raw_matches_anyreader(run_bag: Path) -> None:

@@ -15,6 +15,8 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.msg import get_types_from_msg
 from typehashes import rosidl_hashes
 
+from dr_ugv_bag.types import typestore
+
 from conftest import ROOT
 
 SCRIPT = ROOT / 'scripts' / 'setup_workspace.py'
@@ -25,6 +27,19 @@ def test_tf2_msgs_has_the_type_hashes_of_jazzys(name):
     jazzy = get_typestore(Stores.ROS2_JAZZY)
     assert rosidl_hashes('tf2_msgs', 'msg', name)[f'tf2_msgs/msg/{name}'] == \
         jazzy.hash_rihs01(f'tf2_msgs/msg/{name}')
+
+
+OWN = sorted(p.stem for p in (ROOT / 'src' / 'dr_ugv_msgs' / 'msg').glob('*.msg'))
+
+
+@pytest.mark.parametrize('name', OWN)
+def test_the_stacks_messages_have_one_hash_in_rosidl_and_in_the_bags_type_store(name):
+    """What the nodes announce on the graph (rosidl's, at the build) is what a bag's schema says (the bag
+    library's type store, from the installed definitions, by rosbags)."""
+    msgtype = f'dr_ugv_msgs/msg/{name}'
+    assert rosidl_hashes('dr_ugv_msgs', 'msg', name)[msgtype] == typestore().hash_rihs01(msgtype)
+    installed = Path(get_package_share_directory('dr_ugv_msgs'), 'msg')
+    assert sorted(p.stem for p in installed.glob('*.msg')) == OWN
 
 
 def test_follow_path_hashes_are_those_of_its_definition():

@@ -10,7 +10,9 @@ from dr_ugv_ros.interfaces import TOPICS
 
 from conftest import ROOT
 
-PACKAGES = tuple(sorted(p.parent.name for p in (ROOT / 'src').glob('*/package.xml')))
+PACKAGES = tuple(sorted(p.parent.name for p in (ROOT / 'src').glob('*/setup.py')))
+# Interface packages (ament_cmake, rosidl): their definitions name the message packages they stand on.
+INTERFACES = tuple(sorted(p.parent.name for p in (ROOT / 'src').glob('*/msg')))
 # rosdep keys of the Python libraries: rosdistro's for Jazzy where it has one, else this repository's rosdep
 # source (rosdep/dr_ugv.yaml; test_rosdep checks both).
 PYTHON_KEYS = {'yaml': 'python3-yaml', 'numpy': 'python3-numpy', 'scipy': 'python3-scipy',
@@ -49,3 +51,16 @@ def test_package_xml_declares_exactly_what_the_code_imports(package):
     needed = {PYTHON_KEYS.get(m, m) for m in imported(package)} | LOADED.get(package, set())
     assert needed - declared(package) == set(), 'imported but not declared'
     assert declared(package) - needed == set(), 'declared but not imported'
+
+
+def referenced(package: str) -> set[str]:
+    """The packages of the types its definitions use (``pkg/Type`` fields)."""
+    return {line.split()[0].split('/')[0] for f in (ROOT / 'src' / package / 'msg').glob('*.msg')
+            for line in f.read_text().splitlines() if '/' in line.split('#')[0]}
+
+
+@pytest.mark.parametrize('package', INTERFACES)
+def test_an_interface_package_declares_the_packages_its_definitions_use(package):
+    assert declared(package) == referenced(package) | {'rosidl_default_runtime'}
+    every = {p.parent.name for p in (ROOT / 'src').glob('*/package.xml')}
+    assert set(INTERFACES) | set(PACKAGES) == every

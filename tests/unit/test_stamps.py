@@ -2,13 +2,13 @@
 bookkeeping of complete periods."""
 import numpy as np
 import pytest
-from rosbags.typesys import Stores, get_typestore
 from runbags import M, header, joint_state, stamp, status
 
 from dr_ugv_bag.nodes.recorder import PeriodProgress
 from dr_ugv_bag.stamps import has_leading_stamp, stamp_ns, stamps_ns
+from dr_ugv_bag.types import typestore
 
-TS = get_typestore(Stores.ROS2_JAZZY)
+TS = typestore()
 T_NS = 1_234_567_891_230          # 1234.567891230 s
 
 

@@ -135,8 +135,8 @@ def test_missing_samples_do_what_the_docs_say():
     for s in (fast, ic, mbdr):
         s.update(1.0, 0.4)
         s.update(1.0, None)
-    assert fast.signals['y_used'] == 0.4
-    assert ic.signals['y_used'] == ic.signals['y_model'] != 0.4
+    assert fast.signals['output_used'] == 0.4
+    assert ic.signals['output_used'] == ic.signals['model_output'] != 0.4
     assert isinstance(mbdr, MBDR)
     mbdr.update(1.0, None)
     x_slow, v = mbdr.slow.x.copy(), mbdr.v

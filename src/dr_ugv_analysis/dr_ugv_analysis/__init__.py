@@ -14,12 +14,10 @@ give the same figures):
   ``velocity`` (rad/s), stamped t_k, held between samples. Wheels are matched by name: a joint name
   containing ``left`` / ``right``; messages without names are taken in the order (left, right).
 * ``/sensor/schedule`` sensor_msgs/TimeReference: ``source == 'sample'`` counts a position sample.
-* ``/sensor/energy`` diagnostic_msgs/DiagnosticArray, stamped t_k, cumulative values of its status: keys
-  ``samples`` and ``energy_J``.
-* ``/pursuit/tracking`` DiagnosticArray, stamped with the sample's t_k: key ``goal_reached``
-  (``true``/``false``).
-* ``/<wheel>/voltage_cmd`` JointState (optional): command u(k) in ``effort`` (V), for the dead-zone and
-  saturation times.
+* ``/sensor/energy`` dr_ugv_msgs/SensorEnergy, stamped t_k, cumulative: ``samples`` and ``energy`` (J).
+* ``/pursuit/tracking`` dr_ugv_msgs/PursuitTracking, stamped with the sample's t_k: ``goal_reached``.
+* ``/<wheel>/voltage_cmd`` dr_ugv_msgs/WheelCommand (optional): command u(k) in ``voltage`` (V), for the
+  dead-zone and saturation times.
 
 Custom data of the bag (filled by the recorder): ``strategy`` (``fast``, ``IC``, ``MBDR``...), ``N``
 (integer, slow/fast period ratio), ``scenario`` (name), and optionally ``dead_zone_V`` and ``saturation_V``
@@ -40,7 +38,7 @@ Definitions:
   (``/joint_states`` effort) and the mean armature current over that period (``/wheel_currents``), so
   E = sum_k V_k i_k (t_k - t_{k-1}) over the stamps common to both is exact (no quadrature error), J.
   It is the net energy: regenerated power counts negative.
-* Sensor energy: the last ``energy_J`` at or before the end of the window, J; samples: ``sample`` periods
+* Sensor energy: the last ``energy`` at or before the end of the window, J; samples: ``sample`` periods
   of ``/sensor/schedule`` in the window (or the last ``samples`` value without a schedule). Total = sensor
   + motor. Only :data:`ENERGY_SERIES_POINTS` evenly spaced ``/sensor/energy`` messages (always including
   that last one) are decoded: enough for the cumulative-energy plot, and the cost does not grow with the run.

@@ -2,18 +2,18 @@
 layout (see the package docstring)."""
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from dr_ugv_bag import RawMessages
-from dr_ugv_bag.stamps import diagnostic_status, first_status
+from dr_ugv_bag.types import OWN_PACKAGE, typestore
 
-__all__ = ['JOINT_STATE', 'DIAGNOSTIC', 'DIAGNOSTIC_ARRAY', 'WALKERS', 'decode_topic']
+__all__ = ['JOINT_STATE', 'WALKERS', 'decode_topic', 'walker']
 
-JOINT_STATE, DIAGNOSTIC = 'sensor_msgs/msg/JointState', 'diagnostic_msgs/msg/DiagnosticStatus'
-DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
+JOINT_STATE = 'sensor_msgs/msg/JointState'
 
 
 class _Cdr:
@@ -109,6 +109,29 @@ WALKERS: dict[str, Callable[[_Cdr], None]] = {
     'nav_msgs/msg/Odometry': _odometry, JOINT_STATE: _joint_state,
     'sensor_msgs/msg/TimeReference': _time_reference, 'nav_msgs/msg/Path': _path,
 }
+_NUMBERS = {'float64': '<d', 'float32': '<f', 'int64': '<q', 'uint64': '<Q', 'int32': '<i', 'uint32': '<I',
+            'int16': '<h', 'uint16': '<H', 'int8': '<b', 'uint8': '<B', 'byte': '<B', 'bool': '<?'}
+
+
+@functools.cache
+def _numbers_after_header(msgtype: str) -> Callable[[_Cdr], None]:
+    """The walker of a stack message (dr_ugv_msgs): a header, then numbers, each named as its field."""
+    (_, (_, head)), *fields = typestore().fielddefs[msgtype][1]
+    if head != 'std_msgs/msg/Header' or any(kind not in _NUMBERS for _, (_, (kind, _)) in fields):
+        raise ValueError(f'{msgtype} is not a header followed by numbers')
+
+    def walk(c: _Cdr) -> None:
+        c.header()
+        for name, (_, (kind, _)) in fields:
+            c.num(name, _NUMBERS[kind])
+    return walk
+
+
+def walker(msgtype: str) -> Callable[[_Cdr], None]:
+    """The CDR walker of ``msgtype`` (KeyError: a type the analysis does not read)."""
+    if msgtype.startswith(OWN_PACKAGE + '/'):
+        return _numbers_after_header(msgtype)
+    return WALKERS[msgtype]
 
 
 def decode_topic(
@@ -116,22 +139,13 @@ def decode_topic(
 ) -> tuple[dict[str, np.ndarray], list[dict[str, object]]]:
     """Decode the named numbers (float64 arrays, NaN where absent) and the labels (strings) of each message.
 
-    ``msgtype`` is DiagnosticStatus, DiagnosticArray (the labels of its first status; numbers: its header's
-    ``sec``, ``nanosec``) or one of :data:`WALKERS`. Number names: ``sec``, ``nanosec`` (header
-    stamp), Odometry ``x y z qx qy qz qw vx vy vz wx wy wz``, JointState ``position[i]``, ``velocity[i]``,
-    ``effort[i]``, TimeReference ``ref_sec``, ``ref_nanosec``, DiagnosticStatus ``level``. Raises ValueError
-    or struct.error on a malformed message.
+    ``msgtype`` is one of :data:`WALKERS` or a dr_ugv_msgs type. Number names: ``sec``, ``nanosec``
+    (header stamp), Odometry ``x y z qx qy qz qw vx vy vz wx wy wz``, JointState ``position[i]``,
+    ``velocity[i]``, ``effort[i]``, TimeReference ``ref_sec``, ``ref_nanosec``, a dr_ugv_msgs type its field
+    names. Raises ValueError or struct.error on a malformed message.
     """
     n = len(raw)
-    if msgtype == DIAGNOSTIC:  # string values: always one by one
-        labels = [diagnostic_status(raw.message(i)) for i in range(n)]
-        return {k: raw.buf[raw.starts + 4].astype(float) for k in numbers if k == 'level'}, labels
-    if msgtype == DIAGNOSTIC_ARRAY:
-        labels = [first_status(raw.message(i)) for i in range(n)]
-        stamps = {k: np.array([struct.unpack_from(fmt, raw.message(i), at)[0] for i in range(n)], float)
-                  for k, fmt, at in (('sec', '<i', 4), ('nanosec', '<I', 8)) if k in numbers}
-        return stamps, labels
-    walk = WALKERS[msgtype]
+    walk = walker(msgtype)
     out = {k: np.full(n, np.nan) for k in numbers}
     labels: list[dict[str, object]] = [{}] * n
     todo = [np.arange(n)]

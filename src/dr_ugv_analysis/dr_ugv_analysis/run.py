@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dr_ugv_analysis.cdr import JOINT_STATE, _Cdr, _path, decode_topic
+from dr_ugv_analysis.cdr import _Cdr, _path, decode_topic
 from dr_ugv_analysis.geometry import cross_track, motor_energy
 from dr_ugv_bag import (
     Bag,
@@ -38,8 +38,6 @@ TYPES = {t: BY_NAME[t].type for t in (ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS, 
                                        SENSOR_ENERGY, TRACKING)}
 REQUIRED = (ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS, WHEEL_SPEED_REF, TRACKING)
 VOLTAGE_CMD = re.compile(r'^/(\w+)/voltage_cmd$')
-GOAL_KEY, SAMPLES_KEY, ENERGY_KEY = 'goal_reached', 'samples', 'energy_J'
-_TRUE = {'true', '1', 'yes', 'on'}
 ENERGY_SERIES_POINTS = 2000  # /sensor/energy messages decoded: evenly spaced, always the last of the run
 
 
@@ -211,7 +209,7 @@ def _read_verified(path: str | os.PathLike[str], allow_incomplete: bool) \
         if t in TYPES and info.msgtype != TYPES[t]:
             raise MissingTopicError(bag.path, f'{t} has type {info.msgtype}, expected {TYPES[t]}')
     commands = {w: t for t, info in bag.topics.items()
-                if (m := VOLTAGE_CMD.match(t)) and info.msgtype == JOINT_STATE
+                if (m := VOLTAGE_CMD.match(t)) and info.msgtype == BY_NAME['/left/voltage_cmd'].type
                 for w in WHEELS if w in m.group(1)}
     wanted = [t for t in TYPES if t in bag.topics] + list(commands.values()) + needed_topics(bag)
     raw = read_raw(bag, list(dict.fromkeys(wanted)))
@@ -266,9 +264,7 @@ def _stamps(bag: Bag, raw: dict[str, RawMessages], topic: str) -> np.ndarray:
 
 def _end_of_run(dec: _Decoder, raw: dict[str, RawMessages], poses: _Poses) -> tuple[float, bool]:
     """The end of the window (s): the first goal_reached, else the last /odom stamp; and whether reached."""
-    _, track_labels = dec(TRACKING, ())
-    goal = np.array([str(lab['values'].get(GOAL_KEY, '')).strip().lower() in _TRUE for lab in track_labels],
-                    dtype=bool)
+    goal = dec(TRACKING, ('goal_reached',))[0]['goal_reached'] == 1
     # the feedback's stamp is the sample's: exact, whatever the arrival order
     t_track = (_stamps(dec.bag, raw, TRACKING) - poses.t0) * 1e-9
     reached = bool(goal.any())
@@ -319,10 +315,8 @@ def _sensor(bag: Bag, raw: dict[str, RawMessages], verdict: Verdict, dec: _Decod
         last = int(np.searchsorted(t_all[o], t_end + 1e-9, side='right'))
         if last:
             o = o[np.unique(np.linspace(0, last - 1, min(last, ENERGY_SERIES_POINTS)).round().astype(int))]
-            _, en_lab = dec(SENSOR_ENERGY, (), subset=o)
-            t_sens = t_all[o]
-            e_sens = np.array([_float(lab['values'].get(ENERGY_KEY)) for lab in en_lab])
-            samples_diag = np.array([_float(lab['values'].get(SAMPLES_KEY)) for lab in en_lab])
+            energy, _ = dec(SENSOR_ENERGY, ('energy', 'samples'), subset=o)
+            t_sens, e_sens, samples_diag = t_all[o], energy['energy'], energy['samples']
     if SCHEDULE in bag.topics:
         sch, sch_lab = dec(SCHEDULE, ('sec', 'nanosec'))
         t_sch = (_stamp_ns(sch) - poses.t0) * 1e-9
@@ -348,7 +342,7 @@ def _actuator_times(
     dead_zone = _float(bag.custom_data.get('dead_zone_V'))
     saturation = _float(bag.custom_data.get('saturation_V'))
     for w, topic in commands.items():
-        cmd, _ = dec(topic, ('sec', 'nanosec', 'effort[0]'))
+        cmd, _ = dec(topic, ('sec', 'nanosec', 'voltage'))
         cmd_ns = _stamp_ns(cmd)
         o = np.argsort(cmd_ns, kind='stable')
         t = (cmd_ns[o] - t0) * 1e-9
@@ -357,7 +351,7 @@ def _actuator_times(
         # in integer ns, exact: a float t's differences round differently with the run's length, and a run
         # a period longer gave another last digit (a loaded machine's run stops a period later, say)
         period = float(np.median(np.diff(cmd_ns[o]))) * 1e-9
-        u = cmd['effort[0]'][o][t <= t_end + 1e-9]
+        u = cmd['voltage'][o][t <= t_end + 1e-9]
         if not math.isnan(dead_zone):
             dz[w] = float(np.count_nonzero(in_dead_zone(u, dead_zone)) * period)
         if not math.isnan(saturation):

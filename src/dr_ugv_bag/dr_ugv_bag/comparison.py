@@ -5,10 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
 
 from dr_ugv_bag import BagError, open_bag, read_raw
 from dr_ugv_bag.stamps import stamps_ns
+from dr_ugv_bag.types import typestore
 from dr_ugv_bag.verify import PUBLISH_COUNTS, RUN_OUTCOME
 
 __all__ = ['compare_bags', 'last_clock', 'STATEMENTS']
@@ -38,7 +38,7 @@ def compare_bags(original: Path, replayed: Path) -> list[str]:
     may end a period before the other). The :data:`STATEMENTS` are not compared.
     """
     a, b = open_bag(original), open_bag(replayed)
-    store = get_typestore(Stores.ROS2_JAZZY)
+    store = typestore()
     raws = {bag.path: read_raw(bag, sorted(bag.topics)) for bag in (a, b)}
     last = min(_last_stamp(raws[bag.path]['/clock'], bag) for bag in (a, b))
     problems = []

@@ -18,9 +18,10 @@ import functools
 import struct
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
 
-__all__ = ['STAMP_KEY', 'stamp_ns', 'stamps_ns', 'cdr_string', 'diagnostic_status', 'first_status',
+from dr_ugv_bag.types import typestore
+
+__all__ = ['STAMP_KEY', 'stamp_ns', 'stamps_ns', 'cdr_string', 'diagnostic_status',
            'status_value', 'has_leading_stamp']
 
 STAMP_KEY = 'stamp_s'
@@ -30,14 +31,9 @@ _TIME_TYPES = ('std_msgs/msg/Header', 'builtin_interfaces/msg/Time')
 
 
 @functools.cache
-def _store():
-    return get_typestore(Stores.ROS2_JAZZY)
-
-
-@functools.cache
 def has_leading_stamp(msgtype: str) -> bool:
     """The message's first field is a Header or a Time, so its stamp is at bytes 4..12 of its CDR."""
-    defs = _store().fielddefs.get(msgtype)
+    defs = typestore().fielddefs.get(msgtype)
     if not defs or not defs[1]:
         return False
     _, (_, ref) = defs[1][0]
@@ -67,7 +63,7 @@ def _status_values(d: bytes | memoryview, at: int = 4) -> tuple[tuple[str, str, 
 
 
 def diagnostic_status(d: bytes | memoryview, at: int = 4) -> dict[str, object]:
-    """The strings of a CDR DiagnosticStatus (at offset ``at``: see :func:`first_status`): ``name``,
+    """The strings of a CDR DiagnosticStatus (at offset ``at``): ``name``,
     ``message``, ``hardware_id``, ``values`` (a dict).
 
     Raises ValueError or struct.error on a malformed message."""
@@ -77,17 +73,6 @@ def diagnostic_status(d: bytes | memoryview, at: int = 4) -> dict[str, object]:
         p, key = cdr_string(d, p)
         p, values[key] = cdr_string(d, p)
     return {'name': name, 'message': message, 'hardware_id': hardware_id, 'values': values}
-
-
-def first_status(d: bytes | memoryview) -> dict[str, object]:
-    """:func:`diagnostic_status` of the first status of a CDR DiagnosticArray (empty strings and values
-    when it has none)."""
-    p, _ = cdr_string(d, 12)            # after the stamp: the header's frame_id
-    p += -(p - 4) % 4
-    (n,) = struct.unpack_from('<I', d, p)
-    if not n:
-        return {'name': '', 'message': '', 'hardware_id': '', 'values': {}}
-    return diagnostic_status(d, p + 4)
 
 
 def status_value(d: bytes | memoryview, key: str) -> str | None:

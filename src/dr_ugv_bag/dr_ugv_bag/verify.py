@@ -22,10 +22,10 @@ from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
 
 from dr_ugv_bag import Bag, RawMessages
 from dr_ugv_bag.stamps import cdr_string, diagnostic_status, stamps_ns
+from dr_ugv_bag.types import typestore
 from dr_ugv_ros.interfaces import PUBLISH_COUNTS, RUN_OUTCOME, canonical
 
 __all__ = ['Verdict', 'verify', 'needed_topics', 'PUBLISH_COUNTS', 'RUN_OUTCOME', 'period_ranges',
@@ -180,7 +180,7 @@ def publish_reports(raw: RawMessages | None, namespace: str = '') -> dict[str, d
     """Each node's /publish_counts report: node -> topic -> messages published (ValueError: a bad count);
     the topics by the interface table's names (a node under ``namespace`` reports its resolved ones)."""
     reports: dict[str, dict[str, int]] = {}
-    store = get_typestore(Stores.ROS2_JAZZY)
+    store = typestore()
     for i in range(len(raw) if raw is not None else 0):
         msg = store.deserialize_cdr(bytes(raw.message(i)), 'diagnostic_msgs/msg/DiagnosticArray')
         for status in msg.status:

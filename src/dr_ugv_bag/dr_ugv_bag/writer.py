@@ -11,10 +11,10 @@ from types import TracebackType
 import yaml
 from mcap.writer import CompressionType, Writer
 from rosbags.interfaces import Qos
-from rosbags.typesys import Stores, get_typestore
 
 from dr_ugv_bag.metadata import TopicInfo, metadata_dict, qos_yaml
 from dr_ugv_bag.records import MSG_HEAD
+from dr_ugv_bag.types import typestore
 
 __all__ = ['BagWriter', 'DEFAULT_CHUNK_SIZE', 'DEFAULT_CHUNK_DURATION_NS']
 
@@ -50,7 +50,7 @@ class BagWriter:
         )
         self._writer.start(profile='ros2', library='dr_ugv_bag')
         self._writer.add_metadata('rosbag2', {'serialized_metadata': self._serialized_metadata()})
-        self._typestore = get_typestore(Stores.ROS2_JAZZY)
+        self._typestore = typestore()
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._topics: dict[str, TopicInfo] = {}
@@ -71,7 +71,8 @@ class BagWriter:
     ) -> None:
         """Declare a topic with its type (``pkg/msg/Type``) and offered QoS profiles.
 
-        The message definition and RIHS01 hash come from the Jazzy type store unless given.
+        The message definition and RIHS01 hash come from the type store (Jazzy's and the stack's own types,
+        :mod:`dr_ugv_bag.types`) unless given.
         Declaring the same topic again with the same type is a no-op.
         """
         if name in self._topics:
@@ -80,7 +81,8 @@ class BagWriter:
             return
         if msgdef is None or rihs01 is None:
             if msgtype not in self._typestore.types:
-                raise ValueError(f'{name}: type {msgtype} not in the Jazzy type store; give msgdef, rihs01')
+                raise ValueError(f'{name}: type {msgtype} is neither Jazzy\'s nor dr_ugv_msgs\'; '
+                                 'give msgdef, rihs01')
             msgdef = self._typestore.generate_msgdef(msgtype, ros_version=2)[0]
             rihs01 = self._typestore.hash_rihs01(msgtype)
         if msgtype not in self._schemas:

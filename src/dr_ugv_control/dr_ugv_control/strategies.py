@@ -74,7 +74,7 @@ class FastPI(Strategy):
         self.y_held = select(where & has, y, self.y_held)
         e = r - self.y_held
         u = self.controller.step(e, where)
-        self.signals = {'y_used': self.y_held, 'e': e}
+        self.signals = {'output_used': self.y_held, 'error': e}
         return u
 
     def reset(self, where=True) -> None:
@@ -109,7 +109,7 @@ class Inferential(Strategy):
         e = r - y_used
         u = self.controller.step(e, where)
         self.model.step(u, where)
-        self.signals = {'y_used': y_used, 'y_model': y_model, 'e': e}
+        self.signals = {'output_used': y_used, 'model_output': y_model, 'error': e}
         return u
 
     def reset(self, where=True) -> None:
@@ -143,7 +143,7 @@ class MBDR(Strategy):
             self.v = select(step, self.slow.step(r - select(has, y, 0.0), step), self.v)
         self.k += where
         u = self.fast.step(self.v, where)
-        self.signals = {'v': self.v}
+        self.signals = {'slow_output': self.v}
         return u
 
     def reset(self, where=True) -> None:

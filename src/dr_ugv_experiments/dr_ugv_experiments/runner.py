@@ -368,7 +368,7 @@ def _speed(progress: list, period: float) -> float:
 
 def _goal(msg) -> bool:
     """A /pursuit/tracking message says the goal is reached."""
-    return any(v.key == 'goal_reached' and v.value == 'true' for s in msg.status for v in s.values)
+    return msg.goal_reached
 
 
 def _ordered_stop(graph: Graph, probe: Probe, outcome: Outcome, period: float) -> Outcome:

@@ -115,8 +115,8 @@ TOPICS: tuple[Topic, ...] = (
     Topic('/sensor/schedule', 'sensor_msgs/msg/TimeReference', 'stream', GATE, 'every T',
           '`sample` or `none` for the period → wheel controllers', True, subscribers=CONTROLLERS,
           inlet='sensor'),
-    Topic('/sensor/energy', 'diagnostic_msgs/msg/DiagnosticArray', 'stream', GATE, 'every T',
-          'stamped; samples, lost samples, sensor energy (J)', True),
+    Topic('/sensor/energy', 'dr_ugv_msgs/msg/SensorEnergy', 'stream', GATE, 'every T',
+          'samples, lost samples, measurements, sensor energy (J), so far', True),
     Topic('/wheel_speed_ref', 'sensor_msgs/msg/JointState', 'stream', PLANNER + BRIDGE,
           'each position sample (planner), each command (bridge)',
           'wheel-speed references (velocity, rad/s) → wheel controllers', subscribers=CONTROLLERS,
@@ -130,14 +130,14 @@ TOPICS: tuple[Topic, ...] = (
           'body twist (v m/s, omega rad/s) → cmd_vel_bridge', subscribers=BRIDGE, inlet='command'),
     Topic('/pursuit/lookahead_point', 'geometry_msgs/msg/PointStamped', 'stream', PLANNER,
           'each position sample', 'the carrot'),
-    Topic('/pursuit/tracking', 'diagnostic_msgs/msg/DiagnosticArray', 'stream', PLANNER,
-          'each position sample', 'stamped; cross-track and heading error (m, rad), progress, remaining '
-          'length, '
-          'v, omega, mode, goal'),
-    *_wheel_topics('voltage_cmd', 'sensor_msgs/msg/JointState',
-                   'the command u(k) (effort, V) → diff_drive_sim', subscribers=SIM, inlet='command'),
-    *_wheel_topics('controller_state', 'sensor_msgs/msg/JointState',
-                   'r, y, u, running and the strategy\'s signals (model output, slow output v)'),
+    Topic('/pursuit/tracking', 'dr_ugv_msgs/msg/PursuitTracking', 'stream', PLANNER,
+          'each position sample', 'cross-track and heading error (m, rad), progress, remaining length (m), '
+          'v, omega, path index, mode, goal reached'),
+    *_wheel_topics('voltage_cmd', 'dr_ugv_msgs/msg/WheelCommand',
+                   'the command u(k) (V) → diff_drive_sim', subscribers=SIM, inlet='command'),
+    *_wheel_topics('controller_state', 'dr_ugv_msgs/msg/ControllerState',
+                   'r, y, u, running and the strategy\'s signals (output used, model output, error, slow '
+                   'output)'),
     Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'stream', (EVERY_NODE,),
           'every second of stamps', 'counters: rejected NaN/inf, out of order, stale, …'),
     Topic(PUBLISH_COUNTS, 'diagnostic_msgs/msg/DiagnosticArray', 'latest', (EVERY_NODE,),

@@ -16,9 +16,10 @@ input was lost (real time only) is computed with what it has (a missing sample i
 reference is held), counted ``incomplete``. The core's LoopSupervisor runs the strategy; the node only
 translates messages.
 
-Outputs: ``<wheel>/voltage_cmd`` (effort = u(k), V) and ``<wheel>/controller_state`` (name[i] = signal,
-position[i] = value: r, y (NaN when no sample), u, running (1/0) and the strategy's own signals, e.g.
-y_model for IC, v (slow controller output) for MBDR), both stamped t_k.
+Outputs: ``<wheel>/voltage_cmd`` (dr_ugv_msgs/WheelCommand: u(k), V) and ``<wheel>/controller_state``
+(dr_ugv_msgs/ControllerState: r, y (NaN when no sample), u, running and the strategy's own signals, NaN
+where it has none: the output used and the error (fast, IC), the model output (IC), the slow controller's
+output v (MBDR)), both stamped t_k, framed in the wheel's joint.
 
 Safe behaviour: a NaN/inf sample or reference is rejected and counted, the sample is treated as lost and
 the reference held. When the newest valid sample is older than ``max_sample_age`` the loop stops (0 V)
@@ -37,6 +38,7 @@ import math
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, TimeReference
+from std_msgs.msg import Header
 
 from dr_ugv_base.limits import KP, ND, PERIOD_S, RATIO_N, TD_S, TI_S
 from dr_ugv_control.controllers import Controllers, ControllersFileError, load_controllers
@@ -44,6 +46,7 @@ from dr_ugv_control.loopfile import DEFAULT_ND, LoopFileError
 from dr_ugv_control.strategies import STRATEGIES, make_strategy
 from dr_ugv_control.supervisor import LOST_IN_A_ROW, LoopSupervisor, default_max_age
 from dr_ugv_control.ugv import EQ12
+from dr_ugv_msgs.msg import ControllerState, WheelCommand
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
@@ -63,6 +66,9 @@ def _parameter(key: str) -> str:
     head, _, tail = key.partition('.')
     return _KEY_TO_PARAM.get(head, head) + ('.' + tail if tail else '')
 
+
+# ControllerState's strategy signals, NaN but where the strategy sets one (strategies.Strategy.signals)
+NO_SIGNALS = dict.fromkeys(('output_used', 'model_output', 'error', 'slow_output'), math.nan)
 
 class WheelControllerNode(Node):
     """The wheel_controller node (see the module doc)."""
@@ -102,9 +108,6 @@ class WheelControllerNode(Node):
             self.loop = LoopSupervisor(make_strategy(strategy, self.controllers), N, T, self.max_age)
         except ValueError as err:      # a controllers file without an MBDR pair, for mbdr
             raise p.error('controllers_file', str(err)) from None
-        probe = make_strategy(strategy, self.controllers)
-        probe.update(0.0, 0.0)
-        self.signal_names = ['r', 'y', 'u', 'running', *probe.signals]
         self.clock_ = PeriodClock(T)
         self.r = 0.0
         self._endpoints(wheel, diag)
@@ -118,8 +121,8 @@ class WheelControllerNode(Node):
         # the schedule starts the sequence of periods (a reference may come before it)
         topics = ('schedule', 'sample', 'ref') if self.sampled_refs else ('schedule', 'sample')
         self.inputs = PeriodInputs(topics, leads=('schedule',), count=self.counters.inc)
-        self.pub_cmd = publisher(self, f'/{wheel}/voltage_cmd', JointState)
-        self.pub_state = publisher(self, f'/{wheel}/controller_state', JointState)
+        self.pub_cmd = publisher(self, f'/{wheel}/voltage_cmd', WheelCommand)
+        self.pub_state = publisher(self, f'/{wheel}/controller_state', ControllerState)
         subscription(self, '/sensor/schedule', TimeReference, self.on_schedule)
         subscription(self, '/sensor/wheel_speeds', JointState, self.on_sample)
         subscription(self, '/wheel_speed_ref', JointState, self.on_reference)
@@ -228,16 +231,12 @@ class WheelControllerNode(Node):
         if not math.isnan(loop.stopped_age):
             self.get_logger().warn(f'newest sample is {loop.stopped_age:.3g} s old at '
                                    f't = {self.clock_.seconds(k):.3f} s: loop stopped, 0 V')
-        stamp = self.clock_.stamp(k)
-        cmd = JointState(name=[self.joint], effort=[u])
-        cmd.header.stamp = stamp
-        self.pub_cmd.publish(cmd)
-        values = {'r': self.r, 'y': math.nan if y is None else y, 'u': u, 'running': float(loop.running)}
-        values.update(loop.signals)
-        state = JointState(name=self.signal_names,
-                           position=[float(values.get(n, math.nan)) for n in self.signal_names])
-        state.header.stamp = stamp
-        self.pub_state.publish(state)
+        header = Header(stamp=self.clock_.stamp(k), frame_id=self.joint)
+        self.pub_cmd.publish(WheelCommand(header=header, voltage=u))
+        signals = {**NO_SIGNALS, **{name: float(v) for name, v in loop.signals.items()}}
+        self.pub_state.publish(ControllerState(
+            header=header, reference=self.r, measurement=math.nan if y is None else y, command=u,
+            running=bool(loop.running), **signals))
         self.counters.tick(k, lambda: loop.counts)
 
 

@@ -5,9 +5,8 @@ until it gets one), published once on ``/path`` (nav_msgs/Path, transient local)
 sample arrives on ``/sensor/pose``, as in the paper: one ``PurePursuit.update`` per sample, whose
 wheel-speed references go out on ``/wheel_speed_ref`` (sensor_msgs/JointState, velocity, rad/s) stamped with
 the sample's t_k, with the carrot on ``/pursuit/lookahead_point`` and the tracking feedback on
-``/pursuit/tracking`` (diagnostic_msgs/DiagnosticArray stamped t_k, one status whose values are numbers that
-plotting tools read: cross_track_error m (+ left), heading_error rad, progress m, remaining_length m, v m/s,
-omega rad/s, path_index (segment); and mode track|rotate|goal, goal_reached true|false). Between samples it
+``/pursuit/tracking`` (dr_ugv_msgs/PursuitTracking stamped t_k: cross-track and heading error, progress,
+remaining length, v, omega, path index, mode, goal reached). Between samples it
 publishes nothing: the wheel controllers hold the last references. With ``publish_cmd_vel`` it also
 publishes the body twist (v, omega) on ``/cmd_vel`` (geometry_msgs/TwistStamped, ``base_link``), so that it
 can drive another robot's velocity interface.
@@ -35,17 +34,18 @@ from __future__ import annotations
 import math
 from pathlib import Path as FilePath
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 
 from dr_ugv_base.limits import PERIOD_S
 from dr_ugv_base.share import resolve
+from dr_ugv_msgs.msg import PursuitTracking
 from dr_ugv_pursuit.nodes.follow_path import FollowPathServer
 from dr_ugv_pursuit.path import PathFileError, Polyline, load_path
-from dr_ugv_pursuit.pursuit import PurePursuit, PursuitParams
+from dr_ugv_pursuit.pursuit import MODES, PurePursuit, PursuitParams
 from dr_ugv_ros.convert import quaternion_to_yaw
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
@@ -93,7 +93,7 @@ class PurePursuitNode(Node):
         self.inputs = PeriodInputs(('pose',), count=self.counters.inc)
         self.pub_ref = publisher(self, '/wheel_speed_ref', JointState)
         self.pub_carrot = publisher(self, '/pursuit/lookahead_point', PointStamped)
-        self.pub_tracking = publisher(self, '/pursuit/tracking', DiagnosticArray)
+        self.pub_tracking = publisher(self, '/pursuit/tracking', PursuitTracking)
         self.pub_cmd_vel = publisher(self, '/cmd_vel', TwistStamped)
         self.pub_path = publisher(self, '/path', Path)
         if path:
@@ -199,17 +199,11 @@ class PurePursuitNode(Node):
                 twist.header.stamp, twist.header.frame_id = stamp, self.base_frame
                 twist.twist.linear.x, twist.twist.angular.z = float(cmd.v), float(cmd.omega)
                 self.pub_cmd_vel.publish(twist)
-            tracking = DiagnosticArray(status=[DiagnosticStatus(
-                level=DiagnosticStatus.OK, name=f'{self.get_name()}/tracking', hardware_id='dr_ugv',
-                message=cmd.mode.value, values=[KeyValue(key=key, value=repr(float(x))) for key, x in (
-                    ('cross_track_error', cmd.cross_track_error), ('heading_error', cmd.heading_error),
-                    ('progress', cmd.progress), ('remaining_length', cmd.remaining_length), ('v', cmd.v),
-                    ('omega', cmd.omega))] + [
-                    KeyValue(key='path_index', value=str(int(cmd.segment))),
-                    KeyValue(key='mode', value=cmd.mode.value),
-                    KeyValue(key='goal_reached', value='true' if cmd.goal_reached else 'false')])])
-            tracking.header.stamp = stamp
-            self.pub_tracking.publish(tracking)
+            self.pub_tracking.publish(PursuitTracking(
+                header=Header(stamp=stamp, frame_id=self.frame_id), cross_track_error=cmd.cross_track_error,
+                heading_error=cmd.heading_error, progress=cmd.progress, remaining_length=cmd.remaining_length,
+                linear_velocity=float(cmd.v), angular_velocity=float(cmd.omega), path_index=int(cmd.segment),
+                mode=MODES.index(cmd.mode), goal_reached=bool(cmd.goal_reached)))
         self.counters.tick(k)
 
     def publish_ref(self, k: int, wheels: list[float]) -> None:

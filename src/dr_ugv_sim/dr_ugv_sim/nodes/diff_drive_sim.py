@@ -8,7 +8,7 @@ speed, applied voltage in effort) and ``/wheel_currents`` (mean armature current
 effort); then ``/clock`` = t_k (lockstep only; last, as no node's output depends on when its clock moves).
 All stamped t_k; no wall-clock time enters a message.
 
-Commands: ``left/voltage_cmd`` and ``right/voltage_cmd`` (sensor_msgs/JointState, effort[0] = u, V),
+Commands: ``left/voltage_cmd`` and ``right/voltage_cmd`` (dr_ugv_msgs/WheelCommand, ``voltage`` = u, V),
 stamped with the period they were computed for.
 
 * lockstep (default): before t_0 the node waits (a steady-clock poll, outside the simulation) until both
@@ -44,6 +44,7 @@ from sensor_msgs.msg import JointState, TimeReference
 from tf2_msgs.msg import TFMessage
 
 from dr_ugv_base.limits import DURATION_S, PERIOD_S, PHYSICAL
+from dr_ugv_msgs.msg import WheelCommand
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
@@ -148,7 +149,7 @@ class DiffDriveSimNode(Node):
         self.pub_joints = publisher(self, '/joint_states', JointState)
         self.pub_currents = publisher(self, '/wheel_currents', JointState)
         for w in WHEELS:
-            subscription(self, f'/{w}/voltage_cmd', JointState, lambda m, w=w: self.on_command(w, m))
+            subscription(self, f'/{w}/voltage_cmd', WheelCommand, lambda m, w=w: self.on_command(w, m))
         self.recorded = -1          # the recorder holds every message of the periods up to this one
         if self.lockstep and self.window:
             subscription(self, PROGRESS, TimeReference, self.on_progress)
@@ -177,8 +178,8 @@ class DiffDriveSimNode(Node):
                                  f'its node(s) {", ".join(sorted(foreign))} (this graph has '
                                  f'{", ".join(sorted(self.only_nodes))})')
 
-    def on_command(self, wheel: str, msg: JointState) -> None:
-        given = float(msg.effort[0]) if msg.effort else math.nan
+    def on_command(self, wheel: str, msg: WheelCommand) -> None:
+        given = msg.voltage
         u = given if math.isfinite(given) else 0.0      # a NaN/inf command applies 0 V
         k = self.clock_.index(msg.header.stamp)
         if self.cmds[wheel].offer('u', k, u) != 'new':

@@ -5,8 +5,8 @@ wheel speeds), and asks the core gate whether sample k passes (every N-th period
 or bursts). A passed sample goes out on ``/sensor/pose`` (geometry_msgs/PoseStamped) and
 ``/sensor/wheel_speeds`` (sensor_msgs/JointState, velocity), stamped t_k, the time it was sampled. Then,
 always, ``/sensor/schedule`` (sensor_msgs/TimeReference, source ``sample`` or ``none``) and
-``/sensor/energy`` (diagnostic_msgs/DiagnosticArray stamped t_k, one status, cumulative numbers: samples
-(taken), lost, triggered (taken + lost: the sensor fired), energy_J).
+``/sensor/energy`` (dr_ugv_msgs/SensorEnergy stamped t_k, cumulative: samples (taken), lost, triggered
+(taken + lost: the sensor fired), energy, J).
 
 A state with a NaN/inf value is rejected by the core and counted; its period still gets a schedule
 (``none``) so that the controllers can go on. If period k is incomplete and the missing input's topic
@@ -17,12 +17,12 @@ The gate reads no clock, so it sets its ``use_sim_time`` false (it would only wa
 """
 from __future__ import annotations
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, TimeReference
 
+from dr_ugv_msgs.msg import SensorEnergy
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
@@ -53,7 +53,7 @@ class SensorGateNode(Node):
         self.pub_pose = publisher(self, '/sensor/pose', PoseStamped)
         self.pub_speeds = publisher(self, '/sensor/wheel_speeds', JointState)
         self.pub_schedule = publisher(self, '/sensor/schedule', TimeReference)
-        self.pub_energy = publisher(self, '/sensor/energy', DiagnosticArray)
+        self.pub_energy = publisher(self, '/sensor/energy', SensorEnergy)
         subscription(self, '/odom', Odometry, lambda m: self.on_input('odom', m))
         subscription(self, '/wheel_encoders', JointState, lambda m: self.on_input('enc', m))
         g = self.params
@@ -97,11 +97,7 @@ class SensorGateNode(Node):
         sched.header.stamp = stamp
         self.pub_schedule.publish(sched)
         g = self.gate
-        energy = DiagnosticArray(status=[DiagnosticStatus(
-            level=DiagnosticStatus.OK, name=f'{self.get_name()}/energy', hardware_id='dr_ugv', message='ok',
-            values=[KeyValue(key='samples', value=str(g.taken)), KeyValue(key='lost', value=str(g.lost)),
-                    KeyValue(key='triggered', value=str(g.triggered)),
-                    KeyValue(key='energy_J', value=repr(g.energy))])])
+        energy = SensorEnergy(samples=g.taken, lost=g.lost, triggered=g.triggered, energy=float(g.energy))
         energy.header.stamp = stamp
         self.pub_energy.publish(energy)
         self.counters.inc('periods')
