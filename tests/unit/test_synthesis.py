@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from dr_ugv_control.loopfile import parse_loop
-from dr_ugv_control.synthesis import SynthesisError, design, pid_discrete, resample_zoh, zoh
+from dr_ugv_control.synthesis import SynthesisError, _checked_design, design, pid_discrete, resample_zoh, zoh
 
 from conftest import EX1_MODEL, EX2_MODEL, UGV
 
@@ -120,3 +120,21 @@ def test_the_ideal_derivative_on_a_first_order_model_refuses_mbdr_and_names_the_
     with pytest.raises(SynthesisError, match='improper') as err:
         d.require('mbdr')
     assert err.value.key == 'controller.Nd' and d.require('fast') is d
+
+
+def test_a_design_is_made_once_per_spec_value_and_is_the_one_a_fresh_synthesis_gives():
+    """The study designs each loop several times (a scenario's check, its two wheels, the run, the
+    analysis): equal specs share one design, which is what synthesising afresh gives; any other spec (a
+    model gain, N, the variant, another file's name in its errors) gets its own."""
+    loop = {**UGV, 'model': {'num': [0.2], 'den': [0.2, 1]}}
+    first, again = design(parse_loop(loop, 'a')), design(parse_loop(dict(loop), 'a'))
+    assert again is first
+    fresh = _checked_design(parse_loop(loop, 'a'))
+    for name in ('GR', 'G1', 'G2', 'model_T', 'plant_T', 'MT', 'MNT'):
+        a, b = getattr(first, name), getattr(fresh, name)
+        np.testing.assert_array_equal(a.num[0][0], b.num[0][0])
+        np.testing.assert_array_equal(a.den[0][0], b.den[0][0])
+    others = [{**loop, 'model': {'num': [0.2 + 1e-12], 'den': [0.2, 1]}}, {**loop, 'N': loop['N'] + 1},
+              {**loop, 'mbdr': {'variant': 'ripple-free'}}]
+    assert all(design(parse_loop(o, 'a')) is not first for o in others)
+    assert design(parse_loop(loop, 'b')) is not first

@@ -14,6 +14,7 @@ G2^T = G_R^T / (1 + G_R^T G_m^T) (ripple-free).
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import control as ct
@@ -113,11 +114,41 @@ def pid_discrete(Kp: float, Ti: float, Td: float, T: float, Nd: float = math.inf
     return ct.tf(num, np.polymul([1, -1], [1, -b]), T)
 
 
+def _tf_key(g: ct.TransferFunction) -> tuple:
+    return tuple(np.atleast_1d(g.num[0][0]).tolist()), tuple(np.atleast_1d(g.den[0][0]).tolist()), g.dt
+
+
+def _spec_key(spec: LoopSpec) -> tuple:
+    """Everything a design depends on, by value (two wheels with one servo, a study's strategies on one
+    draw, a scenario validated and then run: one design)."""
+    controller = spec.controller if isinstance(spec.controller, PID) else _tf_key(spec.controller)
+    return (spec.T, spec.N, _tf_key(spec.plant), _tf_key(spec.model), controller, spec.mbdr_variant,
+            spec.mbdr_resample, spec.source)
+
+
+# The designs made in this process, by their spec's value: a Design is immutable, so one serves every equal
+# spec. Bounded: a study's points are drawn afresh.
+_DESIGNS: OrderedDict[tuple, Design] = OrderedDict()
+DESIGNS_KEPT = 256
+
+
 def design(spec: LoopSpec) -> Design:
-    """Synthesize G_R^T, G1^{NT} and G2^T for ``spec`` (paper sec. 2; eqs. 13-15 for the UGV).
+    """Synthesize G_R^T, G1^{NT} and G2^T for ``spec`` (paper sec. 2; eqs. 13-15 for the UGV), once per
+    spec value in a process.
 
     A loop the validator let through but whose numbers still defeat the linear algebra (a badly scaled
     plant, say) is a SynthesisError, not a numpy traceback."""
+    key = _spec_key(spec)
+    if key in _DESIGNS:
+        _DESIGNS.move_to_end(key)
+        return _DESIGNS[key]
+    made = _DESIGNS[key] = _checked_design(spec)
+    if len(_DESIGNS) > DESIGNS_KEPT:
+        _DESIGNS.popitem(last=False)
+    return made
+
+
+def _checked_design(spec: LoopSpec) -> Design:
     try:
         with np.errstate(over='raise', invalid='raise', divide='raise'), strict_numerics():
             return _design(spec)

@@ -28,8 +28,9 @@ __all__ = ['point_key', 'run_study', 'cache_entry', 'cached_figures']
 CONNECT_TIMEOUT_S = 10.0    # s: a scheduler given by address that has not answered by then is not there
 CHUNK = 150
 # At least this many chunks a worker (when there are points enough): an interrupted study keeps the chunks
-# done, and a progress line comes as each one ends.
-CHUNKS_PER_WORKER = 4
+# done, and a progress line comes as each one ends. Two, not more: a smaller chunk advances fewer runs
+# together (the default study took 24 s at 2, 28 s at 4, on this 2-core machine).
+CHUNKS_PER_WORKER = 2
 MIN_CHUNK = 5
 
 
