@@ -13,14 +13,16 @@ from dr_ugv_experiments.study.spec import parse_study
 
 from conftest import small_h
 
+TINY = {'name': 'tiny', 'scenario': 'small.yaml', 'sampling': 'random', 'samples': 2, 'seed': 3,
+        'strategies': ['ic', 'mbdr'], 'reference': 'fast',
+        'axes': {'gain_ratio': [0.5, 2.0], 'tau_ratio': [0.5, 2.0], 'N': [1, 3], 'loss': [0.0, 0.4],
+                 'disturbance': [0.0, 1.0], 'saturation': [True]}}
+
 
 @pytest.fixture
 def setup(tmp_path):
     small_h(tmp_path, duration_limit=10.0, name='small')
-    data = {'name': 'tiny', 'scenario': 'small.yaml', 'sampling': 'random', 'samples': 2, 'seed': 3,
-            'strategies': ['ic', 'mbdr'], 'reference': 'fast',
-            'axes': {'gain_ratio': [0.5, 2.0], 'tau_ratio': [0.5, 2.0], 'N': [1, 3], 'loss': [0.0, 0.4],
-                     'disturbance': [0.0, 1.0], 'saturation': [True]}}
+    data = json.loads(json.dumps(TINY))
     def run() -> tuple[list[dict], int]:
         computed = set()
         study = parse_study(data, str(tmp_path / 'tiny.yaml'), base=tmp_path)
@@ -66,3 +68,15 @@ def test_a_key_changes_with_exactly_what_the_figures_depend_on(setup):
     with pytest.MonkeyPatch.context() as mp:                   # the code that computes them
         mp.setattr(fingerprint, 'code_hash', lambda: real + 'changed')
         assert run()[1] == first
+
+
+def test_the_same_study_on_a_running_dask_cluster_gives_the_same_rows(setup, tmp_path):
+    """run_study with ``scheduler``: the address of a cluster started elsewhere (here a LocalCluster of this
+    test, as `dask scheduler` + `dask worker` would give); its rows equal the local cluster's, bit for bit."""
+    from distributed import LocalCluster
+    _, run = setup
+    local, _ = run()
+    study = parse_study(TINY, str(tmp_path / 'tiny.yaml'), base=tmp_path)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        remote = engine.run_study(study, tmp_path / 'remote', scheduler=cluster.scheduler_address)
+    assert json.dumps(remote, sort_keys=True) == json.dumps(local, sort_keys=True)
