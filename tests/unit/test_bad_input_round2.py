@@ -84,6 +84,7 @@ def test_a_computation_that_overflows_ends_in_one_line_naming_the_file_not_a_war
         np.float64(1e308) * np.float64(10)      # numpy warns (overflow) and gives inf
         return real(spec)
     monkeypatch.setattr(synthesis, '_design', overflowing)
+    monkeypatch.setattr(synthesis, '_DESIGNS', type(synthesis._DESIGNS)())      # none made before here
     assert main(['design', loop]) == 1
     out, err = capsys.readouterr()
     assert out == '' and err.count('\n') == 1

@@ -15,6 +15,7 @@ from dr_ugv_experiments.study.outputs import (
     MBDR_FAILED,
     NEITHER,
     PAPER_POWER_CUT,
+    factorial_effects,
     plot_energy,
     plot_stability,
     plot_xte_ratio,
@@ -200,3 +201,57 @@ def test_a_draw_is_judged_like_for_like_and_the_headline_counts_only_draws_both_
             '49–94 %).') in text
     assert 'missed by IC in 1 and by MBDR in 4 of 14 draws' in text
     assert 'IC gets 40 % of the way along the path and MBDR 70 %' in text
+
+
+def test_a_factorial_study_draws_every_combination_with_the_conditions_off_exactly_nominal(small):
+    s = study(small, sampling='factorial', factors=['losses', 'disturbance', 'model_error'], samples=4,
+              axes={'gain_ratio': [0.5, 2.0], 'tau_ratio': [0.5, 2.0], 'N': [1, 3], 'loss': [0.05, 0.4],
+                    'disturbance': [0.1, 1.5], 'saturation': [True, False]})
+    draws = [p.values for p in s.points if not p.question and p.strategy == 'ic']
+    cells = [(los, dis, mod) for los in (False, True) for dis in (False, True) for mod in (False, True)]
+    assert len(draws) == 8 * 4
+    # a servo of 0.1276 rad/s per V at 11.1 V, the path's wheels at 0.03 m/s / 0.035 m (conftest's H)
+    reach = 0.1276 * 11.1 - 0.03 / 0.035
+    for i, (los, dis, mod) in enumerate(cells):
+        flags = zip(('losses', 'disturbance', 'model_error'), (los, dis, mod), strict=True)
+        names = [f for f, on in flags if on]
+        for v in draws[4 * i:4 * i + 4]:
+            assert v['cell'] == ('+'.join(names) or 'nominal')
+            assert (0.05 <= v['loss'] <= 0.4) if los else v['loss'] == 0.0
+            assert (0.1 <= v['disturbance'] <= 1.5) if dis else v['disturbance'] == 0.0
+            assert (v['gain_ratio'], v['tau_ratio']) != (1.0, 1.0) if mod else \
+                (v['gain_ratio'], v['tau_ratio']) == (1.0, 1.0)
+            assert v['regime'] == ('saturated' if v['saturation'] and v['disturbance'] > reach else 'linear')
+    scn = s.scenario(next(p for p in s.points if p.values['cell'] == 'nominal' and p.strategy == 'mbdr'))
+    assert scn.sensor.p_loss == 0.0 and scn.disturbance.amplitude == 0.0
+    assert scn.loops['left'].model.num[0][0][-1] == pytest.approx(0.1276)
+    for change in ({'factors': ['losses', 'weather']}, {'factors': []}, {'factors': ['losses', 'losses']}):
+        with pytest.raises(StudyError) as err:
+            study(small, sampling='factorial', **change)
+        assert err.value.key == 'factors'
+    with pytest.raises(StudyError) as err:
+        study(small, factors=['losses'])                  # a factor list is for the factorial design
+    assert err.value.key == 'factors'
+
+
+def test_the_factorial_effects_are_the_contrasts_of_the_cells_win_rates():
+    """A 2 x 2 design with known win rates per cell (MBDR wins 2 of 4, 3 of 4, 2 of 4, 4 of 4 in cells
+    (off, off), (on, off), (off, on), (on, on)): main effects and interaction by hand, in points."""
+    wins = {('', ): 2, ('losses',): 3, ('disturbance',): 2, ('losses', 'disturbance'): 4}
+    pairs, k = [], 0
+    for on, n in wins.items():
+        for j in range(4):
+            ic, mb = _draw(k, 0.02, True, 0.01 if j < n else 0.03, True)
+            cell = '+'.join(f for f in on if f) or 'nominal'
+            pairs.append(({**ic, 'cell': cell}, {**mb, 'cell': cell}))
+            k += 1
+    effects = factorial_effects(pairs, ['losses', 'disturbance'], reps=200)
+    p = {c: n / 4 for c, n in wins.items()}
+    losses = ((p[('losses',)] + p[('losses', 'disturbance')]) - (p[('',)] + p[('disturbance',)])) / 2
+    dist = ((p[('disturbance',)] + p[('losses', 'disturbance')]) - (p[('',)] + p[('losses',)])) / 2
+    both = ((p[('',)] + p[('losses', 'disturbance')]) - (p[('losses',)] + p[('disturbance',)])) / 2
+    for term, want in ((('losses',), losses), (('disturbance',), dist), (('losses', 'disturbance'), both)):
+        e, lo, hi = effects[term]
+        assert e == pytest.approx(100 * want) and lo <= e <= hi
+    assert factorial_effects(pairs, ['losses', 'disturbance'], reps=200) == effects      # seeded
+    assert all(math.isnan(e) for e, _, _ in factorial_effects(pairs[:4], ['losses', 'disturbance']).values())

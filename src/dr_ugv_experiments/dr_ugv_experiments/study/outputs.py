@@ -5,6 +5,7 @@ The maps return the values they draw, so that a test can hold them against the t
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -14,8 +15,9 @@ import numpy as np
 
 from dr_ugv_control.supervisor import LOST_IN_A_ROW, MAX_SAMPLE_AGE
 
-__all__ = ['write_table', 'paired', 'verdict', 'win_rate', 'plot_xte_ratio', 'plot_stability', 'energy_saved',
-           'plot_energy', 'write_report', 'PAPER_POWER_CUT', 'BOTH', 'IC_FAILED', 'MBDR_FAILED', 'NEITHER']
+__all__ = ['write_table', 'paired', 'verdict', 'win_rate', 'plot_xte_ratio', 'plot_stability',
+           'energy_saved', 'plot_energy', 'write_report', 'factorial_effects', 'PAPER_POWER_CUT',
+           'BOTH', 'IC_FAILED', 'MBDR_FAILED', 'NEITHER']
 
 PAPER_POWER_CUT = 0.27      # "27 % less power from N = 1 to 3" (the paper's conclusion)
 # A draw's class, like for like: both reached the goal (their tracking is compared), one failed (it loses),
@@ -211,7 +213,7 @@ def plot_energy(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, dict[st
 def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
     """report.md: where MBDR beats IC, where not and why, and the two questions, with numbers."""
     pairs = paired(rows)
-    lines = (_where_mbdr_wins(pairs, name) + _where_ic_wins(pairs) + _watchdog_table(rows)
+    lines = (_where_mbdr_wins(pairs, name) + _factorial(pairs) + _where_ic_wins(pairs) + _watchdog_table(rows)
              + _energy_table(rows) + _question1(rows) + _question2(rows))
     path = out / 'report.md'
     path.write_text('\n'.join(lines) + '\n')
@@ -239,12 +241,86 @@ def _where_mbdr_wins(pairs: list, name: str) -> list[str]:
                         ('all three (the paper\'s conditions)', lambda r: losses(r) and disturbed(r)
                          and model_error(r)),
                         ('none of them', lambda r: not (losses(r) or disturbed(r) or model_error(r)))):
-        judged = [verdict(ic, mb) for ic, mb in pairs if cond(ic)]
-        count = {c: sum(1 for k, _ in judged if k == c) for c in (BOTH, IC_FAILED, MBDR_FAILED, NEITHER)}
-        wins = sum(1 for k, w in judged if k == BOTH and w == 'mbdr')
-        lines.append(f'| {label} | {len(judged)} | {_rate_cell(wins, count[BOTH])} of {count[BOTH]} | '
-                     f'{count[IC_FAILED]} | {count[MBDR_FAILED]} | {count[NEITHER]} |')
+        lines.append(_class_row(label, [verdict(ic, mb) for ic, mb in pairs if cond(ic)]))
     return lines + _goal_failures(pairs)
+
+
+def _class_row(label: str, judged: list[tuple[str, str | None]]) -> str:
+    """A table row: the draws, MBDR's like-for-like win rate, and the draws where one or both fail."""
+    count = {c: sum(1 for k, _ in judged if k == c) for c in (BOTH, IC_FAILED, MBDR_FAILED, NEITHER)}
+    wins = sum(1 for k, w in judged if k == BOTH and w == 'mbdr')
+    return (f'| {label} | {len(judged)} | {_rate_cell(wins, count[BOTH])} of {count[BOTH]} | '
+            f'{count[IC_FAILED]} | {count[MBDR_FAILED]} | {count[NEITHER]} |')
+
+
+def factorial_effects(pairs: list, factors: Sequence[str], reps: int = 2000, seed: int = 0) \
+        -> dict[tuple[str, ...], tuple[float, float, float]]:
+    """The effects of a 2^k design on MBDR's like-for-like win rate (draws where both reach the goal), in
+    percentage points: for each set of factors, the mean rate of the cells where an even number of them is
+    off minus that of the others (a main effect for one factor, an interaction for more), with a 95 %
+    bootstrap interval (the draws resampled within each cell; seeded). NaN where a cell has no such draw."""
+    cells = list(itertools.product((False, True), repeat=len(factors)))
+    wins = {c: [] for c in cells}
+    for ic, mb in pairs:
+        kind, winner = verdict(ic, mb)
+        if kind == BOTH:
+            on = set(ic['cell'].split('+'))
+            wins[tuple(f in on for f in factors)].append(winner == 'mbdr')
+    if any(not w for w in wins.values()):
+        return {t: (math.nan,) * 3 for n in range(1, len(factors) + 1)
+                for t in itertools.combinations(factors, n)}
+    rng = np.random.default_rng(seed)
+    rates = np.array([[np.mean(w)] + [np.mean(rng.choice(w, len(w))) for _ in range(reps)]
+                      for w in (np.array(wins[c], float) for c in cells)])       # cells x (1 + reps)
+    out = {}
+    for n in range(1, len(factors) + 1):
+        for term in itertools.combinations(range(len(factors)), n):
+            sign = np.array([np.prod([1 if c[j] else -1 for j in term]) for c in cells], float)
+            effect = 100 * sign @ rates / (len(cells) / 2)
+            lo, hi = np.percentile(effect[1:], [2.5, 97.5])
+            out[tuple(factors[j] for j in term)] = (float(effect[0]), float(lo), float(hi))
+    return out
+
+
+def _factorial(pairs: list) -> list[str]:
+    """A factorial study's answer to "when": each cell's verdicts per regime, and the factors' effects."""
+    if not pairs or 'cell' not in pairs[0][0]:
+        return []
+    cells = list(dict.fromkeys(ic['cell'] for ic, _ in pairs))      # in the design's order
+    factors = cells[-1].split('+')                                   # the last has every factor on
+    lines = ['', '## When: each condition on and off (a factorial design)', '',
+             'Every combination of the conditions, each on (its level drawn from its range) or off (no loss, '
+             'no disturbance, the model equal to the real servo), the same number of draws each. The '
+             'saturated regime (the battery\'s saturation kept and a disturbance larger than the wheels can '
+             'reject at full voltage) apart from the linear one.', '',
+             f'| regime: conditions on | draws | {BOTH}: MBDR better | {IC_FAILED} | {MBDR_FAILED} | '
+             f'{NEITHER} |',
+             '|---|---|---|---|---|---|']
+    for regime in ('linear', 'saturated'):
+        for cell in cells:
+            sel = [verdict(ic, mb) for ic, mb in pairs if ic['cell'] == cell and ic['regime'] == regime]
+            if sel:
+                lines.append(_class_row(f'{regime}: {cell.replace("+", " + ").replace("_", " ")}', sel))
+    linear = [(ic, mb) for ic, mb in pairs if ic['regime'] == 'linear']
+    effects = factorial_effects(linear, factors)
+    lines += ['', 'The effects of the conditions on MBDR\'s like-for-like win rate in the linear regime '
+                  '(percentage points, 95 % bootstrap intervals): a main effect is the mean rate with the '
+                  'condition on minus with it off; an interaction, how much the effect of one condition '
+                  'depends on the others.', '', '| effect | percentage points |', '|---|---|']
+    for term, (e, lo, hi) in effects.items():
+        name = ' × '.join(t.replace('_', ' ') for t in term)
+        lines.append(f"| {name} | {_cell(e, '+.0f', '')} ({_cell(lo, '+.0f', '')} to "
+                     f"{_cell(hi, '+.0f', '')}) |")
+    every = ' × '.join(t.replace('_', ' ') for t in factors)
+    e, lo, hi = effects[tuple(factors)]
+    if math.isfinite(e):
+        shows = 'excludes' if lo > 0 or hi < 0 else 'includes'
+        lines += ['', f'The interaction of all the conditions ({every}) is {e:+.0f} points, its interval '
+                      f'{shows} 0: ' + ('MBDR\'s advantage depends on their being present together.'
+                                        if shows == 'excludes' else
+                                        'the draws do not show that MBDR\'s advantage needs them together; '
+                                        'read the main effects for what each condition does alone.')]
+    return lines
 
 
 def _goal_failures(pairs: list) -> list[str]:

@@ -19,7 +19,16 @@ axes:                       # random: [low, high] is a range (log-uniform for ra
   saturation: [true, false] # false: the servo's battery saturation lifted (the linear regime)
   seed: [0]                 # of the sensor's losses
 ```
-An axis left out keeps the base scenario's value. No ROS import.
+An axis left out keeps the base scenario's value.
+
+``sampling: factorial`` tests conditions instead: ``factors`` names some of :data:`FACTORS` (sample losses,
+a disturbance, model error), each on or off in every combination (2^k cells, ``samples`` draws each). Where
+a factor is on its axes are drawn from their ranges in ``axes``, where it is off they take the nominal value
+(no loss, no disturbance, the model equal to the real servo); the other axes are drawn as for ``random``.
+Each draw carries its ``cell`` (the factors on, joined by ``+``; ``nominal`` for none) and its ``regime``:
+``saturated`` where the battery's saturation is kept and the disturbance is more than the wheels can
+reject at full voltage while they follow the path (the servo's gain times the saturation, less the path's
+wheel speed), ``linear`` otherwise. No ROS import.
 """
 from __future__ import annotations
 
@@ -38,14 +47,19 @@ from dr_ugv_base.yamlio import read_named
 from dr_ugv_control.strategies import STRATEGIES
 from dr_ugv_experiments.scenario import PLAIN_NAME, Scenario, ScenarioError, load_scenario, plain_name
 
-__all__ = ['StudyError', 'Point', 'Study', 'load_study', 'parse_study', 'AXES', 'LIFTED_SATURATION_V']
+__all__ = ['StudyError', 'Point', 'Study', 'load_study', 'parse_study', 'AXES', 'FACTORS', 'NOMINAL',
+           'LIFTED_SATURATION_V', 'rejectable_disturbance']
 
 # axis -> (kind, accepted range): ratio (log-uniform at random), real (uniform), int (choice), bool
 AXES = {'gain_ratio': ('ratio', (0.05, 20.0)), 'tau_ratio': ('ratio', (0.05, 20.0)),
         'N': ('int', (1, QFT_MAX_N)), 'loss': ('real', LOSS_P), 'burst_stay': ('real', LOSS_P),
         'disturbance': ('real', (0.0, 100.0)), 'disturbance_omega': ('real', (0.0, 100.0)),
         'saturation': ('bool', None), 'seed': ('int', SEED)}
-KEYS = {'name', 'scenario', 'sampling', 'samples', 'seed', 'strategies', 'reference', 'axes'}
+KEYS = {'name', 'scenario', 'sampling', 'samples', 'seed', 'strategies', 'reference', 'axes', 'factors'}
+# factor -> its axes and their nominal values (the factor off)
+FACTORS = {'losses': {'loss': 0.0, 'burst_stay': 0.0}, 'disturbance': {'disturbance': 0.0},
+           'model_error': {'gain_ratio': 1.0, 'tau_ratio': 1.0}}
+NOMINAL = 'nominal'
 # "Lifted" saturation: far above any command the loops give on the H path.
 LIFTED_SATURATION_V = 1000.0
 
@@ -140,13 +154,20 @@ def parse_study(data: Any, source: str = '<study>', base: Path = Path('.')) -> S
     for axis, values in axes.items():
         _check_axis(axis, values, fail)
     sampling = data.get('sampling', 'grid')
-    if sampling not in ('grid', 'random'):
-        raise fail('sampling', f"must be grid or random, got {sampling!r}")
+    if sampling not in ('grid', 'random', 'factorial'):
+        raise fail('sampling', f"must be grid, random or factorial, got {sampling!r}")
+    factors = data.get('factors', [])
+    if sampling == 'factorial' and (not isinstance(factors, list) or not factors or any(
+            not isinstance(f, str) or f not in FACTORS for f in factors) or len(set(factors)) < len(factors)):
+        raise fail('factors', f'must name some of {", ".join(FACTORS)} (each once), got {factors!r}')
+    if sampling != 'factorial' and 'factors' in data:
+        raise fail('factors', 'is for sampling: factorial')
     samples, seed = data.get('samples', 100), data.get('seed', 0)
     for key, value, low in (('samples', samples, 1), ('seed', seed, 0)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise fail(key, f'must be an integer >= {low}, got {value!r}')
-    draws = _grid(axes, scenario) if sampling == 'grid' else _random(axes, scenario, samples, seed)
+    draws = _grid(axes, scenario) if sampling == 'grid' else _random(axes, scenario, samples, seed) \
+        if sampling == 'random' else _factorial(axes, factors, scenario, samples, seed)
     points = []
     for i, values in enumerate(draws):
         points += [Point(i, s, values) for s in strategies]
@@ -207,7 +228,34 @@ def _grid(axes: dict, scenario: Scenario) -> list[dict[str, Any]]:
             for combo in itertools.product(*(axes[n] for n in names))]
 
 
-def _random(axes: dict, scenario: Scenario, samples: int, seed: int) -> list[dict[str, Any]]:
+def rejectable_disturbance(scenario: Scenario) -> float:
+    """The largest output disturbance (rad/s) the wheels can still reject while following the path at
+    full battery voltage: the servo's gain times the saturation, less the path's wheel speed."""
+    servo = scenario.servos['left']
+    wheel_speed = scenario.pursuit.desired_linear_vel / scenario.geometry.wheel_radius
+    return servo.gain * servo.saturation - wheel_speed
+
+
+def _factorial(axes: dict, factors: list[str], scenario: Scenario, samples: int, seed: int) \
+        -> list[dict[str, Any]]:
+    """``samples`` draws in each combination of the factors on and off (the first factor varies slowest)."""
+    rng = np.random.default_rng(seed)
+    reach = rejectable_disturbance(scenario)
+    out = []
+    for on in itertools.product((False, True), repeat=len(factors)):
+        for values in _random(axes, scenario, samples, rng):
+            for factor, is_on in zip(factors, on, strict=True):
+                if not is_on:
+                    values.update(FACTORS[factor])
+            values['cell'] = '+'.join(f for f, is_on in zip(factors, on, strict=True) if is_on) or NOMINAL
+            values['regime'] = 'saturated' if values['saturation'] and values['disturbance'] > reach \
+                else 'linear'
+            out.append(values)
+    return out
+
+
+def _random(axes: dict, scenario: Scenario, samples: int, seed: int | np.random.Generator) \
+        -> list[dict[str, Any]]:
     """``samples`` draws: a two-value real or ratio axis is a range, any other list a choice."""
     rng = np.random.default_rng(seed)
     defaults = _defaults(scenario)
