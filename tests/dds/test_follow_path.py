@@ -83,13 +83,15 @@ def test_goals_are_followed_preempted_cancelled_reached_and_refused():
             graph.start(probe)
             assert client.wait_for_server(timeout_sec=30)
             # the stand-ins announce Jazzy's types: /tf as rosbags' Jazzy store hashes it, the feedback as
-            # rosidl hashed the installed definition (tests/unit/test_interface_packages.py ties both)
-            assert advertised(probe.node, '/tf') == {JAZZY.hash_rihs01('tf2_msgs/msg/TFMessage')}
-            # and the stack's own as a bag's schema has them (tests/unit/test_interface_packages.py)
-            assert advertised(probe.node, '/left/voltage_cmd') == \
-                {typestore().hash_rihs01('dr_ugv_msgs/msg/WheelCommand')}
-            assert advertised(probe.node, '/follow_path/_action/feedback') == \
-                {rosidl_hashes('nav2_msgs', 'action', 'FollowPath')[FEEDBACK]}
+            # rosidl hashed the installed definition, the stack's own as a bag's schema has them
+            # (tests/unit/test_interface_packages.py ties each to its reference)
+            wheel_command = typestore().hash_rihs01('dr_ugv_msgs/msg/WheelCommand')
+            for topic, want in (('/tf', JAZZY.hash_rihs01('tf2_msgs/msg/TFMessage')),
+                                ('/left/voltage_cmd', wheel_command),
+                                ('/follow_path/_action/feedback',
+                                 rosidl_hashes('nav2_msgs', 'action', 'FollowPath')[FEEDBACK])):
+                probe.wait_for(lambda topic=topic: advertised(probe.node, topic), 30, graph, topic)
+                assert advertised(probe.node, topic) == {want}, topic
             # no path yet: the robot stands still
             probe.wait_for(lambda: len(probe.get('/wheel_speed_ref')) >= 3, 30, graph, 'references')
             assert all(list(m.velocity) == [0.0, 0.0] for m in probe.get('/wheel_speed_ref'))
