@@ -12,6 +12,7 @@ from rosbags.typesys import Stores, get_typestore
 from dr_ugv_analysis import analyze
 from dr_ugv_bag import open_bag
 from dr_ugv_bag.comparison import compare_bags
+from dr_ugv_bag.types import typestore
 from dr_ugv_experiments.cli import main
 from dr_ugv_experiments.offline import run_offline
 from dr_ugv_experiments.runner import RunError, run_scenario, scenario_overrides
@@ -110,7 +111,7 @@ def test_the_recorded_feedback_decodes_into_numbers_and_tf_is_the_odometry(small
         for _, channel, _, m in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
             foxglove.setdefault(channel.topic, []).append(m)
     for topic in ('/left/controller_state', '/pursuit/tracking', '/sensor/energy', '/right/voltage_cmd'):
-        fields = [f for f in msgs[topic][0].__dataclass_fields__ if f not in ('header', '__msgtype__')]
+        fields = [name for name, _ in typestore().fielddefs[msgs[topic][0].__msgtype__][1]][1:]  # no header
         np.testing.assert_equal([[getattr(m, f) for f in fields] for m in foxglove[topic]],
                                 [[getattr(m, f) for f in fields] for m in msgs[topic]])
     stamps, tables = {}, {}
