@@ -33,7 +33,7 @@ stand_ins=$(.venv/bin/python scripts/setup_workspace.py stand-ins ros2_ws)
 built=ros2_ws/install/.dr-ugv-built
 sources=$({ find src ros2_ws/stand_ins -type f ! -path '*/__pycache__/*' ! -path '*.egg-info/*' | sort
             cat src/*/setup.py src/*/setup.cfg src/*/package.xml
-            find ros2_ws/stand_ins src/*/msg src/*/action src/*/CMakeLists.txt -type f 2>/dev/null | sort | xargs cat
+            find ros2_ws/stand_ins src/*/msg src/*/action src/*/CMakeLists.txt -type f 2>/dev/null | sort | xargs -r cat
             echo "$stand_ins"; } | sha1sum | cut -d' ' -f1)
 if [ "$(cat "$built" 2>/dev/null)" != "$sources" ]; then
   paths=("../src"); for p in $stand_ins; do paths+=("stand_ins/$p"); done

@@ -336,7 +336,7 @@ def _wait_for_end(graph: Graph, probe: Probe, scn: Scenario, duration: float | N
             start = PeriodClock(scn.T).index(first[0].header.stamp)
         tracking = probe.since('/pursuit/tracking', seen)
         seen += len(tracking)
-        if duration is None and any(_goal(m) for m in tracking):
+        if duration is None and any(m.goal_reached for m in tracking):
             return Outcome('goal', max(k, 0), first_period=start or 0)
         if start is not None and k - start >= limit:     # the simulator stopped there by itself
             return Outcome('duration_limit', k, first_period=start)
@@ -364,11 +364,6 @@ def _speed(progress: list, period: float) -> float:
     clock = PeriodClock(period)
     periods = clock.index(progress[-1][1].time_ref) - clock.index(progress[0][1].time_ref)
     return periods * period / max((progress[-1][0] - progress[0][0]) * 1e-9, 1e-9)
-
-
-def _goal(msg) -> bool:
-    """A /pursuit/tracking message says the goal is reached."""
-    return msg.goal_reached
 
 
 def _ordered_stop(graph: Graph, probe: Probe, outcome: Outcome, period: float) -> Outcome:

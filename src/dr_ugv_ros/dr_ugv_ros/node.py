@@ -172,14 +172,14 @@ class LeanExecutor:
 
     def _step_tasks(self) -> None:
         """Step every pending task once (a new one made meanwhile too); an exception of one is raised."""
-        while pending := [t for t in self.tasks if not t.done()]:
-            for task in pending:
+        i = 0
+        while i < len(self.tasks):          # one made meanwhile (a future's done callback) is appended
+            task, i = self.tasks[i], i + 1
+            if not task.done():
                 task()
                 if task.exception() is not None:
                     raise task.exception()
-            self.tasks = [t for t in self.tasks if not t.done()]
-            if all(t in pending for t in self.tasks):
-                break
+        self.tasks = [t for t in self.tasks if not t.done()]
 
     def wake(self) -> None:
         """End the executor's current wait (its stops are looked at then)."""

@@ -234,8 +234,7 @@ def _where_mbdr_wins(pairs: list, name: str) -> list[str]:
              'cover different stretches of the path). Shares with their 95 % Wilson intervals. Maps: '
              '`xte_ratio.png`, `stability.png`, `energy.png`; every figure is in `study.csv` / '
              '`study.parquet`.', '',
-             f'| draws with | draws | {BOTH}: MBDR better | {IC_FAILED} | {MBDR_FAILED} | {NEITHER} |',
-             '|---|---|---|---|---|---|']
+             *_class_header('draws with')]
     for label, cond in (('any values', lambda r: True), ('sample losses (> 5 %)', losses),
                         ('a disturbance (> 0.1 rad/s)', disturbed), ('model error (> 20 %)', model_error),
                         ('all three (the paper\'s conditions)', lambda r: losses(r) and disturbed(r)
@@ -243,6 +242,12 @@ def _where_mbdr_wins(pairs: list, name: str) -> list[str]:
                         ('none of them', lambda r: not (losses(r) or disturbed(r) or model_error(r)))):
         lines.append(_class_row(label, [verdict(ic, mb) for ic, mb in pairs if cond(ic)]))
     return lines + _goal_failures(pairs)
+
+
+def _class_header(label: str) -> list[str]:
+    """The head of a table of :func:`_class_row` rows."""
+    return [f'| {label} | draws | {BOTH}: MBDR better | {IC_FAILED} | {MBDR_FAILED} | {NEITHER} |',
+            '|---|---|---|---|---|---|']
 
 
 def _class_row(label: str, judged: list[tuple[str, str | None]]) -> str:
@@ -293,9 +298,7 @@ def _factorial(pairs: list) -> list[str]:
              'no disturbance, the model equal to the real servo), the same number of draws each. The '
              'saturated regime (the battery\'s saturation kept and a disturbance larger than the wheels can '
              'reject at full voltage) apart from the linear one.', '',
-             f'| regime: conditions on | draws | {BOTH}: MBDR better | {IC_FAILED} | {MBDR_FAILED} | '
-             f'{NEITHER} |',
-             '|---|---|---|---|---|---|']
+             *_class_header('regime: conditions on')]
     for regime in ('linear', 'saturated'):
         for cell in cells:
             sel = [verdict(ic, mb) for ic, mb in pairs if ic['cell'] == cell and ic['regime'] == regime]
