@@ -42,9 +42,14 @@ def commands(bag):
         return out
 
 
-@pytest.mark.parametrize('strategy', ['fast', 'ic', 'mbdr'])
-def test_the_graph_drives_the_h_to_its_end_exactly_as_the_offline_run(small_h, strategy, tmp_path):
-    scn = small_h(strategy=strategy, N=1 if strategy == 'fast' else 3)
+@pytest.mark.parametrize('strategy, unmodelled', [('fast', {}), ('ic', {}), ('mbdr', {}),
+                                                   ('ic', {'lag': 0.03, 'delay': 2})])
+def test_the_graph_drives_the_h_to_its_end_exactly_as_the_offline_run(small_h, strategy, unmodelled,
+                                                                      tmp_path):
+    # the last: the servos with an extra pole and a transport delay, which the simulator node's parameters
+    # and the wheel controllers' discrete plant carry
+    scn = small_h(strategy=strategy, N=1 if strategy == 'fast' else 3,
+                  actuator={'saturation': 11.1, 'dead_zone': 0.5, **unmodelled})
     result = run_scenario(scn, tmp_path / 'bag')
     offline = run_offline(scn)
     assert result.goal_reached and offline.goal_reached

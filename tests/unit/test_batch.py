@@ -1,7 +1,7 @@
 """The batched runner (dr_ugv_experiments.batch) gives each run of a batch what the single-run offline runner
 gives it, bit for bit (both call the same rules; where the batch still has its own, the wheel loops, it
-rounds as the single run does), on random points of every strategy, loss pattern, disturbance and
-saturation."""
+rounds as the single run does), on random points of every strategy, loss pattern, disturbance, saturation
+and unmodelled dynamics (an extra pole, a transport delay)."""
 import numpy as np
 import pytest
 
@@ -34,7 +34,10 @@ def random_points(base, n: int, seed: int):
                         model={'num': [float(g * 0.1276)], 'den': [float(tau * 0.1235), 1.0]}, sensor=sensor,
                         disturbance={'amplitude': float(rng.uniform(0, 2)), 'omega': 0.2,
                                      'acts_on': ['output', 'measurement'][rng.integers(2)]},
-                        actuator={'saturation': [11.1, 1000.0][rng.integers(2)], 'dead_zone': 0.5}))
+                        actuator={'saturation': [11.1, 1000.0][rng.integers(2)], 'dead_zone': 0.5},
+                        # the unmodelled dynamics on half the points, per wheel
+                        servo={w: {'lag': float(rng.uniform(0, 0.06)) * (i % 2), 'delay': int(rng.integers(4))
+                                   * (i % 2)} for w in ('left', 'right')}))
     return out
 
 

@@ -12,7 +12,7 @@ from dr_ugv_sim.kinematics import (
     integrate_wheels,
     yaw_to_quaternion,
 )
-from dr_ugv_sim.servo import FirstOrderSegment
+from dr_ugv_sim.servo import ServoSegment
 
 HALF_PI = '1.570796326794896619231321691639751442098584699687552910487'
 GEOM = DiffDriveGeometry(wheel_radius=0.05, wheel_separation=0.25)
@@ -100,8 +100,8 @@ def test_twist_integration_is_the_limit_of_euler_and_rk4():
 
 
 def servo_segments():
-    left = FirstOrderSegment(start=0.4, target=1.3, tau=0.1235)
-    right = FirstOrderSegment(start=1.1, target=-0.2, tau=0.11)
+    left = ServoSegment(start=0.4, target=1.3, tau=0.1235)
+    right = ServoSegment(start=1.1, target=-0.2, tau=0.11)
     return left, right
 
 
@@ -127,7 +127,7 @@ def test_wheel_trajectory_quadrature_converges_at_high_order():
 
 
 def test_constant_wheel_speeds_give_the_arc():
-    left, right = FirstOrderSegment(0.8, 0.8, 0.1), FirstOrderSegment(2.0, 2.0, 0.1)
+    left, right = ServoSegment(0.8, 0.8, 0.1), ServoSegment(2.0, 2.0, 0.1)
     v, omega = GEOM.twist(0.8, 2.0)
     start = Pose2D(0.1, 0.2, 0.3)
     expected = as_array(integrate_twist(start, v, omega, 0.7))

@@ -61,16 +61,23 @@ def test_the_report_is_complete_and_the_main_jobs():
     assert {r['scenario'] for r in RUNS.values()} == {'h_path'}
 
 
-def test_the_guide_quotes_the_study_report_which_is_made_from_its_table(tmp_path):
-    """docs/guide.md's quoted study findings are lines of docs/results/study_report.md, and that report is
-    what write_report makes of docs/results/study.parquet (the default study's table), to the byte."""
+@pytest.mark.parametrize('table, report, name', [
+    ('study.parquet', 'study_report.md', 'paper_claim'), ('unmodelled.parquet', 'unmodelled_report.md', 'unmodelled')])
+def test_each_study_report_of_the_guide_is_made_from_its_table(tmp_path, table, report, name):
+    """docs/results' study reports (the default study's, the unmodelled-dynamics study's) are what
+    write_report makes of their tables, to the byte."""
     import pyarrow.parquet as pq
 
     from dr_ugv_experiments.study.outputs import write_report
     results = ROOT / 'docs' / 'results'
-    rows = pq.read_table(results / 'study.parquet').to_pylist()
-    made = write_report(rows, tmp_path, 'paper_claim').read_text()
-    assert made == (results / 'study_report.md').read_text()
+    rows = pq.read_table(results / table).to_pylist()
+    assert write_report(rows, tmp_path, name).read_text() == (results / report).read_text()
+
+
+def test_the_guide_quotes_lines_of_the_study_reports():
+    results = ROOT / 'docs' / 'results'
+    lines = {line for report in ('study_report.md', 'unmodelled_report.md')
+             for line in (results / report).read_text().splitlines()}
     guide = (ROOT / 'docs' / 'guide.md').read_text()
     quoted = [line[2:] for line in guide.splitlines() if line.startswith('> ')]
-    assert len(quoted) >= 4 and all(q in made.splitlines() for q in quoted)
+    assert len(quoted) >= 6 and all(q in lines for q in quoted)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from dr_ugv_sim.servo import FirstOrderSegment, ServoParams, WheelServo
+from dr_ugv_sim.servo import ServoParams, ServoSegment, WheelServo
 
 K, TAU, T = 0.1276, 0.1235, 0.1
 LINEAR = ServoParams(dead_zone=0.0, saturation=math.inf)
@@ -31,16 +31,22 @@ def test_wheel_angle_is_the_exact_integral_of_the_step_response():
     np.testing.assert_allclose([s.angle for s in steps], expected, rtol=0, atol=1e-12)
 
 
-def test_speed_and_angle_match_augmented_state_zoh_for_any_input():
-    # Independent reference: [w, theta]' = [-1/tau 0; 1 0] x + [K/tau; 0] v, discretized by python-control.
-    aug = ct.sample_system(ct.ss([[-1 / TAU, 0], [1, 0]], [[K / TAU], [0]], np.eye(2), 0), T, method='zoh')
-    u = np.random.default_rng(1).uniform(-8, 8, 60)
-    servo, x = WheelServo(LINEAR, T), np.zeros(2)
+@pytest.mark.parametrize('lag', [0.0, 0.04], ids=['eq12', 'extra-pole'])
+def test_speed_and_angle_match_augmented_state_zoh_for_any_input(lag):
+    # Independent reference: [w, theta]' = [-1/tau 0; 1 0] x + [K/tau; 0] v, discretized by python-control
+    # (the matrix exponential); with the extra pole, [v_f, w, theta] with v_f' = (v - v_f)/lag in front,
+    # against the servo's two-exponential closed form
+    A, B = [[-1 / TAU, 0], [1, 0]], [[K / TAU], [0]]
+    if lag:
+        A, B = [[-1 / lag, 0, 0], [K / TAU, -1 / TAU, 0], [0, 1, 0]], [[1 / lag], [0], [0]]
+    aug = ct.sample_system(ct.ss(A, B, np.eye(len(A)), 0), T, method='zoh')
+    u = np.random.default_rng(1).uniform(-8, 8, 80)
+    servo, x = WheelServo(ServoParams(dead_zone=0.0, saturation=math.inf, lag=lag), T), np.zeros(len(A))
     for uk in u:
         s = servo.step(uk)
         x = aug.A @ x + aug.B[:, 0] * uk
-        assert s.speed == pytest.approx(x[0], abs=1e-12)
-        assert s.angle == pytest.approx(x[1], abs=1e-11)
+        assert s.speed == pytest.approx(x[-2], abs=1e-12)
+        assert s.angle == pytest.approx(x[-1], abs=1e-11)
 
 
 def test_saturation_caps_the_steady_state_and_is_timed():
@@ -103,7 +109,7 @@ def test_wheels_have_their_own_parameters():
 
 
 def test_segment_integral_is_consistent_with_its_speed():
-    seg = FirstOrderSegment(start=0.3, target=1.1, tau=TAU)
+    seg = ServoSegment(start=0.3, target=1.1, tau=TAU)
     assert float(seg.integral(T)) == pytest.approx(quad(seg.speed, 0, T, epsabs=1e-15)[0], abs=1e-14)
     assert float(seg.integral(1e-9)) == pytest.approx(0.3e-9, rel=1e-8)
 
@@ -123,3 +129,49 @@ def test_invalid_period_and_command_raise():
         WheelServo(ServoParams(), 0.0)
     with pytest.raises(ValueError, match='command'):
         WheelServo(ServoParams(), T).step(math.nan)
+
+
+# --- the unmodelled dynamics: an extra pole in front of eq. 12 and a transport delay ---------------------
+
+LAG = 0.04
+
+
+def test_extra_pole_segment_inside_the_period_is_the_integral_of_its_speed():
+    # inside a period: the speed against the matrix exponential at each t, the angle against quadrature
+    from scipy.linalg import expm
+    servo = WheelServo(ServoParams(dead_zone=0.0, saturation=math.inf, lag=LAG), T)
+    servo.step(6.0)
+    state = np.array([servo._drive / K, servo.speed, 0.0])       # v_f, w, theta at the period's start
+    seg = servo.step(-3.0).segment
+    A = np.array([[-1 / LAG, 0, 0, 1 / LAG], [K / TAU, -1 / TAU, 0, 0], [0, 1, 0, 0], [0, 0, 0, 0]])
+    for t in (0.0, 0.013, 0.05, 0.1):
+        x = expm(A * t) @ np.r_[state, -3.0]
+        assert seg.speed(t) == pytest.approx(x[1], abs=1e-12)
+        assert seg.integral(t) == pytest.approx(quad(seg.speed, 0, t)[0], abs=1e-12)
+
+
+def test_no_extra_pole_is_the_first_order_servo_bit_for_bit():
+    u = np.random.default_rng(2).uniform(-12, 12, 50)
+    plain, zero = WheelServo(ServoParams(), T), WheelServo(ServoParams(lag=0.0, delay=0), T)
+    for uk in u:
+        a, b = plain.step(uk), zero.step(uk)
+        assert (a.speed, a.angle, a.energy) == (b.speed, b.angle, b.energy)
+
+
+@pytest.mark.parametrize('delay', [1, 3])
+def test_a_delay_of_d_periods_holds_the_command_of_d_periods_before(delay):
+    u = np.random.default_rng(3).uniform(-12, 12, 40)
+    late, now = WheelServo(ServoParams(delay=delay), T), WheelServo(ServoParams(), T)
+    got = [late.step(uk) for uk in u]
+    want = [now.step(uk) for uk in np.r_[np.zeros(delay), u[:-delay]]]
+    assert [s.speed for s in got] == [s.speed for s in want]
+    assert [s.command for s in got] == [s.command for s in want]
+    assert late.energy == now.energy and late.time_saturated == now.time_saturated
+
+
+@pytest.mark.parametrize('field, value, message', [
+    ('lag', 0.07, 'lag must be in [0, tau/2'), ('lag', -0.01, 'lag'), ('delay', 1.5, 'whole number'),
+    ('delay', -1, 'delay')])
+def test_unmodelled_dynamics_out_of_range_are_refused_by_name(field, value, message):
+    with pytest.raises(ValueError, match=message.replace('[', r'\[')):
+        ServoParams(**{field: value})

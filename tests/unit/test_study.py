@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from dr_ugv_control.synthesis import design
 from dr_ugv_experiments.study.engine import run_study
 from dr_ugv_experiments.study.evaluate import evaluate
 from dr_ugv_experiments.study.outputs import (
@@ -15,9 +16,11 @@ from dr_ugv_experiments.study.outputs import (
     MBDR_FAILED,
     NEITHER,
     PAPER_POWER_CUT,
+    example_coordinates,
     factorial_effects,
     plot_energy,
     plot_stability,
+    plot_unmodelled,
     plot_xte_ratio,
     verdict,
     win_rate,
@@ -255,3 +258,64 @@ def test_the_factorial_effects_are_the_contrasts_of_the_cells_win_rates():
         assert e == pytest.approx(100 * want) and lo <= e <= hi
     assert factorial_effects(pairs, ['losses', 'disturbance'], reps=200) == effects      # seeded
     assert all(math.isnan(e) for e, _, _ in factorial_effects(pairs[:4], ['losses', 'disturbance']).values())
+
+
+def test_the_unmodelled_axes_give_both_real_servos_what_the_model_lacks_and_nothing_when_off(small):
+    s = study(small, sampling='grid', axes={'delay': [0, 3], 'lag_ratio': [0.0, 0.4], 'N': [4]})
+    draws = [p for p in s.points if not p.question and p.strategy == 'mbdr']
+    assert sorted((p.values['delay'], p.values['lag_ratio']) for p in draws) == [
+        (0, 0.0), (0, 0.4), (3, 0.0), (3, 0.4)]
+    for p in draws:
+        scn = s.scenario(p)
+        for w in ('left', 'right'):
+            assert scn.servos[w].lag == pytest.approx(p.values['lag_ratio'] * 0.1235)
+            assert scn.servos[w].delay == p.values['delay']
+        # the model stays first order; the analysed real plant has the delay's poles at z = 0
+        assert len(scn.loops['left'].model.den[0][0]) == 2
+        poles = design(scn.loops['left']).plant_T.poles()
+        assert sum(abs(z) < 1e-12 for z in poles) == p.values['delay']
+    off = next(p for p in draws if (p.values['delay'], p.values['lag_ratio']) == (0, 0.0))
+    plain = next(p for p in study(small, sampling='grid', axes={'N': [4]}).points
+                 if not p.question and p.strategy == 'mbdr')
+    assert s.scenario(off).to_yaml() == study(small).scenario(plain).to_yaml()   # the base's servo, unchanged
+    f = study(small, sampling='factorial', factors=['unmodelled'], samples=3,
+              axes={'delay': [1, 2, 3], 'lag_ratio': [0.1, 0.5], 'N': [2]})
+    for p in f.points:
+        if not p.question:
+            v = p.values
+            assert (v['delay'], v['lag_ratio']) == (0, 0.0) if v['cell'] == 'nominal' else \
+                v['delay'] in (1, 2, 3) and 0.1 <= v['lag_ratio'] <= 0.5
+    with pytest.raises(StudyError) as err:
+        study(small, axes={'lag_ratio': [0.0, 0.7]})          # the extra pole is the fast one
+    assert err.value.key == 'axes.lag_ratio'
+
+
+def test_the_papers_examples_sit_on_the_map_where_their_loop_files_put_them():
+    # Example 2's real plant is 0.13 / (z^3 (z - 0.92)) against the model 0.15 / (z - 0.9): three periods
+    # of delay, no extra pole; Example 1's differs by a slow pole-zero pair: neither (paper, sec. 6)
+    assert example_coordinates() == {'example1': (0, 0.0), 'example2': (3, 0.0)}
+
+
+def _loop_draw(point, N, delay, lag, peaks, margins, stable=(True, True), xte=(0.01, 0.01)):
+    base = {'question': '', 'point': point, 'N': N, 'delay': delay, 'lag_ratio': lag, 'goal_reached': True,
+            'gain_ratio': 1.0, 'tau_ratio': 1.0, 'loss': 0.0, 'disturbance': 0.0, 'saturation': True,
+            'time_saturated_s': 0.0, 'total_energy_J': 1.0, 'sensor_energy_J': 0.1, 'path_progress': 1.0}
+    return [{**base, 'strategy': s, 'sensitivity_peak_dB': peaks[j], 'qft_margin_ok': margins[j],
+             'stable': stable[j], 'xte_rms_m': xte[j]} for j, s in enumerate(('ic', 'mbdr'))]
+
+
+def test_the_unmodelled_map_and_report_say_where_the_margin_verdict_flips_towards_ic(tmp_path):
+    """At N = 4 IC alone keeps the QFT margin from delay 2 to the map's largest, 3; at N = 2 IC alone keeps it
+    at delay 1 but neither does at 2: no flip there. The map draws each draw's peak gap."""
+    rows = []
+    for d, (ic_ok, mb_ok) in enumerate([(True, True), (True, True), (True, False), (True, False)]):
+        rows += _loop_draw(2 * d, 4, d, 0.0, (1.0 + d, 2.0 + 3 * d), (ic_ok, mb_ok))
+    for d, (ic_ok, mb_ok) in enumerate([(True, True), (True, False), (False, False), (False, False)]):
+        rows += _loop_draw(2 * d + 1, 2, d, 0.0, (2.0, 9.0), (ic_ok, mb_ok), stable=(True, d < 3),
+                           xte=(0.01, 0.02))
+    drawn = plot_unmodelled(rows, tmp_path / 'unmodelled.png')
+    np.testing.assert_allclose(drawn[4], [[d, 0.0, 1.0 + 2 * d] for d in range(4)])
+    text = write_report(rows, tmp_path, 'unmodelled').read_text()
+    assert 'N = 2, extra pole 0 τ: nowhere; N = 4, extra pole 0 τ: from a delay of 2 on.' in text
+    assert '| 3 | 2 / 9† dB; IC 2.00× |' in text              # MBDR unstable at delay 3, IC tracks 2x better
+    assert '| 2 | 3✓ / 8 dB; equal |' in text

@@ -11,7 +11,8 @@ import sys
 from typing import Any
 
 __all__ = ['PERIOD_S', 'RATIO_N', 'DURATION_S', 'SEED', 'COEFFICIENT', 'KP', 'TI_S', 'TD_S', 'ND',
-           'SERVO_GAIN', 'SERVO_TAU_S', 'PHYSICAL', 'LOSS_P', 'WHEEL_M', 'MAX_STEPS', 'QFT_MAX_N',
+           'SERVO_GAIN', 'SERVO_TAU_S', 'SERVO_DELAY', 'PHYSICAL', 'LOSS_P', 'WHEEL_M', 'MAX_STEPS',
+           'QFT_MAX_N',
            'POSITION_M', 'PATH_SIZE_M', 'MIN_SEGMENT_M', 'SIGNAL', 'FREQUENCY_RAD_S',
            'WHEEL_SPEED_RAD_S', 'TINY', 'finite_number', 'within', 'check', 'setting', 'check_fields',
            'blamed_field']
@@ -28,6 +29,7 @@ TD_S = (0.0, 100.0)              # Td, s
 ND = (0.0, float('inf'))         # the derivative filter Nd; 0 excluded (inf: the ideal derivative)
 SERVO_GAIN = (0.0, 100.0)        # K, rad/s per V; 0 excluded
 SERVO_TAU_S = (0.0, 100.0)       # tau, s; 0 excluded
+SERVO_DELAY = (0, 100)           # a servo's transport delay, fast periods
 # resistance (0 excluded), dead zone, back-EMF, sensor energy and power, pursuit settings (0 excluded)
 PHYSICAL = (0.0, 1e3)
 LOSS_P = (0.0, 0.999)            # loss and burst probabilities

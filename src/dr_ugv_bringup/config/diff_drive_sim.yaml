@@ -14,6 +14,8 @@
       dead_zone: 0.5          # V (assumption: the paper gives none)
       resistance: 2.2         # ohm (assumption: Pololu 37D 12 V stall current)
       back_emf: 0.0           # V s/rad, 0: 1/gain
+      lag: 0.0                # s, an extra pole eq. 12 lacks (0: none; at most tau/2)
+      delay: 0                # periods of transport delay of the command (0: none)
     right:
       gain: 0.1276
       tau: 0.1235
@@ -21,3 +23,5 @@
       dead_zone: 0.5
       resistance: 2.2
       back_emf: 0.0
+      lag: 0.0
+      delay: 0

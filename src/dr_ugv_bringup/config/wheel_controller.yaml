@@ -4,7 +4,7 @@
 /**:
   ros__parameters:
     strategy: mbdr            # fast | ic | ic-realign | mbdr
-    plant: {num: [0.1276], den: [0.1235, 1.0]}
+    plant: {num: [0.1276], den: [0.1235, 1.0]}   # + dt: T for a discrete process (z; a delay)
     model: {num: [0.1276], den: [0.1235, 1.0]}   # the paper's mismatch: {num: [0.2], den: [0.2, 1.0]}
     pid: {Kp: 6.0, Ti: 0.12, Td: 0.0}
     mbdr: {variant: model-matching, resample: log}

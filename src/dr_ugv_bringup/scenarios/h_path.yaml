@@ -12,7 +12,7 @@ seed: 0                     # sensor losses
 robot: {wheel_radius: 0.035, wheel_separation: 0.15}   # m (assumed: the paper gives none)
 servo:                      # the real wheel servos, eq. 12 (rad/s per V, s)
   left: {gain: 0.1276, tau: 0.1235}
-  right: {gain: 0.1276, tau: 0.1235}
+  right: {gain: 0.1276, tau: 0.1235}   # + lag (s), delay (periods): an extra pole, a transport delay
 actuator: {saturation: 11.1, dead_zone: 0.5}           # V: 3-cell battery; assumed dead zone
 
 model: {num: [0.2], den: [0.2, 1]}       # the designer's model: the paper's mismatch (sec. 7)

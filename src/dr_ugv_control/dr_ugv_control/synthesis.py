@@ -27,7 +27,7 @@ from dr_ugv_control.controllers import Controllers
 from dr_ugv_control.loopfile import DEFAULT_ND, PID, LoopSpec
 
 __all__ = ['SynthesisError', 'Design', 'design', 'resample_zoh', 'pid_continuous', 'pid_discrete', 'zoh',
-           'as_tf', 'discrete_tf']
+           'zoh_delayed', 'as_tf', 'discrete_tf']
 
 # Pole-zero pairs closer than this (relative) are cancelled when simplifying a transfer function.
 CANCEL_TOL = 1e-7
@@ -91,6 +91,14 @@ def discrete_tf(sys: ct.LTI) -> DiscreteTF:
 def zoh(sys: ct.LTI, period: float) -> ct.TransferFunction:
     """Exact zero-order-hold discretization of a continuous SISO system at ``period`` (s)."""
     return as_tf(ct.sample_system(ct.ss(sys), period, method='zoh'))
+
+
+def zoh_delayed(num, den, period: float, delay: int = 0) -> ct.TransferFunction:
+    """The exact ZOH discretization of the continuous num/den (descending powers of s) at ``period`` (s),
+    times z^-delay: a process whose input arrives ``delay`` periods late."""
+    g = zoh(ct.tf(num, den), period)
+    num_z, den_z = _coeffs(g)
+    return ct.tf(num_z, np.r_[den_z, np.zeros(delay)], period)
 
 
 def pid_discrete(Kp: float, Ti: float, Td: float, T: float, Nd: float = math.inf) -> ct.TransferFunction:

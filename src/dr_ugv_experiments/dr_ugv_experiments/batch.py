@@ -44,7 +44,7 @@ from dr_ugv_sim.diff_drive import disturbance_angle, disturbance_at
 from dr_ugv_sim.energy import held_voltage_energy, mean_current, sensor_energy
 from dr_ugv_sim.gate import finite_input
 from dr_ugv_sim.kinematics import advance_pose, quadrature
-from dr_ugv_sim.servo import first_order_angle, first_order_speed
+from dr_ugv_sim.servo import decays, lag_part, servo_angle, servo_speed
 
 __all__ = ['run_batch']
 
@@ -125,24 +125,29 @@ def _params(scenarios: Sequence[Scenario], wheel: str, name: str) -> np.ndarray:
 
 class _Servos:
     """Both wheel servos of every run (dr_ugv_sim.servo, .diff_drive): their per-run constants and state
-    (speed, energy, periods saturated and in the dead zone)."""
+    (speed, the extra pole's state, the commands on their way, energy, periods saturated and in the dead
+    zone)."""
 
     def __init__(self, scenarios: Sequence[Scenario], T: float):
         B = len(scenarios)
         self.T = T
-        self.gain, self.tau, self.sat, self.dz, self.res, self.kemf = (
+        self.gain, self.tau, self.sat, self.dz, self.res, self.kemf, self.lag = (
             np.stack([_params(scenarios, w, n) for w in WHEELS], axis=1)
-            for n in ('gain', 'tau', 'saturation', 'dead_zone', 'resistance', 'back_emf'))
+            for n in ('gain', 'tau', 'saturation', 'dead_zone', 'resistance', 'back_emf', 'lag'))
+        self.delay = np.stack([_params(scenarios, w, 'delay') for w in WHEELS], axis=1).astype(np.int64)
         self.amp = np.array([s.disturbance.amplitude for s in scenarios])[:, None]
         self.omega = np.array([s.disturbance.omega for s in scenarios])[:, None]
         self.moved = np.array([s.disturbance.acts_on == 'output' for s in scenarios])[:, None]
         self.ts, self.wq = quadrature(T)        # as dr_ugv_sim.kinematics.integrate_wheels: (16,) each
-        # exp(-t/tau) and expm1(-t/tau) at T and at the quadrature nodes, once per run
-        self.decay_T, self.em1_T = np.exp(-T / self.tau), np.expm1(-T / self.tau)
-        self.decay_q = np.exp(-self.ts[None, None, :] / self.tau[..., None])                 # (B, 2, 16)
-        self.em1_q = np.expm1(-self.ts[None, None, :] / self.tau[..., None])
-        self.speed, self.energy = np.zeros((B, 2)), np.zeros((B, 2))
+        # exp(-t/tc) and expm1(-t/tc) of both poles at T and at the quadrature nodes, once per run
+        (self.decay_T, self.em1_T), (self.lag_T, self.lag_em1_T) = decays(T, self.tau), decays(T, self.lag)
+        (self.decay_q, self.em1_q), (self.lag_q, self.lag_em1_q) = (
+            decays(self.ts[None, None, :], tc[..., None]) for tc in (self.tau, self.lag))    # (B, 2, 16)
+        self.speed, self.drive, self.energy = np.zeros((B, 2)), np.zeros((B, 2)), np.zeros((B, 2))
         self.n_sat, self.n_dead = np.zeros((B, 2)), np.zeros((B, 2))
+        # the commands on their way: u(k) in slot k mod (largest delay + 1), 0 V before the first
+        self.sent = np.zeros((B, 2, int(self.delay.max()) + 1))
+        self.k = 0
 
     def wheels(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """The true and the measured wheel speeds at t (the output disturbance on both or on the sensor)."""
@@ -151,20 +156,29 @@ class _Servos:
         return true, np.where(self.moved, true, self.speed + d)
 
     def step(self, u: np.ndarray, t: float, counting: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Hold u over [t, t + T): the mean currents, the terminal voltages, and the wheels' speeds and angles
-        at the quadrature nodes and their angles at the end (the disturbance included), for the pose."""
+        """Command u; hold each run's command of its delay before over [t, t + T): the mean currents, the
+        terminal voltages, and the wheels' speeds and angles at the quadrature nodes and their angles at the
+        end (the disturbance included), for the pose."""
         T, amp, omega, moved = self.T, self.amp, self.omega, self.moved
+        slots = self.sent.shape[2]
+        self.sent[:, :, self.k % slots] = u
+        u = np.take_along_axis(self.sent, ((self.k - self.delay) % slots)[..., None], axis=2)[..., 0]
+        self.k += 1
         v_term, effective = actuate(u, self.sat, self.dz)
         target, start = self.gain * effective, self.speed
-        self.speed = first_order_speed(start, target, self.decay_T)
-        increment = first_order_angle(start, target, self.tau, T, self.em1_T)
+        part = lag_part(self.drive, target, self.tau, self.lag)
+        self.speed = servo_speed(start, target, part, self.decay_T, self.lag_T)
+        self.drive = target + (self.drive - target) * self.lag_T
+        increment = servo_angle(start, target, part, self.tau, self.lag, T, self.em1_T, self.lag_em1_T)
         current = mean_current(v_term, increment, T, self.res, self.kemf)
         counting = counting[:, None]
         self.energy += np.where(counting, held_voltage_energy(v_term, increment, T, self.res, self.kemf), 0.0)
         self.n_sat += counting & saturated(u, self.sat)
         self.n_dead += counting & in_dead_zone(u, self.dz)
-        s_t = first_order_speed(start[..., None], target[..., None], self.decay_q)             # (B, 2, 16)
-        i_t = first_order_angle(start[..., None], target[..., None], self.tau[..., None], self.ts, self.em1_q)
+        start, target, part = start[..., None], target[..., None], part[..., None]
+        s_t = servo_speed(start, target, part, self.decay_q, self.lag_q)                         # (B, 2, 16)
+        i_t = servo_angle(start, target, part, self.tau[..., None], self.lag[..., None], self.ts, self.em1_q,
+                          self.lag_em1_q)
         i_end = increment
         if (amp != 0).any():
             on = (moved & (amp != 0))[..., None]

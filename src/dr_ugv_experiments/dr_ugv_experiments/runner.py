@@ -105,7 +105,7 @@ def scenario_overrides(scn: Scenario, duration: float | None = None,
         s = scn.servos[w]
         sim.update({f'{w}.gain': s.gain, f'{w}.tau': s.tau, f'{w}.saturation': s.saturation,
                     f'{w}.dead_zone': s.dead_zone, f'{w}.resistance': s.resistance,
-                    f'{w}.back_emf': s.back_emf or 0.0})
+                    f'{w}.back_emf': s.back_emf or 0.0, f'{w}.lag': s.lag, f'{w}.delay': s.delay})
     g = scn.sensor
     gate = {**common, 'pattern.kind': g.kind, 'pattern.p_loss': g.p_loss,
             'pattern.burst_stay': g.burst_stay, 'pattern.seed': g.seed,
@@ -128,6 +128,7 @@ def scenario_overrides(scn: Scenario, duration: float | None = None,
             continue
         out[f'{w}_wheel_controller'] |= {
             'plant.num': _coeffs(loop.plant.num), 'plant.den': _coeffs(loop.plant.den),
+            'plant.dt': float(loop.plant.dt or 0.0),
             'model.num': _coeffs(loop.model.num), 'model.den': _coeffs(loop.model.den),
             'pid.Kp': loop.controller.Kp, 'pid.Ti': loop.controller.Ti, 'pid.Td': loop.controller.Td,
             'pid.Nd': loop.controller.Nd,

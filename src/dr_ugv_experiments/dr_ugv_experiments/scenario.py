@@ -16,15 +16,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from dr_ugv_base.errors import InputError
-from dr_ugv_base.limits import DURATION_S, SEED, blamed_field, within
+from dr_ugv_base.limits import COEFFICIENT, DURATION_S, SEED, blamed_field, within
 from dr_ugv_base.share import resolve
 from dr_ugv_base.yamlio import read_named
 from dr_ugv_control.loopfile import LoopFileError, LoopSpec, parse_loop
 from dr_ugv_control.strategies import STRATEGIES
-from dr_ugv_control.synthesis import SynthesisError, design
+from dr_ugv_control.synthesis import SynthesisError, design, zoh_delayed
 from dr_ugv_pursuit.path import PathFileError, Polyline, load_path
 from dr_ugv_pursuit.pursuit import PursuitParams
 from dr_ugv_ros.interfaces import WHEELS
@@ -33,7 +34,7 @@ from dr_ugv_sim.gate import GateParams
 from dr_ugv_sim.kinematics import DiffDriveGeometry, Pose2D
 from dr_ugv_sim.servo import ServoParams
 
-__all__ = ['ScenarioError', 'Scenario', 'load_scenario', 'parse_scenario', 'grid']
+__all__ = ['ScenarioError', 'Scenario', 'load_scenario', 'parse_scenario', 'grid', 'servo_plant']
 
 KEYS = {'name', 'T', 'N', 'strategy', 'path', 'duration_limit', 'seed', 'robot', 'servo', 'actuator',
         'model', 'controller', 'mbdr', 'disturbance', 'sensor', 'pursuit', 'compare'}
@@ -224,9 +225,22 @@ def _servos(data: dict, fail) -> dict[str, ServoParams]:
     return servos
 
 
+def servo_plant(servo: ServoParams, T: float) -> dict[str, Any]:
+    """A wheel servo's linear part as a loop file's plant: eq. 12, K / (tau s + 1); with an unmodelled
+    extra pole or delay (dr_ugv_sim.servo), the exact discrete K / ((lag s + 1)(tau s + 1)) by ZOH at T
+    times z^-delay: what the servo computes period by period. A pole so fast that exp(-T/lag) is below the
+    loop files' coefficient resolution (1e-9, a lag under T/20) is at z = 0 here."""
+    if not servo.lag and not servo.delay:
+        return {'num': [servo.gain], 'den': [servo.tau, 1]}
+    den = np.polymul([servo.tau, 1], [servo.lag, 1]) if servo.lag else [servo.tau, 1]
+    g = zoh_delayed([servo.gain], den, T, servo.delay)
+    num, den = (np.where(np.abs(c) < 1 / COEFFICIENT, 0.0, c) for c in (g.num[0][0], g.den[0][0]))
+    return {'num': np.trim_zeros(num, 'f').tolist(), 'den': den.tolist(), 'dt': T}
+
+
 def _loop(data: dict, servo: ServoParams, fail) -> LoopSpec:
     """The wheel loop the controller is designed for; the real plant is this wheel's servo."""
-    plant = {'num': [servo.gain], 'den': [servo.tau, 1]}
+    plant = servo_plant(servo, data['T'])
     model = data.get('model', 'plant')
     loop = {'T': data['T'], 'N': data['N'], 'plant': plant, 'model': plant if model == 'plant' else model,
             'controller': data['controller'], 'mbdr': data.get('mbdr', {})}

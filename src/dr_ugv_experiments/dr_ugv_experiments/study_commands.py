@@ -57,7 +57,9 @@ def _run_study(args) -> int:
     from dr_ugv_experiments.study.outputs import (
         plot_energy,
         plot_stability,
+        plot_unmodelled,
         plot_xte_ratio,
+        varies_unmodelled,
         write_report,
         write_table,
     )
@@ -74,8 +76,11 @@ def _run_study(args) -> int:
     plot_xte_ratio(rows, out / 'xte_ratio.png')
     plot_stability(rows, out / 'stability.png')
     plot_energy(rows, out / 'energy.png')
+    maps = 'xte_ratio.png, stability.png, energy.png'
+    if varies_unmodelled(rows):
+        plot_unmodelled(rows, out / 'unmodelled.png')
+        maps += ', unmodelled.png'
     report = write_report(rows, out, study.name)
     print(report.read_text())
-    print(f'wrote {out}/: study.parquet, study.csv, xte_ratio.png, stability.png, energy.png, report.md',
-          file=sys.stderr)
+    print(f'wrote {out}/: study.parquet, study.csv, {maps}, report.md', file=sys.stderr)
     return 0

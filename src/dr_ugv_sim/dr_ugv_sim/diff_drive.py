@@ -18,7 +18,7 @@ import numpy as np
 from dr_ugv_base.limits import FREQUENCY_RAD_S, WHEEL_SPEED_RAD_S, check_fields, setting
 
 from .kinematics import DiffDriveGeometry, Pose2D, integrate_wheels
-from .servo import FirstOrderSegment, ServoParams, WheelServo
+from .servo import ServoParams, ServoSegment, WheelServo
 
 __all__ = ['OutputDisturbance', 'disturbance_at', 'disturbance_angle',
            'DiffDriveParams', 'WheelState', 'DriveState', 'DiffDriveSim', 'held_command']
@@ -67,7 +67,7 @@ def disturbance_angle(t0, t, amplitude, omega):
 class DisturbedSegment:
     """A servo's exact speed over one period plus the output disturbance, from t0 (s) on."""
 
-    segment: FirstOrderSegment
+    segment: ServoSegment
     disturbance: OutputDisturbance
     t0: float
 

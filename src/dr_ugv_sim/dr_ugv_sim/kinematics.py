@@ -10,7 +10,7 @@ Two integrators:
 * :func:`integrate_twist` -- constant (v, omega) over the period: the exact arc, written with
   sinc(omega dt / 2) so the straight-line limit omega -> 0 loses no precision.
 * :func:`integrate_wheels` -- wheel speeds that vary inside the period, as the first-order servos' do
-  (:class:`dr_ugv_sim.servo.FirstOrderSegment`). The heading is exact (r/b times the difference of the exact
+  (:class:`dr_ugv_sim.servo.ServoSegment`). The heading is exact (r/b times the difference of the exact
   wheel-angle increments); the position, integral of v(t) (cos, sin)(yaw(t)), has no closed form and is
   integrated by composite 4-point Gauss-Legendre quadrature on ``substeps`` equal sub-steps (error O(h^8)).
 

@@ -130,11 +130,14 @@ class WheelControllerNode(Node):
     @staticmethod
     def _loop_parameters(p: Params, T: float, N: int) -> dict:
         """The loop (a loop file's mapping) from the plant, model, pid and mbdr parameters."""
+        plant = {'num': p.doubles('plant.num', EQ12['num'], 'process numerator, descending powers of s '
+                                                             '(eq. 12: K rad/s per V; of z with plant.dt)'),
+                 'den': p.doubles('plant.den', EQ12['den'], 'process denominator (eq. 12)')}
+        dt = p.double('plant.dt', 0.0, 'process sample time, s (0: continuous; else the period: a discrete '
+                      'process, e.g. with a transport delay)', 0.0, 10.0)
         return {
             'T': T, 'N': N,
-            'plant': {'num': p.doubles('plant.num', EQ12['num'], 'process numerator, descending powers of s '
-                                                                  '(eq. 12: K rad/s per V)'),
-                      'den': p.doubles('plant.den', EQ12['den'], 'process denominator (eq. 12)')},
+            'plant': plant | ({'dt': dt} if dt else {}),
             'model': {'num': p.doubles('model.num', EQ12['num'], 'designer model numerator (default: eq. '
                                                                   '12, no mismatch; the paper\'s: [0.2])'),
                       'den': p.doubles('model.den', EQ12['den'], 'designer model denominator (paper\'s '

@@ -14,9 +14,11 @@ from typing import Any
 import numpy as np
 
 from dr_ugv_control.supervisor import LOST_IN_A_ROW, MAX_SAMPLE_AGE
+from dr_ugv_experiments.study.evaluate import QFT_SPEC
 
 __all__ = ['write_table', 'paired', 'verdict', 'win_rate', 'plot_xte_ratio', 'plot_stability',
-           'energy_saved', 'plot_energy', 'write_report', 'factorial_effects', 'PAPER_POWER_CUT',
+           'energy_saved', 'plot_energy', 'write_report', 'factorial_effects', 'plot_unmodelled',
+           'example_coordinates', 'varies_unmodelled', 'PAPER_POWER_CUT',
            'BOTH', 'IC_FAILED', 'MBDR_FAILED', 'NEITHER']
 
 PAPER_POWER_CUT = 0.27      # "27 % less power from N = 1 to 3" (the paper's conclusion)
@@ -168,6 +170,89 @@ def plot_stability(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, np.n
     return data
 
 
+def varies_unmodelled(rows: Sequence[dict[str, Any]]) -> bool:
+    """Whether the draws give the real servo dynamics its model lacks (an extra pole, a delay)."""
+    return any(r.get('lag_ratio', 0) or r.get('delay', 0) for r in rows if not r['question'])
+
+
+def example_coordinates(loops_dir: Path | None = None) -> dict[str, tuple[int, float]]:
+    """Where the paper's Examples 1 and 2 sit on the unmodelled-dynamics map, from their loop files: the
+    real plant's transport delay (its poles at z = 0 beyond the model's, fast periods) and its extra fast
+    pole (the time constant of a real pole faster than every model pole, over the model's slowest; 0:
+    none)."""
+    from dr_ugv_control.loopfile import load_loop
+    from dr_ugv_control.paper import EXAMPLES, default_loops_dir
+    out = {}
+    for name in ('example1', 'example2'):
+        model_file, real_file, _ = EXAMPLES[name]
+        model, real = (load_loop(Path(loops_dir or default_loops_dir()) / f).plant for f in (model_file,
+                                                                                           real_file))
+        delay = sum(abs(p) < 1e-12 for p in real.poles()) - sum(abs(p) < 1e-12 for p in model.poles())
+        taus = [_time_constant(p, g.dt) for g in (model, real) for p in g.poles() if abs(p) >= 1e-12]
+        model_taus = [_time_constant(p, model.dt) for p in model.poles() if abs(p) >= 1e-12]
+        real_taus = taus[len(model_taus):]
+        fast = [t for t in real_taus if t < min(model_taus) * (1 - 1e-9)]
+        out[name] = (int(delay), min(fast) / max(model_taus) if fast else 0.0)
+    return out
+
+
+def _time_constant(pole: complex, dt: float) -> float:
+    """A pole's time constant (s): -1/Re(s) of a continuous one, -dt/ln|z| of a discrete one."""
+    return -dt / math.log(abs(pole)) if dt else -1 / pole.real
+
+
+def _peak_gap(ic: dict, mb: dict) -> float:
+    """MBDR's sensitivity peak less IC's (dB): > 0, IC's loop keeps the larger stability margin."""
+    return mb['sensitivity_peak_dB'] - ic['sensitivity_peak_dB']
+
+
+def plot_unmodelled(rows: Sequence[dict[str, Any]], path: Path) -> dict[int, np.ndarray]:
+    """Per N, each draw at (transport delay, extra pole's time constant over tau), coloured by MBDR's
+    sensitivity peak less IC's (dB: > 0, IC keeps the larger margin), ringed where MBDR's loop is unstable,
+    squared where IC's is, and lettered with the H path's like-for-like winner; the paper's Examples 1 and 2
+    placed by their loop files. Returns, per N, the drawn (delay, lag ratio, peak gap) rows."""
+    plt = _pyplot()
+    pairs = paired(rows)
+    Ns = sorted({ic['N'] for ic, _ in pairs})
+    examples = example_coordinates()
+    fig, axes = plt.subplots(1, len(Ns), figsize=(4.4 * len(Ns) + 1.2, 4.2), squeeze=False, sharey=True)
+    data, sc = {}, None
+    for ax, N in zip(axes[0], Ns, strict=True):
+        sel = [(ic, mb) for ic, mb in pairs if ic['N'] == N]
+        data[N] = np.array([(ic['delay'], ic['lag_ratio'], _peak_gap(ic, mb)) for ic, mb in sel],
+                           dtype=float).reshape(-1, 3)
+        d = data[N]
+        sc = ax.scatter(d[:, 0], d[:, 1], c=d[:, 2], cmap='RdBu_r', vmin=-20, vmax=20, s=150, edgecolors='k',
+                        linewidths=0.4, zorder=2)
+        for j, (marker, label) in enumerate((('o', 'MBDR unstable'), ('s', 'IC unstable'))):
+            on = np.array([sel_[1 - j]['stable'] is not True for sel_ in sel], dtype=bool)
+            ax.scatter(d[on, 0], d[on, 1], marker=marker, s=420, facecolors='none', edgecolors='k',
+                       linewidths=1.2, label=label, zorder=1)
+        for (x, y, _), (ic, mb) in zip(d, sel, strict=True):
+            winner = verdict(ic, mb)[1]
+            ax.annotate({'ic': 'I', 'mbdr': 'M'}.get(winner, '·'), (x, y), ha='center', va='center',
+                        fontsize=7,
+                        zorder=3)
+        for j, (name, (delay, lag)) in enumerate(examples.items()):
+            ax.scatter([delay], [lag], marker='o', s=330, facecolors='none', edgecolors='gold',
+                       linewidths=2.5, zorder=3, label='the paper\'s examples' if j == 0 else None)
+            ax.annotate(f'Ex. {name[-1]}', (delay, lag), textcoords='offset points', xytext=(9, 10),
+                        fontsize=8, fontweight='bold')
+        ax.set(xlabel='transport delay (fast periods)', title=f'N = {N}')
+        ax.margins(0.15)
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel('extra pole\'s time constant / τ')
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc='lower center', ncol=3, fontsize=8, markerscale=0.5)
+    if sc is not None:
+        fig.colorbar(sc, ax=axes, label='MBDR\'s sensitivity peak less IC\'s (dB)', shrink=0.9)
+    fig.suptitle('What the model lacks: > 0 (red), IC\'s loop keeps more margin; letters: the H path\'s '
+                 'winner', fontsize=10)
+    fig.subplots_adjust(bottom=0.25, top=0.86, left=0.08, right=0.78)
+    _save(fig, path, tight=False)
+    return data
+
+
 def energy_saved(rows: Sequence[dict[str, Any]], reference: str = 'fast') -> list[dict[str, Any]]:
     """Per draw and strategy: the share of the total (and of the sensor's) energy saved against the
     reference loop of the same draw (its N = 1 run), and the cross-track error of both."""
@@ -213,8 +298,8 @@ def plot_energy(rows: Sequence[dict[str, Any]], path: Path) -> dict[str, dict[st
 def write_report(rows: Sequence[dict[str, Any]], out: Path, name: str) -> Path:
     """report.md: where MBDR beats IC, where not and why, and the two questions, with numbers."""
     pairs = paired(rows)
-    lines = (_where_mbdr_wins(pairs, name) + _factorial(pairs) + _where_ic_wins(pairs) + _watchdog_table(rows)
-             + _energy_table(rows) + _question1(rows) + _question2(rows))
+    lines = (_where_mbdr_wins(pairs, name) + _factorial(pairs) + _where_ic_wins(pairs) + _unmodelled(rows)
+             + _watchdog_table(rows) + _energy_table(rows) + _question1(rows) + _question2(rows))
     path = out / 'report.md'
     path.write_text('\n'.join(lines) + '\n')
     return path
@@ -363,6 +448,106 @@ def _where_ic_wins(pairs: list) -> list[str]:
                       f'median N {np.median([ic["N"] for ic, _ in fails]):.0f} against '
                       f'{np.median([ic["N"] for ic, _ in pairs]):.0f} over all draws.']
     return lines
+
+
+def _map_cell(ic: dict, mb: dict) -> str:
+    """A draw on the map in a few words: both loops' sensitivity peaks (dB; † unstable, ✓ within the QFT
+    stability margin), then the H path's like-for-like winner and how much better it tracks, or who fails."""
+    loops = ' / '.join(f'{r["sensitivity_peak_dB"]:.0f}' + ('†' if r['stable'] is not True else
+                                                           '✓' if r['qft_margin_ok'] is True else '')
+                       for r in (ic, mb))
+    kind, winner = verdict(ic, mb)
+    if kind == BOTH:
+        r = _ratio(ic, mb)
+        path = f'MBDR {r:.2f}×' if winner == 'mbdr' else f'IC {1 / r:.2f}×' if winner == 'ic' else 'equal'
+    else:
+        path = {IC_FAILED: 'IC fails', MBDR_FAILED: 'MBDR fails', NEITHER: 'both fail'}[kind]
+    return f'{loops} dB; {path}'
+
+
+def _unmodelled(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """What the real servo's extra pole and delay do to both loops and to the H path, per N: a table of
+    delay against the extra pole, where the verdict flips towards IC, and where the paper's examples sit."""
+    if not varies_unmodelled(rows):
+        return []
+    pairs = paired(rows)
+    mu = QFT_SPEC.mu
+    lines = ['', '## Unmodelled dynamics: what the model lacks', '',
+             'The real servos get what the first-order model lacks: a transport delay of 0…k fast periods '
+             'and an extra pole in front of eq. 12 (its time constant over τ); the model is the rest of the '
+             'servo, exact. Each cell: the sensitivity peak of IC\'s loop and of MBDR\'s on the real plant '
+             f'(dB; ✓: within the QFT stability margin |1 + L| ≥ μ = {mu:g}, a peak ≤ '
+             f'{20 * math.log10(1 / mu):.1f} '
+             'dB; †: unstable, spectral radius ≥ 1), then the H path\'s like-for-like winner and how many '
+             'times smaller its cross-track error RMS is, or who fails the goal. Map: `unmodelled.png`.']
+    for N in sorted({ic['N'] for ic, _ in pairs}):
+        sel = [(ic, mb) for ic, mb in pairs if ic['N'] == N]
+        lags = sorted({ic['lag_ratio'] for ic, _ in sel})
+        lines += ['', f'N = {N} (IC / MBDR):', '',
+                  '| delay \\ extra pole / τ | ' + ' | '.join(f'{g:g}' for g in lags) + ' |',
+                  '|---|' + '---|' * len(lags)]
+        for delay in sorted({ic['delay'] for ic, _ in sel}):
+            cells = ['; '.join(_map_cell(ic, mb) for ic, mb in sel if ic['delay'] == delay
+                               and ic['lag_ratio'] == g) or '–' for g in lags]
+            lines.append(f'| {delay} | ' + ' | '.join(cells) + ' |')
+    ratios = [_ratio(ic, mb) for ic, mb in pairs if verdict(ic, mb)[0] == BOTH]
+    lines += ['', _flip(pairs), '', _fast_unstable(rows), '',
+              'On the H path the verdicts barely move: where both reach the goal, IC\'s cross-track error '
+              f'is {min(ratios):.2f}–{max(ratios):.2f}× MBDR\'s ({len(ratios)} of {len(pairs)} draws).'
+              if ratios else 'No draw has both loops reaching the goal.']
+    examples = example_coordinates()
+    (d1, g1), (d2, g2) = examples['example1'], examples['example2']
+    lines += ['', 'The paper\'s examples on this map (from their loop files): Example 1 at delay '
+                  f'{d1}, extra pole {g1:g} (its real plant differs by a slow pole–zero pair, (10 s + 1)/'
+                  '(100 s + 1): model error, not dynamics the model lacks), where the paper finds MBDR best; '
+                  f'Example 2 at delay {d2}, extra pole {g2:g} (0.13/(z³(z − 0.92)) against 0.15/(z − 0.9)), '
+                  'where the paper finds IC best and MBDR outside the QFT margin (Figs. 17, 19, 20). '
+                  + _at(pairs, d2, g2)]
+    return lines
+
+
+def _ic_alone_holds(pairs: list) -> bool:
+    """Whether in every draw IC's loop keeps the QFT stability margin and MBDR's does not."""
+    return bool(pairs) and all(ic['qft_margin_ok'] is True and mb['qft_margin_ok'] is not True
+                               for ic, mb in pairs)
+
+
+def _flip(pairs: list) -> str:
+    """Per N and extra pole, the smallest delay from which on (there and at every larger delay of the map)
+    IC's loop keeps the QFT stability margin and MBDR's does not: the paper's Example 2 verdict."""
+    parts = []
+    delays = sorted({ic['delay'] for ic, _ in pairs})
+    for N in sorted({ic['N'] for ic, _ in pairs}):
+        for g in sorted({ic['lag_ratio'] for ic, _ in pairs}):
+            here = [(ic, mb) for ic, mb in pairs if ic['N'] == N and ic['lag_ratio'] == g]
+            flip = next((d for d in delays
+                         if _ic_alone_holds([(ic, mb) for ic, mb in here if ic['delay'] >= d])), None)
+            parts.append(f'N = {N}, extra pole {g:g} τ: ' + (f'from a delay of {flip} on' if flip is not None
+                                                              else 'nowhere'))
+    return ('Where the verdict flips towards IC (IC\'s loop within the QFT stability margin and MBDR\'s '
+            'not, from that delay to the largest of the map): ' + '; '.join(parts) + '.')
+
+
+def _fast_unstable(rows: Sequence[dict[str, Any]]) -> str:
+    """Per extra pole, the smallest delay at which the single-rate loop (the reference at N = 1) is
+    unstable."""
+    fast = [r for r in rows if not r['question'] and r['strategy'] == 'fast']
+    parts = []
+    for g in sorted({r['lag_ratio'] for r in fast}):
+        unstable = sorted({r['delay'] for r in fast if r['lag_ratio'] == g and r['stable'] is not True})
+        parts.append(f'from a delay of {unstable[0]} periods with an extra pole of {g:g} τ' if unstable else
+                     f'at no delay with an extra pole of {g:g} τ')
+    return ('The single-rate loop at N = 1 (the yardstick) is unstable ' + '; '.join(parts) + '.') if fast \
+        else ''
+
+
+def _at(pairs: list, delay: int, lag: float) -> str:
+    """The study's loops at Example 2's point of the map."""
+    here = [(ic, mb) for ic, mb in pairs if ic['delay'] == delay and math.isclose(ic['lag_ratio'], lag)]
+    if not here:
+        return 'The study has no draw at that point.'
+    each = '; '.join(f"N = {ic['N']}: {_map_cell(ic, mb)}" for ic, mb in here)
+    return f'There the study finds (IC / MBDR): {each}.'
 
 
 def _watchdog_table(rows: Sequence[dict[str, Any]]) -> list[str]:

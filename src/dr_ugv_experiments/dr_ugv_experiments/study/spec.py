@@ -17,14 +17,17 @@ axes:                       # random: [low, high] is a range (log-uniform for ra
   disturbance: [0.0, 2.0]   # amplitude of d(t) = A sin(omega t), rad/s
   disturbance_omega: [0.2]  # rad/s
   saturation: [true, false] # false: the servo's battery saturation lifted (the linear regime)
+  lag_ratio: [0.0, 0.5]     # unmodelled: an extra pole of the real servo, its time constant over tau's
+  delay: [0, 1, 2, 3]       # unmodelled: the real servo's transport delay, fast periods
   seed: [0]                 # of the sensor's losses
 ```
 An axis left out keeps the base scenario's value.
 
 ``sampling: factorial`` tests conditions instead: ``factors`` names some of :data:`FACTORS` (sample losses,
-a disturbance, model error), each on or off in every combination (2^k cells, ``samples`` draws each). Where
-a factor is on its axes are drawn from their ranges in ``axes``, where it is off they take the nominal value
-(no loss, no disturbance, the model equal to the real servo); the other axes are drawn as for ``random``.
+a disturbance, model error, unmodelled dynamics), each on or off in every combination (2^k cells,
+``samples`` draws each). Where a factor is on its axes are drawn from their ranges in ``axes``, where it is
+off they take the nominal value (no loss, no disturbance, the model equal to the real servo, no extra pole
+or delay); the other axes are drawn as for ``random``.
 Each draw carries its ``cell`` (the factors on, joined by ``+``; ``nominal`` for none) and its ``regime``:
 ``saturated`` where the battery's saturation is kept and the disturbance is more than the wheels can
 reject at full voltage while they follow the path (the servo's gain times the saturation, less the path's
@@ -41,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from dr_ugv_base.errors import InputError
-from dr_ugv_base.limits import LOSS_P, QFT_MAX_N, SEED, within
+from dr_ugv_base.limits import LOSS_P, QFT_MAX_N, SEED, SERVO_DELAY, within
 from dr_ugv_base.share import resolve
 from dr_ugv_base.yamlio import read_named
 from dr_ugv_control.strategies import STRATEGIES
@@ -54,11 +57,12 @@ __all__ = ['StudyError', 'Point', 'Study', 'load_study', 'parse_study', 'AXES', 
 AXES = {'gain_ratio': ('ratio', (0.05, 20.0)), 'tau_ratio': ('ratio', (0.05, 20.0)),
         'N': ('int', (1, QFT_MAX_N)), 'loss': ('real', LOSS_P), 'burst_stay': ('real', LOSS_P),
         'disturbance': ('real', (0.0, 100.0)), 'disturbance_omega': ('real', (0.0, 100.0)),
-        'saturation': ('bool', None), 'seed': ('int', SEED)}
+        'saturation': ('bool', None), 'lag_ratio': ('real', (0.0, 0.5)), 'delay': ('int', SERVO_DELAY),
+        'seed': ('int', SEED)}
 KEYS = {'name', 'scenario', 'sampling', 'samples', 'seed', 'strategies', 'reference', 'axes', 'factors'}
 # factor -> its axes and their nominal values (the factor off)
 FACTORS = {'losses': {'loss': 0.0, 'burst_stay': 0.0}, 'disturbance': {'disturbance': 0.0},
-           'model_error': {'gain_ratio': 1.0, 'tau_ratio': 1.0}}
+           'model_error': {'gain_ratio': 1.0, 'tau_ratio': 1.0}, 'unmodelled': {'lag_ratio': 0.0, 'delay': 0}}
 NOMINAL = 'nominal'
 # "Lifted" saturation: far above any command the loops give on the H path.
 LIFTED_SATURATION_V = 1000.0
@@ -113,6 +117,10 @@ def scenario_at(base: Scenario, point: Point) -> Scenario:
                               'omega': float(v['disturbance_omega'])}
     if not v['saturation']:
         changes['actuator'] = {**data.get('actuator', {}), 'saturation': LIFTED_SATURATION_V}
+    if v['lag_ratio'] or v['delay']:        # what the model lacks, in both real servos (else the base's)
+        servo = data.get('servo', {})
+        changes['servo'] = {w: {**servo.get(w, {}), 'lag': float(v['lag_ratio']) * base.servos[w].tau,
+                                'delay': int(v['delay'])} for w in base.servos}
     changes['seed'] = int(v['seed'])
     changes['name'] = f'{base.name}_{point.label}'
     changes.pop('compare', None)
@@ -204,7 +212,7 @@ def _defaults(scenario: Scenario) -> dict[str, Any]:
     return {'gain_ratio': gain / real.gain, 'tau_ratio': tau / real.tau, 'N': scenario.N,
             'loss': scenario.sensor.p_loss, 'burst_stay': scenario.sensor.burst_stay,
             'disturbance': scenario.disturbance.amplitude, 'disturbance_omega': scenario.disturbance.omega,
-            'saturation': True, 'seed': scenario.seed}
+            'saturation': True, 'lag_ratio': real.lag / real.tau, 'delay': real.delay, 'seed': scenario.seed}
 
 
 def _check_axis(axis: str, values: Any, fail) -> None:
