@@ -61,8 +61,9 @@ def test_the_report_is_complete_and_the_main_jobs():
     assert {r['scenario'] for r in RUNS.values()} == {'h_path'}
 
 
-@pytest.mark.parametrize('table, report, name', [
-    ('study.parquet', 'study_report.md', 'paper_claim'), ('unmodelled.parquet', 'unmodelled_report.md', 'unmodelled')])
+@pytest.mark.parametrize('table, report, name', [('study.parquet', 'study_report.md', 'paper_claim'),
+                                                  ('unmodelled.parquet', 'unmodelled_report.md',
+                                                   'unmodelled')])
 def test_each_study_report_of_the_guide_is_made_from_its_table(tmp_path, table, report, name):
     """docs/results' study reports (the default study's, the unmodelled-dynamics study's) are what
     write_report makes of their tables, to the byte."""
