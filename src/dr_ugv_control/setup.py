@@ -21,6 +21,7 @@ setup(
         'console_scripts': [
             'wheel_controller = dr_ugv_control.nodes.wheel_controller:main',
             'cmd_vel_bridge = dr_ugv_control.nodes.cmd_vel_bridge:main',
+            'wheel_odometry = dr_ugv_control.nodes.wheel_odometry:main',
         ],
     },
 )

@@ -5,12 +5,12 @@ from decimal import Decimal, getcontext
 import numpy as np
 import pytest
 
+from dr_ugv_ros.convert import yaw_to_quaternion
 from dr_ugv_sim.kinematics import (
     DiffDriveGeometry,
     Pose2D,
     integrate_twist,
     integrate_wheels,
-    yaw_to_quaternion,
 )
 from dr_ugv_sim.servo import ServoSegment
 

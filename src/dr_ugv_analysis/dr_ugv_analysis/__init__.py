@@ -16,6 +16,8 @@ give the same figures):
 * ``/sensor/schedule`` sensor_msgs/TimeReference: ``source == 'sample'`` counts a position sample.
 * ``/sensor/energy`` dr_ugv_msgs/SensorEnergy, stamped t_k, cumulative: ``samples`` and ``energy`` (J).
 * ``/pursuit/tracking`` dr_ugv_msgs/PursuitTracking, stamped with the sample's t_k: ``goal_reached``.
+* ``/wheel_odometry/odom`` nav_msgs/Odometry (optional): the wheel odometry, for its drift from ``/odom`` (the
+  distance between the two at the stamps both have: at the end of the run and at most).
 * ``/<wheel>/voltage_cmd`` dr_ugv_msgs/WheelCommand (optional): command u(k) in ``voltage`` (V), for the
   dead-zone and saturation times.
 

@@ -33,9 +33,10 @@ __all__ = ['RunReport', 'RunSeries', 'Run', 'analyze', 'analyze_bags', 'ODOM', '
 ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS = '/odom', '/path', '/joint_states', '/wheel_currents'
 WHEEL_SPEED_REF, SCHEDULE, SENSOR_ENERGY, TRACKING = (
     '/wheel_speed_ref', '/sensor/schedule', '/sensor/energy', '/pursuit/tracking')
+WHEEL_ODOMETRY = '/wheel_odometry/odom'     # optional: bags before the wheel odometry have none
 # The types the analysis decodes, from the interface table.
 TYPES = {t: BY_NAME[t].type for t in (ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS, WHEEL_SPEED_REF, SCHEDULE,
-                                       SENSOR_ENERGY, TRACKING)}
+                                       SENSOR_ENERGY, TRACKING, WHEEL_ODOMETRY)}
 REQUIRED = (ODOM, PATH, JOINT_STATES, WHEEL_CURRENTS, WHEEL_SPEED_REF, TRACKING)
 VOLTAGE_CMD = re.compile(r'^/(\w+)/voltage_cmd$')
 ENERGY_SERIES_POINTS = 2000  # /sensor/energy messages decoded: evenly spaced, always the last of the run
@@ -73,6 +74,8 @@ class RunReport:
     dead_zone_time_right_s: float
     saturation_time_left_s: float
     saturation_time_right_s: float
+    odometry_drift_m: float = math.nan      # the wheel odometry from the ground truth at the end (m)
+    odometry_drift_max_m: float = math.nan  # and at most over the run (NaN: no /wheel_odometry/odom)
     outcome: str | None = None          # goal | duration_limit | aborted (None: not said)
     complete: bool = True               # dr_ugv_bag.verify found no defect
     defects: list[str] = field(default_factory=list)
@@ -186,6 +189,8 @@ def analyze(path: str | os.PathLike[str], allow_incomplete: bool = False) -> Run
         motor_energy_J=motor_total, total_energy_J=sensor_energy + motor_total,
         dead_zone_time_left_s=dz['left'], dead_zone_time_right_s=dz['right'],
         saturation_time_left_s=sat['left'], saturation_time_right_s=sat['right'],
+        **dict(zip(('odometry_drift_m', 'odometry_drift_max_m'), _odometry_drift(dec, raw, poses, t_end),
+                   strict=True)),
         outcome=verdict.outcome, complete=verdict.complete, defects=list(verdict.defects),
     )
     sw, ew = wheels.t <= t_end + 1e-9, t_sens <= t_end + 1e-9
@@ -223,18 +228,33 @@ def _read_verified(path: str | os.PathLike[str], allow_incomplete: bool) \
 
 
 class _Poses:
-    """The ground truth: positions and yaw at each /odom stamp, times t (s) from the first stamp t0 (ns)."""
+    """The ground truth (or another nav_msgs/Odometry topic): positions and yaw at each stamp ``ns``, times t
+    (s) from the first stamp t0 (ns)."""
 
-    def __init__(self, dec: _Decoder, raw: dict[str, RawMessages]):
-        odom, _ = dec(ODOM, ('sec', 'nanosec', 'x', 'y', 'qx', 'qy', 'qz', 'qw'))
+    def __init__(self, dec: _Decoder, raw: dict[str, RawMessages], topic: str = ODOM):
+        odom, _ = dec(topic, ('sec', 'nanosec', 'x', 'y', 'qx', 'qy', 'qz', 'qw'))
         order = np.argsort(_stamp_ns(odom), kind='stable')
         odom = {k: v[order] for k, v in odom.items()}
-        odom_ns = _stamp_ns(odom)
+        self.ns = odom_ns = _stamp_ns(odom)
         self.t0 = int(odom_ns[0])
         self.t = (odom_ns - self.t0) * 1e-9
         self.xy = np.column_stack([odom['x'], odom['y']])
         self.yaw = np.arctan2(2 * (odom['qw'] * odom['qz'] + odom['qx'] * odom['qy']),
                               1 - 2 * (odom['qy'] ** 2 + odom['qz'] ** 2))
+
+
+def _odometry_drift(dec: _Decoder, raw: dict[str, RawMessages], poses: _Poses, t_end: float) \
+        -> tuple[float, float]:
+    """The wheel odometry's distance (m) from the ground truth at the stamps both have within the run: at the
+    last of them and at most; NaN without /wheel_odometry/odom."""
+    if not len(raw.get(WHEEL_ODOMETRY, ())):
+        return math.nan, math.nan
+    odometry = _Poses(dec, raw, WHEEL_ODOMETRY)
+    both, truth, odo = np.intersect1d(poses.ns[poses.t <= t_end + 1e-9], odometry.ns, return_indices=True)
+    if not len(both):
+        return math.nan, math.nan
+    gap = np.hypot(*(poses.xy[truth] - odometry.xy[odo]).T)
+    return float(gap[-1]), float(gap.max())
 
 
 def _path_xy(bag: Bag, raw: dict[str, RawMessages]) -> np.ndarray:

@@ -26,6 +26,7 @@ NODE_TABLE = (
     ('pure_pursuit', 'dr_ugv_pursuit', 'pure_pursuit', 'pure_pursuit.yaml'),
     ('left_wheel_controller', 'dr_ugv_control', 'wheel_controller', 'wheel_controller.yaml'),
     ('right_wheel_controller', 'dr_ugv_control', 'wheel_controller', 'wheel_controller.yaml'),
+    ('wheel_odometry', 'dr_ugv_control', 'wheel_odometry', 'wheel_odometry.yaml'),
     ('cmd_vel_bridge', 'dr_ugv_control', 'cmd_vel_bridge', 'cmd_vel_bridge.yaml'),
 )
 # The scenario graph; the velocity front end is for robots driven by another planner.

@@ -77,7 +77,7 @@ def batch_scheduling() -> None:
 # controller on the other. Unpinned under SCHED_BATCH, a woken reader often waited behind its publisher on
 # the same CPU while the other idled (docs/performance.md).
 LOCKSTEP_SLOTS = {'diff_drive_sim': 0, 'sensor_gate': 1, 'pure_pursuit': 2, 'right_wheel_controller': 3,
-                  'left_wheel_controller': 4}
+                  'left_wheel_controller': 4, 'wheel_odometry': 5}
 
 
 def lockstep_cpu(name: str) -> int | None:

@@ -114,7 +114,8 @@ def scenario_overrides(scn: Scenario, duration: float | None = None,
     planner = {**common, 'path_file': str(scn.path_file),
                **{param_name(f): float(getattr(scn.pursuit, f.name)) for f in fields(PursuitParams)
                   if f.name not in skip}}
-    out = {'diff_drive_sim': sim, 'sensor_gate': gate, 'pure_pursuit': planner}
+    odometry = {**common, **{f'initial_pose.{a}': sim[f'initial_pose.{a}'] for a in ('x', 'y', 'yaw')}}
+    out = {'diff_drive_sim': sim, 'sensor_gate': gate, 'pure_pursuit': planner, 'wheel_odometry': odometry}
     for w in WHEELS:
         loop = scn.loops[w]
         if not isinstance(loop.controller, PID):

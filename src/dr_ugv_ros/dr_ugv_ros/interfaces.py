@@ -93,6 +93,7 @@ def _wheel_topics(suffix: str, type_: str, what: str, **kwargs) -> tuple[Topic, 
 
 
 SIM, GATE, PLANNER, BRIDGE = ('diff_drive_sim',), ('sensor_gate',), ('pure_pursuit',), ('cmd_vel_bridge',)
+ODOMETRY = ('wheel_odometry',)
 CONTROLLERS = tuple(f'{w}_wheel_controller' for w in WHEELS)
 TOPICS: tuple[Topic, ...] = (
     Topic('/clock', 'rosgraph_msgs/msg/Clock', 'stream', SIM, 'every T',
@@ -103,7 +104,10 @@ TOPICS: tuple[Topic, ...] = (
     Topic('/wheel_encoders', 'sensor_msgs/msg/JointState', 'stream', SIM, 'every T',
           'measured wheel speeds → sensor_gate', True, subscribers=GATE, inlet='sensor'),
     Topic('/joint_states', 'sensor_msgs/msg/JointState', 'stream', SIM, 'every T',
-          'true wheel angle and speed; applied voltage in effort', True),
+          'true wheel angle and speed; applied voltage in effort → wheel_odometry', True,
+          subscribers=ODOMETRY, inlet='sensor'),
+    Topic('/wheel_odometry/odom', 'nav_msgs/msg/Odometry', 'stream', ODOMETRY, 'every T',
+          'the wheel odometry (diff_drive_controller\'s), beside the ground truth; on a robot `odom`', True),
     Topic('/wheel_currents', 'sensor_msgs/msg/JointState', 'stream', SIM, 'every T',
           'mean armature current of the period (effort, A)', True),
     Topic('/tf', 'tf2_msgs/msg/TFMessage', 'stream', SIM, 'every T',

@@ -28,7 +28,7 @@ import numpy as np
 from dr_ugv_base.limits import check_fields, wheel_radius_setting, wheel_separation_setting
 
 __all__ = ['Pose2D', 'DiffDriveGeometry', 'WheelTrajectory', 'integrate_twist', 'integrate_wheels',
-           'advance_pose', 'quadrature', 'SUBSTEPS', 'yaw_to_quaternion']
+           'advance_pose', 'quadrature', 'SUBSTEPS']
 
 # Gauss-Legendre nodes and weights on [-1, 1], 4 points (exact for polynomials of degree 7).
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
@@ -125,8 +125,3 @@ def advance_pose(x, y, yaw, speeds, angles, ends, weights, geometry: DiffDriveGe
     v = r * (speeds[1] + speeds[0]) / 2
     return (x + np.sum(weights * v * np.cos(yaw_q), axis=-1),
             y + np.sum(weights * v * np.sin(yaw_q), axis=-1), yaw + r / b * (ends[1] - ends[0]))
-
-
-def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
-    """Unit quaternion (x, y, z, w), ROS order, of a rotation by yaw (rad) about z."""
-    return 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)

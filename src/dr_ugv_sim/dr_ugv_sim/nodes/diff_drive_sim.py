@@ -45,6 +45,7 @@ from tf2_msgs.msg import TFMessage
 
 from dr_ugv_base.limits import DURATION_S, PERIOD_S, PHYSICAL
 from dr_ugv_msgs.msg import WheelCommand
+from dr_ugv_ros.convert import yaw_to_quaternion
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
@@ -53,7 +54,7 @@ from dr_ugv_ros.node import RetryElsewhere, follow_no_clock, node_main
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock
 from dr_ugv_sim.diff_drive import DiffDriveParams, DiffDriveSim, OutputDisturbance, held_command
-from dr_ugv_sim.kinematics import DiffDriveGeometry, Pose2D, yaw_to_quaternion
+from dr_ugv_sim.kinematics import DiffDriveGeometry, Pose2D
 from dr_ugv_sim.servo import ServoParams
 
 __all__ = ['DiffDriveSimNode', 'main']
