@@ -18,7 +18,7 @@ from dr_ugv_pursuit.path import load_path
 UP = {'diff_drive_sim': 'lockstep simulation, T = 0.1 s', 'sensor_gate': 'gate: T = 0.1 s, N = 3',
       'pure_pursuit': f'following {DEFAULT_PATH} ({load_path(resolve(DEFAULT_PATH)).length:.2f} m)',
       'wheel_controller': 'controller for', 'cmd_vel_bridge': '/cmd_vel (TwistStamped) -> /wheel_speed_ref',
-      'recorder': 'recording'}
+      'wheel_odometry': 'odometry of', 'recorder': 'recording'}
 EXECUTABLES = sorted({(pkg, exe) for _, pkg, exe, _ in NODE_TABLE} | {('dr_ugv_bag', 'recorder')})
 
 
