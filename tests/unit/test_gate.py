@@ -102,3 +102,27 @@ def test_a_gap_in_the_inputs_keeps_the_schedule_on_the_stamp():
 def test_invalid_parameters_are_named(kwargs, name):
     with pytest.raises(ValueError, match=name):
         GateParams(**kwargs)
+
+
+def test_a_period_without_a_measurement_is_a_lost_sample_where_one_was_scheduled():
+    """miss(): what a robot's gate calls for a slot its sensor delivered nothing in; a scheduled sample is
+    lost (the sensor fired: its energy counted), any other period skipped, out of order refused."""
+    g = SensorGate(GateParams(N=3))
+    assert g.offer(0.0, (0.0,) * 9).passed
+    assert not g.miss(0.1).passed and g.lost == 0 and g.skipped == 1
+    assert not g.miss(0.3).passed and g.lost == 1 and g.triggered == 2
+    assert g.miss(0.2).status == 'rejected_out_of_order'
+    assert g.energy == pytest.approx(0.01 * 0.3 + 2 * 3.9e-3)
+
+
+def test_the_pattern_counts_from_the_first_period_so_a_robots_clock_does_not_matter():
+    """A robot's clock starts anywhere (1.7e9 s after the epoch): the loss draws of a random pattern are
+    those of the same gate started at 0, shifted by the first period rounded down to the slow grid."""
+    p = GateParams(N=3, kind='random', p_loss=0.4, seed=5)
+    T, k0 = p.period, 17_000_000_001 - 17_000_000_001 % 3
+    at_zero, at_epoch = SensorGate(p), SensorGate(p)
+    for j in range(300):
+        a = at_zero.offer(j * T, (0.0,) * 9).passed
+        b = at_epoch.offer((k0 + j) * T, (0.0,) * 9).passed
+        assert a == b and at_epoch.scheduled((k0 + j) * T) == (j % 3 == 0)
+    assert at_zero.lost == at_epoch.lost > 0

@@ -45,3 +45,20 @@ def test_never_stale_with_max_age_zero_and_the_stop_says_the_age(ugv):
         loop.step(k, 1.0, 0.0 if k == 0 else None, k % N == 0)
         ages.append(loop.stopped_age)
     assert ages[6] == pytest.approx(0.6) and [a for a in ages if not math.isnan(a)] == [ages[6]]
+
+
+@pytest.mark.parametrize('strategy', ['fast', 'ic', 'mbdr'])
+def test_a_loop_does_not_start_before_its_first_sample(ugv, strategy):
+    """A robot's sensor that is not there yet (the first five slow samples missing): 0 V until the first
+    slow-grid period with a sample, k = 15, where the strategy starts as a fresh one does at k = 0; a loop
+    without the rule (max_age 0) starts at once, blind (fast and IC then integrate r - 0; MBDR's G1 steps
+    only on samples, so blind it gives 0 V anyway)."""
+    controllers = design(ugv).controllers
+    loop = LoopSupervisor(make_strategy(strategy, controllers), N, T)
+    ys = {k: 0.02 * k for k in range(15, 60, N)}
+    u = [loop.step(k, 1.0, ys.get(k), k % N == 0) for k in range(60)]
+    ref = make_strategy(strategy, controllers)
+    assert u == [0.0] * 15 + [ref.update(1.0, ys.get(k)) for k in range(15, 60)]
+    assert loop.counts['restarts'] == 0 and loop.counts['stale'] == 0
+    blind = LoopSupervisor(make_strategy(strategy, controllers), N, T, max_age=0.0)
+    assert any(blind.step(k, 1.0, None, k % N == 0) != 0.0 for k in range(15)) == (strategy != 'mbdr')

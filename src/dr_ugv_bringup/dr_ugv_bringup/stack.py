@@ -15,7 +15,8 @@ import yaml
 from dr_ugv_base.share import executable, resolve
 from dr_ugv_ros.interfaces import WHEELS, graph_qos_overrides, publishers
 
-__all__ = ['CONFIG', 'NODES', 'FRONT_ENDS', 'NODE_TABLE', 'params_files', 'DEFAULT_PATH', 'LOCKSTEP_PROFILE',
+__all__ = ['CONFIG', 'NODES', 'FRONT_ENDS', 'NODE_TABLE', 'ROBOT_NODES', 'ROBOT_CONFIG', 'ROBOT_INPUTS',
+           'params_files', 'DEFAULT_PATH', 'LOCKSTEP_PROFILE',
            'DEFAULT_SCENARIO', 'NodeSpec', 'stack', 'publisher_count']
 
 CONFIG = 'package://dr_ugv_bringup/config/'
@@ -32,6 +33,10 @@ NODE_TABLE = (
 # The scenario graph; the velocity front end is for robots driven by another planner.
 FRONT_ENDS = ('cmd_vel_bridge',)
 NODES = tuple(name for name, *_ in NODE_TABLE if name not in FRONT_ENDS)
+# On a robot: no simulator; config/robot.yaml after each node's own file; topics its drivers publish
+ROBOT_NODES = tuple(name for name in NODES if name != 'diff_drive_sim')
+ROBOT_CONFIG = CONFIG + 'robot.yaml'
+ROBOT_INPUTS = frozenset({'/joint_states'})
 DEFAULT_PATH = 'package://dr_ugv_pursuit/paths/h_path.yaml'
 DEFAULT_SCENARIO = 'package://dr_ugv_bringup/scenarios/h_path.yaml'
 # Fast DDS profile of lockstep graphs: writers do not wait for positive ACKs (see the file)
@@ -83,15 +88,19 @@ def publisher_count(topic: str, names: set[str]) -> int:
 
 
 def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dict[str, Any]] | None = None,
-          nodes: tuple[str, ...] = NODES, probe: str | None = 'probe', namespace: str = '') -> list[NodeSpec]:
+          nodes: tuple[str, ...] = NODES, probe: str | None = 'probe', namespace: str = '',
+          robot: bool = False) -> list[NodeSpec]:
     """The standard graph with ``strategy`` on both wheels. N defaults to 1 for ``fast`` (the paper's
     single-rate loop measures every period) and 3 otherwise; it is set on every node. ``overrides`` maps
     a node name to extra -p values; ``nodes`` selects which to start (the wheel controllers follow
     cmd_vel_bridge's references when it runs instead of the planner). The simulator waits before t_0 for
     the other nodes and for the ``probe`` node (None: no probe). Every node gets the graph's QoS overrides
-    (:func:`dr_ugv_ros.interfaces.graph_qos_overrides`) and ``namespace``."""
+    (:func:`dr_ugv_ros.interfaces.graph_qos_overrides`) and ``namespace``. ``robot``: the graph of a robot
+    (no simulator): config/robot.yaml after each node's own file, and the robot's drivers' topics
+    (:data:`ROBOT_INPUTS`) read with the profile a foreign publisher matches."""
     N = N if N is not None else (1 if strategy == 'fast' else 3)
-    table = {name: NodeSpec(package, exe, name, params_files(name)) for name, package, exe, _ in NODE_TABLE}
+    table = {name: NodeSpec(package, exe, name, params_files(name) + ([ROBOT_CONFIG] if robot else []))
+             for name, package, exe, _ in NODE_TABLE}
     for wheel in WHEELS:
         table[f'{wheel}_wheel_controller'].overrides.update(wheel=wheel, strategy=strategy)
         if 'cmd_vel_bridge' in nodes and 'pure_pursuit' not in nodes:
@@ -102,7 +111,8 @@ def stack(strategy: str = 'mbdr', N: int | None = None, overrides: dict[str, dic
     specs = []
     for name in nodes:
         spec = table[name]
-        spec.overrides = {'N': N, **graph_qos_overrides(name, namespace), **spec.overrides,
+        foreign = ROBOT_INPUTS if robot else frozenset()
+        spec.overrides = {'N': N, **graph_qos_overrides(name, namespace, foreign), **spec.overrides,
                           **(overrides or {}).get(name, {})}
         spec.namespace = namespace
         specs.append(spec)

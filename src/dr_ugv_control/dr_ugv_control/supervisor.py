@@ -5,7 +5,8 @@ Unless told otherwise a loop's maximum age is tied to its own rate (:func:`defau
 1 s and the time of ``LOST_IN_A_ROW`` lost slow samples in a row, so that a loop with a long slow period N T
 is not stopped by one lost sample.
 It (re)starts on the first slow-grid period (k mod N = 0) with a fresh sample, which is also how it
-starts, so that the MBDR slow grid of the strategy is the sensor's k mod N = 0. The age is counted in
+starts (before its first sample the loop gives 0 V), so that the MBDR slow grid of the strategy is the
+sensor's k mod N = 0. The age is counted in
 periods of the fast grid, in integer nanoseconds as the nodes' stamps are (the loop reads no clock).
 """
 from __future__ import annotations
@@ -33,7 +34,7 @@ def default_max_age(N, period: float):
 
 # The rule, on one loop's numbers or on arrays of a bank's loops: one definition for both.
 def sample_age(k, since, period_ns):
-    """The age (s) at period k of the newest sample, taken at period ``since`` (or the start)."""
+    """The age (s) at period k of the newest sample, taken at period ``since``."""
     return (k - since) * period_ns * 1e-9
 
 
@@ -62,7 +63,7 @@ class LoopSupervisor:
         self.max_age = default_max_age(N, period) if max_age is None else max_age
         self.period_ns = round(period * 1e9)
         self.running = False
-        self.start: int | None = None
+        self.started = False            # it has run before (a start after that is a restart)
         self.last_sample = -1           # the period of the newest valid sample (-1: none yet)
         self.signals: dict = {}
         self.stopped_age = math.nan
@@ -72,12 +73,12 @@ class LoopSupervisor:
     def step(self, k: int, r, y, sampled):
         """u(k) for reference r and sample y (None or NaN when none is valid; ``sampled``: one was due)."""
         c = self.counts
-        if self.start is None:
-            self.start = k
         has = measured(y)
         self.last_sample = select(has, k, self.last_sample)
         c['samples_missing'] += negate(has) & sampled
-        age = sample_age(k, select(self.last_sample >= 0, self.last_sample, self.start), self.period_ns)
+        # no sample yet: as old as can be, so that a loop never starts blind (on a robot whose sensor is
+        # not yet there, it would run open loop into saturation); with the rule off (max_age 0) it starts
+        age = select(self.last_sample >= 0, sample_age(k, self.last_sample, self.period_ns), math.inf)
         too_old = stale(age, self.max_age)
         stops = self.running & too_old
         c['stale'] += stops
@@ -85,9 +86,10 @@ class LoopSupervisor:
         self.running = self.running & negate(too_old)
         begins = restarts(self.running, too_old, k, self.N)
         if some(begins):
-            c['restarts'] += begins & (c['periods'] > 0)
+            c['restarts'] += begins & self.started
             self.strategy.reset(begins)
             self.running = self.running | begins
+            self.started = self.started | begins
         c['periods'] += 1
         c['stale_periods'] += negate(self.running) & too_old
         if not some(self.running):

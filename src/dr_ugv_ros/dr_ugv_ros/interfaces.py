@@ -104,8 +104,8 @@ TOPICS: tuple[Topic, ...] = (
     Topic('/wheel_encoders', 'sensor_msgs/msg/JointState', 'stream', SIM, 'every T',
           'measured wheel speeds → sensor_gate', True, subscribers=GATE, inlet='sensor'),
     Topic('/joint_states', 'sensor_msgs/msg/JointState', 'stream', SIM, 'every T',
-          'true wheel angle and speed; applied voltage in effort → wheel_odometry', True,
-          subscribers=ODOMETRY, inlet='sensor'),
+          'true wheel angle and speed; applied voltage in effort → wheel_odometry (on a robot: '
+          'joint_state_broadcaster\'s → sensor_gate too)', True, subscribers=ODOMETRY + GATE, inlet='sensor'),
     Topic('/wheel_odometry/odom', 'nav_msgs/msg/Odometry', 'stream', ODOMETRY, 'every T',
           'the wheel odometry (diff_drive_controller\'s), beside the ground truth; on a robot `odom`', True),
     Topic('/wheel_currents', 'sensor_msgs/msg/JointState', 'stream', SIM, 'every T',
@@ -119,6 +119,9 @@ TOPICS: tuple[Topic, ...] = (
     Topic('/sensor/schedule', 'sensor_msgs/msg/TimeReference', 'stream', GATE, 'every T',
           '`sample` or `none` for the period → wheel controllers', True, subscribers=CONTROLLERS,
           inlet='sensor'),
+    Topic('/sensor/slots', 'sensor_msgs/msg/TimeReference', 'stream', GATE, 'every T, on a robot',
+          'one period ahead: whether the next slot (stamped with its end) is a sample slot → a sensor '
+          'driver'),
     Topic('/sensor/energy', 'dr_ugv_msgs/msg/SensorEnergy', 'stream', GATE, 'every T',
           'samples, lost samples, measurements, sensor energy (J), so far', True),
     Topic('/wheel_speed_ref', 'sensor_msgs/msg/JointState', 'stream', PLANNER + BRIDGE,
@@ -209,15 +212,17 @@ def subscription_profile(name: str) -> str:
     return t.inlet or t.qos
 
 
-def graph_qos_overrides(node: str, namespace: str = '') -> dict[str, Any]:
+def graph_qos_overrides(node: str, namespace: str = '',
+                        foreign: frozenset[str] = frozenset()) -> dict[str, Any]:
     """The QoS override parameters of ``node`` in a graph of the stack (under ``namespace``): each input of
     ``node`` that only the stack's nodes publish (or a test's stand-in for them) gets its publisher's profile
     (reliable, transient local, its depth), so that no message is lost to a reader that matched before the
     writer did. An input that a node outside the stack publishes (``/plan``, ``/cmd_vel``) keeps its
-    foreign-friendly profile; so does every input of a node started on its own, without these."""
+    foreign-friendly profile; so does every input of a node started on its own, without these, and each
+    topic of ``foreign``: those that a node outside the stack publishes in this graph (a robot's drivers)."""
     params = {}
     for t in TOPICS:
-        if node in t.subscribers and t.inlet and t.from_stack:
+        if node in t.subscribers and t.inlet and t.from_stack and t.name not in foreign:
             prefix = f'qos_overrides.{resolved(t.name, namespace)}.subscription.'
             params.update({prefix + policy: POLICIES[t.qos][policy]
                            for policy in ('reliability', 'durability', 'depth')})

@@ -3,7 +3,10 @@
 The true state at t_k = k T comes in every fast period; the gate lets it through as a measurement when
 the :class:`dr_ugv_control.patterns.MeasurementPattern` has sample k (every N-th, eq. 1, minus losses).
 k = round(t_k / T). Inputs with a non-finite stamp or value, or whose k does not exceed the last accepted
-one, are rejected and counted; they never reach the pattern, the counters or the energy.
+one, are rejected and counted; they never reach the pattern, the counters or the energy. A period without
+a measurement at all (a robot's sensor delivered none: :meth:`SensorGate.miss`) is a lost sample where one
+was scheduled. The pattern counts from the first accepted period (rounded down to the slow grid), so that
+its loss draws do not depend on where a robot's clock starts.
 
 Sensor energy (sec. 7.2: the position sensor is the energy-consuming part that motivates N > 1):
 E = idle_power * elapsed + triggered * energy_per_sample. A lost sample still costs a measurement (the
@@ -95,6 +98,7 @@ class SensorGate:
         self._first: float | None = None
         self._last: float | None = None
         self._last_k: int | None = None
+        self._k0 = 0            # the pattern's period 0: the first accepted one, on the slow grid
 
     def offer(self, stamp: float, values: Iterable[float]) -> GateDecision:
         """Decide on the state stamped ``stamp`` (s); ``values`` (pose, wheel speeds) are checked finite.
@@ -104,18 +108,44 @@ class SensorGate:
         if not finite_input(stamp, list(values)):
             self.rejected_nonfinite += 1
             return GateDecision(REJECTED_NONFINITE, None)
+        k = self._accept(stamp)
+        if k is None:
+            return GateDecision(REJECTED_ORDER, None)
+        if self._pattern.available(k - self._k0):
+            self.taken += 1
+            return GateDecision(SAMPLE, k)
+        return self._none(k)
+
+    def miss(self, stamp: float) -> GateDecision:
+        """Period ``stamp`` (s) without a measurement: a scheduled sample is lost (the sensor fired, nothing
+        came), any other period skipped; out of order or a non-finite stamp, rejected as by :meth:`offer`."""
+        if not finite_input(stamp):
+            self.rejected_nonfinite += 1
+            return GateDecision(REJECTED_NONFINITE, None)
+        k = self._accept(stamp)
+        if k is None:
+            return GateDecision(REJECTED_ORDER, None)
+        self._pattern.available(k - self._k0)        # the pattern's draws stay those of its periods
+        return self._none(k)
+
+    def scheduled(self, stamp: float) -> bool:
+        """Whether the period of ``stamp`` (s) is on the slow grid: a sample slot."""
+        return bool(self._pattern.scheduled(round(stamp / self.params.period) - self._k0))
+
+    def _accept(self, stamp: float) -> int | None:
+        """The period k of an accepted stamp, or None (counted) when it does not follow the last one."""
         k = round(stamp / self.params.period)
         if self._last_k is not None and k <= self._last_k:
             self.rejected_out_of_order += 1
-            return GateDecision(REJECTED_ORDER, None)
-        self._last_k, self._last = k, stamp
+            return None
         if self._first is None:
-            self._first = stamp
-        if self._pattern.available(k):
-            self.taken += 1
-            return GateDecision(SAMPLE, k)
+            self._first, self._k0 = stamp, k - k % self.params.N
+        self._last_k, self._last = k, stamp
+        return k
+
+    def _none(self, k: int) -> GateDecision:
         self.skipped += 1
-        self.lost += self._pattern.scheduled(k)
+        self.lost += self._pattern.scheduled(k - self._k0)
         return GateDecision(NONE, k)
 
     @property

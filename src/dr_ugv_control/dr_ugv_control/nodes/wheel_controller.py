@@ -16,6 +16,13 @@ input was lost (real time only) is computed with what it has (a missing sample i
 reference is held), counted ``incomplete``. The core's LoopSupervisor runs the strategy; the node only
 translates messages.
 
+On a robot, ``command_topic`` (``{wheel}`` is this controller's wheel) names a ros2_control
+forward_command_controller's ``~/commands``: each u(k) goes there too, as std_msgs/Float64MultiArray
+``[command_scale * u]`` (1: the effort interface in volts; 1/battery: a duty cycle), with that controller's
+QoS (``rclcpp::SystemDefaultsQoS``, forward_command_controller/src/forward_controllers_base.cpp). Until
+that controller subscribes, the loop does not run (0 V, counted ``actuator_unmatched``): its integrators
+would wind up against a wheel that gets no command (the topic is volatile: what it missed is gone).
+
 Outputs: ``<wheel>/voltage_cmd`` (dr_ugv_msgs/WheelCommand: u(k), V) and ``<wheel>/controller_state``
 (dr_ugv_msgs/ControllerState: r, y (NaN when no sample), u, running and the strategy's own signals, NaN
 where it has none: the output used and the error (fast, IC), the model output (IC), the slow controller's
@@ -37,8 +44,9 @@ import math
 
 import numpy as np
 from rclpy.node import Node
+from rclpy.qos import qos_profile_system_default
 from sensor_msgs.msg import JointState, TimeReference
-from std_msgs.msg import Header
+from std_msgs.msg import Float64MultiArray, Header
 
 from dr_ugv_base.limits import KP, ND, PERIOD_S, RATIO_N, TD_S, TI_S
 from dr_ugv_control.controllers import Controllers, ControllersFileError, load_controllers
@@ -98,6 +106,11 @@ class WheelControllerNode(Node):
                                      'stamped at or before the period, never waited for (cmd_vel_bridge, any '
                                      'planner)', ('sampled', 'latest')) == 'sampled'
         self.refs: dict[int, float] = {}     # latest mode: references by period, not yet in use
+        command_topic = p.string('command_topic', '', 'a forward_command_controller\'s topic for u(k) as '
+                                 'Float64MultiArray, {wheel}: this wheel (empty: none)')
+        command_topic = command_topic.replace('{wheel}', wheel)
+        self.command_scale = p.double('command_scale', 1.0, 'its unit per volt (1: effort in V; 1/battery: a '
+                                      'duty cycle)', -1e3, 1e3)
         diag = p.double('diagnostics_period', 1.0, 'counters on /diagnostics every this many s of stamps '
                                                    '(0: never)', 0.0, 3600.0)
         if controllers_file:
@@ -111,13 +124,16 @@ class WheelControllerNode(Node):
         self.clock_ = PeriodClock(T)
         self.r = 0.0
         self._endpoints(wheel, diag)
+        self.pub_hw = self.create_publisher(Float64MultiArray, command_topic, qos_profile_system_default) \
+            if command_topic else None
         self.get_logger().info(f'{strategy} controller for {self.joint}: T = {T} s, N = {N}')
 
     def _endpoints(self, wheel: str, diagnostics_period: float) -> None:
         """The counters, the period inputs, the publishers and the subscriptions."""
         self.counters = Counters(self, self.clock_, diagnostics_period, [
             'periods', 'samples_used', 'samples_missing', 'incomplete', 'skipped', 'rejected_nonfinite',
-            'rejected_out_of_order', 'rejected_off_grid', 'repeated', 'stale', 'stale_periods', 'restarts'])
+            'rejected_out_of_order', 'rejected_off_grid', 'repeated', 'stale', 'stale_periods', 'restarts',
+            'actuator_unmatched'])
         # the schedule starts the sequence of periods (a reference may come before it)
         topics = ('schedule', 'sample', 'ref') if self.sampled_refs else ('schedule', 'sample')
         self.inputs = PeriodInputs(topics, leads=('schedule',), count=self.counters.inc)
@@ -230,12 +246,18 @@ class WheelControllerNode(Node):
         if have.get('ref') is not None:
             self.r = have['ref']
         loop = self.loop
-        u = loop.step(k, self.r, y, sampled)
+        if self.pub_hw is not None and not self.pub_hw.get_subscription_count():
+            self.counters.inc('actuator_unmatched')      # no forward controller yet: the loop waits, 0 V
+            u = 0.0
+        else:
+            u = loop.step(k, self.r, y, sampled)
         if not math.isnan(loop.stopped_age):
             self.get_logger().warn(f'newest sample is {loop.stopped_age:.3g} s old at '
                                    f't = {self.clock_.seconds(k):.3f} s: loop stopped, 0 V')
         header = Header(stamp=self.clock_.stamp(k), frame_id=self.joint)
         self.pub_cmd.publish(WheelCommand(header=header, voltage=u))
+        if self.pub_hw is not None:
+            self.pub_hw.publish(Float64MultiArray(data=[self.command_scale * u]))
         signals = {**NO_SIGNALS, **{name: float(v) for name, v in loop.signals.items()}}
         self.pub_state.publish(ControllerState(
             header=header, reference=self.r, measurement=math.nan if y is None else y, command=u,
