@@ -1,13 +1,14 @@
 """The dr-ugv node graph on a full ROS 2 install: `ros2 launch dr_ugv_bringup h_path.launch.py`.
 
-The same five nodes and installed parameter files that `dr-ugv scenario run` starts (one table,
+The same nodes and installed parameter files that `dr-ugv scenario run` starts (one table,
 dr_ugv_bringup.stack; there without `launch`, which is not available as pip wheels). Arguments, all
 optional: strategy (fast | ic | ic-realign | mbdr), N, path_file (package://<pkg>/<file> or a path),
 use_sim_time, lockstep, record (true: the dr-ugv recorder records the stack's topics into bag, with the
 simulator in its lockstep loop), cmd_vel (true: cmd_vel_bridge instead of the planner, so that another
-planner's /cmd_vel drives the wheel loops). For lockstep speed, start it as `dr-ugv scenario run` starts its
-nodes
-(docs/architecture.md); the node processes inherit both: `FASTRTPS_DEFAULT_PROFILES_FILE=<the prefix of
+planner's /cmd_vel drives the wheel loops), sim (false: a robot, no simulator: config/robot.yaml after
+each node's file, the wheel odometry's ~/odom on ``odom``; set the names in robot.yaml to your robot's).
+For lockstep speed, start it as `dr-ugv scenario run` starts its nodes (docs/architecture.md); the node
+processes inherit both: `FASTRTPS_DEFAULT_PROFILES_FILE=<the prefix of
 dr_ugv_bringup>/share/dr_ugv_bringup/dds/fastdds_lockstep.xml chrt -b 0 ros2 launch dr_ugv_bringup
 h_path.launch.py`.
 """
@@ -19,7 +20,7 @@ from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
-from dr_ugv_bringup.stack import DEFAULT_PATH, FRONT_ENDS, NODE_TABLE
+from dr_ugv_bringup.stack import DEFAULT_PATH, FRONT_ENDS, NODE_TABLE, ROBOT_INPUTS
 from dr_ugv_ros.interfaces import graph_qos_overrides
 
 RECORDER_WINDOW = 100   # as dr_ugv_experiments.runner: the simulator stays this close to the recorder
@@ -38,6 +39,8 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument('cmd_vel', default_value='false',
                               description='true: /cmd_vel drives the wheel loops (cmd_vel_bridge), no '
                                           'planner'),
+        DeclareLaunchArgument('sim', default_value='true',
+                              description='false: a robot (ros2_control, a position source), no simulator'),
         DeclareLaunchArgument('namespace', default_value='',
                               description='every node and topic (but /clock) under this namespace'),
         OpaqueFunction(function=_graph),
@@ -50,13 +53,19 @@ def _graph(context) -> list[Node]:
     namespace = arg('namespace').perform(context)
     config = PathJoinSubstitution([FindPackageShare('dr_ugv_bringup'), 'config'])
     record, cmd_vel = arg('record'), arg('cmd_vel')
+    robot = arg('sim').perform(context) == 'false'
     with_planner = [n for n, *_ in NODE_TABLE if n != 'diff_drive_sim' and n not in FRONT_ENDS]
     with_bridge = [n for n in with_planner if n != 'pure_pursuit'] + list(FRONT_ENDS)
     overrides = {'use_sim_time': ParameterValue(arg('use_sim_time'), value_type=bool),
                  'N': ParameterValue(arg('N'), value_type=int)}
+    if robot:       # the robot's clock, and its drivers' topics read as a foreign publisher offers them
+        overrides['use_sim_time'] = False
     nodes = []
     for name, package, executable, params_file in NODE_TABLE:
-        extra, condition = {**graph_qos_overrides(name, namespace), **overrides}, None
+        if robot and executable == 'diff_drive_sim':
+            continue
+        foreign = ROBOT_INPUTS if robot else frozenset()
+        extra, condition = {**graph_qos_overrides(name, namespace, foreign), **overrides}, None
         if executable == 'wheel_controller':
             extra['wheel'] = name.split('_')[0]
             extra['strategy'] = arg('strategy')
@@ -74,11 +83,13 @@ def _graph(context) -> list[Node]:
                 value_type=list[str])
             extra['recorder_window'] = ParameterValue(
                 PythonExpression([f'{RECORDER_WINDOW} if "', record, '" == "true" else 0']), value_type=int)
+        files = [PathJoinSubstitution([config, 'common.yaml']), PathJoinSubstitution([config, params_file])]
         nodes.append(Node(package=package, executable=executable, name=name, namespace=namespace,
                           output='screen',
                           condition=condition,
-                          parameters=[PathJoinSubstitution([config, 'common.yaml']),
-                                      PathJoinSubstitution([config, params_file]), extra]))
+                          remappings=[('wheel_odometry/odom', 'odom')] if robot else [],
+                          parameters=files + ([PathJoinSubstitution([config, 'robot.yaml'])] if robot else [])
+                          + [extra]))
     recorder = Node(package='dr_ugv_bringup', executable='recorder', name='recorder', namespace=namespace,
                     output='screen',
                     condition=IfCondition(record),
