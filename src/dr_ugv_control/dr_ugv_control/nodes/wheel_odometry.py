@@ -73,8 +73,6 @@ class WheelOdometryNode(Node):
         for kind, diagonal in covariance.items():
             if len(diagonal) != 6 or min(diagonal) < 0:
                 raise p.error(f'{kind}_covariance_diagonal', f'must be 6 variances >= 0, got {diagonal}')
-        self.covariance = {kind: [diag[i] if i == j else 0.0 for i in range(6) for j in range(6)]
-                           for kind, diag in covariance.items()}
         tf = p.boolean('enable_odom_tf', True, f'publish {self.odom_frame} -> {self.base_frame} on /tf')
         correct = p.boolean('pose_correction', False, 'each position sample on /sensor/pose replaces the '
                             'pose')
@@ -88,6 +86,12 @@ class WheelOdometryNode(Node):
         self.clock_ = PeriodClock(T)
         self.counters = Counters(self, self.clock_, diag, ['updates', 'rejected_nonfinite', 'missing_joints',
                                                            'corrections'])
+        # one message, its frames and covariances set once (an array field costs a conversion per assignment)
+        self.out = Odometry()
+        self.out.header.frame_id, self.out.child_frame_id = self.odom_frame, self.base_frame
+        self.out.pose.covariance, self.out.twist.covariance = (
+            [diag[i] if i == j else 0.0 for i in range(6) for j in range(6)]
+            for diag in (covariance['pose'], covariance['twist']))
         self.pub_odom = publisher(self, '/wheel_odometry/odom', Odometry)
         self.pub_tf = self._tf_publisher() if tf else None
         subscription(self, '/joint_states', JointState, self.on_joints)
@@ -142,14 +146,12 @@ class WheelOdometryNode(Node):
             self.counters.tick(k)
 
     def _publish(self, stamp) -> None:
-        odo = self.odometry
-        out = Odometry()
-        out.header.stamp, out.header.frame_id, out.child_frame_id = stamp, self.odom_frame, self.base_frame
+        odo, out = self.odometry, self.out
+        out.header.stamp = stamp
         out.pose.pose.position.x, out.pose.pose.position.y = odo.x, odo.y
         q = out.pose.pose.orientation
         q.x, q.y, q.z, q.w = yaw_to_quaternion(odo.heading)
         out.twist.twist.linear.x, out.twist.twist.angular.z = odo.linear, odo.angular
-        out.pose.covariance, out.twist.covariance = self.covariance['pose'], self.covariance['twist']
         self.pub_odom.publish(out)
         if self.pub_tf is not None:
             tf = TransformStamped()

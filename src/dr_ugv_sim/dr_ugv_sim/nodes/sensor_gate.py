@@ -85,6 +85,7 @@ class SensorGateNode(Node):
         self.pub_speeds = publisher(self, '/sensor/wheel_speeds', JointState)
         self.pub_schedule = publisher(self, '/sensor/schedule', TimeReference)
         self.pub_energy = publisher(self, '/sensor/energy', SensorEnergy)
+        self.pub_slots = publisher(self, '/sensor/slots', TimeReference)     # offered always, used on a robot
         if self.robot:
             self._robot_source(p)
         else:
@@ -126,7 +127,6 @@ class SensorGateNode(Node):
         self.states: deque = deque(maxlen=KEPT)       # (stamp ns, [left, right] speeds)
         self.lateness: list[float] = []
         self.last_k: int | None = None
-        self.pub_slots = publisher(self, '/sensor/slots', TimeReference)
         # a source outside the stack, at its own rate: sensor-data QoS matches reliable and best-effort ones
         self.create_subscription(POSE_TYPES[kind], self.pose_topic, self.on_pose, qos_profile_sensor_data)
         subscription(self, '/joint_states', JointState, self.on_joints)
