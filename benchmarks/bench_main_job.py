@@ -13,6 +13,7 @@ Run: .venv/bin/python benchmarks/bench_main_job.py --base /tmp/base [--rounds 1]
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import time
@@ -21,10 +22,19 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent.parent      # this checkout: the benchmark times its own main job
 
 
+# What this venv's start-up put in the environment (the workspace's .pth, the ROS wheels' bootstrapper): a
+# checkout's processes must set their own, or the other checkout's installs and libraries leak into them.
+INHERITED = ('AMENT_PREFIX_PATH', 'LD_LIBRARY_PATH', '_ROS_WHEELS_BOOTSTRAP_COMPLETE')
+
+
+def own_env() -> dict[str, str]:
+    return {k: v for k, v in os.environ.items() if k not in INHERITED}
+
+
 def main_job(checkout: Path) -> float:
     t0 = time.perf_counter()
     subprocess.run(['./scripts/main.sh'], cwd=checkout, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                   check=True)
+                   check=True, env=own_env())
     return time.perf_counter() - t0
 
 
@@ -34,7 +44,8 @@ def main() -> None:
     parser.add_argument('--rounds', type=int, default=1, help='base runs; this checkout runs one more')
     args = parser.parse_args()
     for checkout in (HERE, args.base):
-        subprocess.run(['./scripts/setup.sh'], cwd=checkout, stdout=subprocess.DEVNULL, check=True)
+        subprocess.run(['./scripts/setup.sh'], cwd=checkout, stdout=subprocess.DEVNULL, check=True,
+                       env=own_env())
     times: dict[Path, list[float]] = {HERE: [], args.base: []}
     order = [HERE] + [c for _ in range(args.rounds) for c in (args.base, HERE)]
     for checkout in order:
