@@ -26,10 +26,12 @@ RVIZ, ECHO_BEST_EFFORT = SUBSCRIBERS[0], SUBSCRIBERS[2]
 def test_every_topic_a_running_stack_publishes_reaches_volatile_and_best_effort_viewers():
     """rviz's display QoS (reliable, volatile, depth 5) and a best-effort echo, subscribed to every topic
     the graph's nodes publish while they run (a planner with publish_cmd_vel; lockstep with no duration
-    limit, so the graph is still running when a late match completes), each get its messages."""
+    limit, so the graph is still running when a late match completes; not those only a robot's graph
+    publishes), each get its messages."""
     graph_nodes = set(NODES)
     published = sorted(name for name in topic_types() if set(BY_NAME[name].publishers) & graph_nodes
-                       and BY_NAME[name].qos == 'stream' and EVERY_NODE not in BY_NAME[name].publishers)
+                       and BY_NAME[name].qos == 'stream' and EVERY_NODE not in BY_NAME[name].publishers
+                       and not BY_NAME[name].robot)
     published.append('/diagnostics')
     specs = stack('mbdr', probe='viewer', overrides={'pure_pursuit': {'publish_cmd_vel': True}})
     with ForeignNode('viewer') as viewer, Graph(specs) as graph:

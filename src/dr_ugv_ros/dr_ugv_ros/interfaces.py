@@ -62,7 +62,8 @@ class Topic:
     ``subscribers``: the stack's nodes that read it (the recorder reads every recorded topic). ``inlet``:
     ``sensor`` or ``command`` for an input that a node outside the stack may publish (a driver, a sensor,
     Nav2, teleop): the profile its subscriptions request (:data:`POLICIES`); empty: read only from the
-    stack, with the publisher's profile."""
+    stack, with the publisher's profile. ``robot``: published only in a robot's graph (offered in every
+    graph, so that its publishers are as the table says)."""
 
     name: str
     type: str
@@ -74,6 +75,7 @@ class Topic:
     recorded: bool = True
     subscribers: tuple[str, ...] = ()
     inlet: str = ''
+    robot: bool = False
 
     @property
     def from_stack(self) -> bool:
@@ -121,7 +123,7 @@ TOPICS: tuple[Topic, ...] = (
           inlet='sensor'),
     Topic('/sensor/slots', 'sensor_msgs/msg/TimeReference', 'stream', GATE, 'every T, on a robot',
           'one period ahead: whether the next slot (stamped with its end) is a sample slot → a sensor '
-          'driver'),
+          'driver', robot=True),
     Topic('/sensor/energy', 'dr_ugv_msgs/msg/SensorEnergy', 'stream', GATE, 'every T',
           'samples, lost samples, measurements, sensor energy (J), so far', True),
     Topic('/wheel_speed_ref', 'sensor_msgs/msg/JointState', 'stream', PLANNER + BRIDGE,
