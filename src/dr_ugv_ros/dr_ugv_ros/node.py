@@ -33,6 +33,7 @@ from rclpy.waitable import NumberOfEntities
 from .endpoints import publisher, subscription
 from .interfaces import BY_NAME, HELD_REPORTS, PUBLISH_COUNTS
 from .params import ConfigError
+from .periods import stamp_ns
 
 __all__ = ['LeanExecutor', 'PublishCounts', 'RetryElsewhere', 'StopRequest', 'StopSignal', 'build_node',
            'follow_no_clock', 'freeze_start_up', 'node_main', 'run_node', 'serve_node', 'stop_node',
@@ -304,7 +305,7 @@ class PublishCounts:
             header = getattr(msg, 'header', None)
             stamp = header.stamp if header is not None else getattr(msg, 'clock', None)
             if stamp is not None:
-                self.last_ns = max(self.last_ns, stamp.sec * 1_000_000_000 + stamp.nanosec)
+                self.last_ns = max(self.last_ns, stamp_ns(stamp))
         pub.publish = counted
 
     def message(self) -> DiagnosticArray:

@@ -3,10 +3,20 @@ from __future__ import annotations
 
 from builtin_interfaces.msg import Time
 
-__all__ = ['STAMP_TOLERANCE_NS', 'PeriodClock']
+__all__ = ['STAMP_TOLERANCE_NS', 'PeriodClock', 'stamp_ns', 'stamp_seconds']
 
 # A stamp counts as period k when it is within this of k T (ns); stamps made by PeriodClock are exact.
 STAMP_TOLERANCE_NS = 1000
+
+
+def stamp_ns(stamp: Time) -> int:
+    """A message stamp in integer ns."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def stamp_seconds(stamp: Time) -> float:
+    """A message stamp in s (a float: for what computes with it, not for the grid)."""
+    return stamp.sec + stamp.nanosec * 1e-9
 
 
 class PeriodClock:
@@ -25,7 +35,7 @@ class PeriodClock:
 
     def index(self, stamp: Time) -> int | None:
         """The period k of a stamp, or None when the stamp is off the grid (more than 1 us from k T)."""
-        return self.index_ns(stamp.sec * 1_000_000_000 + stamp.nanosec)
+        return self.index_ns(stamp_ns(stamp))
 
     def index_ns(self, ns: int) -> int | None:
         """:meth:`index` of a time in integer ns."""

@@ -22,7 +22,7 @@ from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.interfaces import WHEELS
 from dr_ugv_ros.node import node_main
 from dr_ugv_ros.params import Params
-from dr_ugv_ros.periods import PeriodClock
+from dr_ugv_ros.periods import PeriodClock, stamp_seconds
 
 __all__ = ['CmdVelBridgeNode', 'main']
 
@@ -59,7 +59,7 @@ class CmdVelBridgeNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def on_stamped(self, msg: TwistStamped) -> None:
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        t = stamp_seconds(msg.header.stamp)
         self._command(t if t > 0 else self._now(), msg.twist)
 
     def on_twist(self, msg: Twist) -> None:

@@ -34,13 +34,9 @@ from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.node import follow_no_clock, node_main
 from dr_ugv_ros.params import Params
-from dr_ugv_ros.periods import PeriodClock
+from dr_ugv_ros.periods import PeriodClock, stamp_seconds
 
 __all__ = ['WheelOdometryNode', 'main']
-
-
-def _seconds(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 class WheelOdometryNode(Node):
@@ -123,7 +119,7 @@ class WheelOdometryNode(Node):
 
     def on_pose(self, msg: PoseStamped) -> None:
         p, q = msg.pose, msg.pose.orientation
-        values = (_seconds(msg.header.stamp), p.position.x, p.position.y,
+        values = (stamp_seconds(msg.header.stamp), p.position.x, p.position.y,
                   quaternion_to_yaw(q.x, q.y, q.z, q.w))
         if all(math.isfinite(v) for v in values):
             self.pending = values
@@ -131,7 +127,7 @@ class WheelOdometryNode(Node):
             self.counters.inc('rejected_nonfinite')
 
     def on_joints(self, msg: JointState) -> None:
-        t = _seconds(msg.header.stamp)
+        t = stamp_seconds(msg.header.stamp)
         odo = self.odometry
         if self.pending is not None and self.pending[0] < t:
             odo.correct(*self.pending[1:])

@@ -187,13 +187,17 @@ def example_coordinates(loops_dir: Path | None = None) -> dict[str, tuple[int, f
         model_file, real_file, _ = EXAMPLES[name]
         model, real = (load_loop(Path(loops_dir or default_loops_dir()) / f).plant for f in (model_file,
                                                                                            real_file))
-        delay = sum(abs(p) < 1e-12 for p in real.poles()) - sum(abs(p) < 1e-12 for p in model.poles())
-        taus = [_time_constant(p, g.dt) for g in (model, real) for p in g.poles() if abs(p) >= 1e-12]
-        model_taus = [_time_constant(p, model.dt) for p in model.poles() if abs(p) >= 1e-12]
-        real_taus = taus[len(model_taus):]
+        (model_zeros, model_taus), (real_zeros, real_taus) = (_poles(g) for g in (model, real))
         fast = [t for t in real_taus if t < min(model_taus) * (1 - 1e-9)]
-        out[name] = (int(delay), min(fast) / max(model_taus) if fast else 0.0)
+        out[name] = (real_zeros - model_zeros, min(fast) / max(model_taus) if fast else 0.0)
     return out
+
+
+def _poles(g) -> tuple[int, list[float]]:
+    """A plant's poles at z = 0 (each a period of delay) and the time constants (s) of the others."""
+    poles = g.poles()
+    return (int(sum(abs(p) < 1e-12 for p in poles)),
+            [_time_constant(p, g.dt) for p in poles if abs(p) >= 1e-12])
 
 
 def _time_constant(pole: complex, dt: float) -> float:

@@ -52,7 +52,7 @@ from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.node import node_main
 from dr_ugv_ros.params import ConfigError, Params
-from dr_ugv_ros.periods import PeriodClock
+from dr_ugv_ros.periods import PeriodClock, stamp_ns
 
 __all__ = ['PurePursuitNode', 'main']
 
@@ -139,7 +139,7 @@ class PurePursuitNode(Node):
             self.counters.inc('rejected_paths')
             self.get_logger().warn(f'/plan rejected: {err}')
             return
-        self.next_path = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, path, False)
+        self.next_path = (stamp_ns(msg.header.stamp), path, False)
 
     def take_goal(self, msg: Path) -> None:
         """A follow_path goal's path, followed from the next sample (ValueError: it cannot be)."""

@@ -47,17 +47,13 @@ from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.interfaces import WHEELS
 from dr_ugv_ros.node import follow_no_clock, node_main
 from dr_ugv_ros.params import Params
-from dr_ugv_ros.periods import PeriodClock
+from dr_ugv_ros.periods import PeriodClock, stamp_ns
 from dr_ugv_sim.gate import GateParams, SensorGate
 
 __all__ = ['SensorGateNode', 'main']
 
 POSE_TYPES = {'PoseStamped': PoseStamped, 'Odometry': Odometry}
 KEPT = 64           # robot source: the newest messages of each input kept (several slots of a fast source)
-
-
-def _ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 class SensorGateNode(Node):
@@ -137,7 +133,7 @@ class SensorGateNode(Node):
 
     def on_pose(self, msg) -> None:
         pose = msg.pose.pose if isinstance(msg, Odometry) else msg.pose
-        self.poses.append((_ns(msg.header.stamp), pose, msg.header.frame_id))
+        self.poses.append((stamp_ns(msg.header.stamp), pose, msg.header.frame_id))
 
     def on_joints(self, msg: JointState) -> None:
         try:
@@ -146,7 +142,7 @@ class SensorGateNode(Node):
         except (ValueError, IndexError):       # not the wheels' joint states
             self.counters.inc('missing_joints')
             return
-        self.states.append((_ns(msg.header.stamp), speeds))
+        self.states.append((stamp_ns(msg.header.stamp), speeds))
 
     def on_tick(self) -> None:
         now = self._now_ns()
@@ -162,7 +158,8 @@ class SensorGateNode(Node):
             self.last_k = k - 1
         for j in range(self.last_k + 1, k + 1):
             late = (now - j * self.clock_.period_ns) / 1e9
-            self.lateness.append(late)
+            if self.counters.every:         # the window the diagnostics empty (none: nothing kept)
+                self.lateness.append(late)
             if j < k:
                 self.counters.inc('missed_deadlines')
             self._robot_period(j, late)
