@@ -76,7 +76,9 @@ def run() -> dict[str, list[str]]:
     # every node publishes what the interface table says, with the type and QoS it says, and nothing else
     nodes = set(cpus)
     actions = {t for a in ACTIONS for t in a.topics}
-    assert graph_topics - set(BY_NAME) - actions <= {'/parameter_events', '/rosout'}
+    # and rcl's own: parameter events, the log, a managed node's lifecycle transition events
+    lifecycle = {f'/{n}/transition_event' for n in nodes}
+    assert graph_topics - set(BY_NAME) - actions - lifecycle <= {'/parameter_events', '/rosout'}
     for t, offered in offers.items():
         qos = PROFILES[BY_NAME[t].qos]
         assert offered == {(n, BY_NAME[t].type, qos.reliability, qos.durability)

@@ -28,7 +28,7 @@ NODE = textwrap.dedent('''
             time.sleep(0.3)
             print('end', flush=True)
 
-        def on_shutdown(self):
+        def on_teardown(self):
             if sys.argv[1] == 'hang':
                 ctypes.CDLL(None).sleep(60)         # a C call that releases the GIL, as a hung rcl teardown
             if sys.argv[1] == 'hang-gil':
@@ -57,14 +57,14 @@ def test_a_signal_inside_a_callback_lets_it_finish_and_the_node_exits_cleanly(tm
 def test_a_teardown_that_hangs_ends_after_the_watchdog_with_its_stack(tmp_path):
     proc, took = run_script(tmp_path, 'hang')
     assert proc.returncode == 0 and 5.0 <= took < 10.0, (proc.returncode, took)
-    assert 'DDS teardown did not finish in 5.0 s' in proc.stderr and 'in on_shutdown' in proc.stderr, \
+    assert 'DDS teardown did not finish in 5.0 s' in proc.stderr and 'in on_teardown' in proc.stderr, \
         proc.stderr
 
 
 def test_a_teardown_that_hangs_holding_the_gil_ends_after_twice_that_with_its_stack(tmp_path):
     proc, took = run_script(tmp_path, 'hang-gil')
     assert proc.returncode == 1 and 10.0 <= took < 30.0, (proc.returncode, took)
-    assert 'Timeout (0:00:10)!' in proc.stderr and 'in on_shutdown' in proc.stderr, proc.stderr
+    assert 'Timeout (0:00:10)!' in proc.stderr and 'in on_teardown' in proc.stderr, proc.stderr
 
 
 PARENT = textwrap.dedent('''

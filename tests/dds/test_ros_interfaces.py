@@ -168,7 +168,10 @@ def test_the_wheel_loops_driven_only_through_cmd_vel_reach_the_commanded_wheel_s
         teleop.listen('joint_states', JointState, rviz.qos)
         cmd_pub = teleop.node.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', neighbour.qos)
         deadline = time.monotonic() + 30
-        while cmd_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        # the bridge hears the planner, and the simulator runs (a graph's nodes come up one by one: drive
+        # from then on, so that the wheels settle within the drive)
+        while (cmd_pub.get_subscription_count() == 0 or len(teleop.get('joint_states')) < 5) \
+                and time.monotonic() < deadline:
             graph.check_alive()
             time.sleep(0.05)
 
@@ -182,10 +185,11 @@ def test_the_wheel_loops_driven_only_through_cmd_vel_reach_the_commanded_wheel_s
             cmd_pub.publish(TwistStamped(twist=twist) if stamped else twist)
             time.sleep(0.1)
         driven = last(10)                                # the last second
+        trace = last(50)
         time.sleep(2.0)                                  # 0.5 s timeout, then the loops settle
         stopped = last(5)
         graph.stop()
     r, b = 0.035, 0.15                                   # config/common.yaml
     expected = [(v - omega * b / 2) / r, (v + omega * b / 2) / r]
-    assert driven.mean(axis=0) == pytest.approx(expected, rel=0.03)
+    assert driven.mean(axis=0) == pytest.approx(expected, rel=0.03), trace
     assert np.abs(stopped).max() < 0.05

@@ -4,6 +4,9 @@
 /**:
   ros__parameters:
     use_sim_time: false
+    # the managed nodes (gate, wheel controllers, bridge, planner) configure and activate themselves;
+    # false: they wait for a lifecycle manager (nav2_lifecycle_manager with bond_timeout: 0.0)
+    autostart: true
     # sensor_gate: sample the position source and /joint_states on the N T grid of the node clock
     source: robot
     pose_topic: /mocap/robot/pose       # a motion capture, UWB, a camera: geometry_msgs/PoseStamped

@@ -93,5 +93,9 @@ class CmdVelFrontEnd:
         timeout = self.params.cmd_vel_timeout
         if self.stopped or self.last_command is None or timeout <= 0 or now - self.last_command <= timeout:
             return None
+        return self.halt(now)
+
+    def halt(self, now: float) -> WheelReference:
+        """Zero references at ``now`` (s), at once (a stop from outside: the bridge deactivated)."""
         self.stopped = True
         return WheelReference(self._k(now), 0.0, 0.0)

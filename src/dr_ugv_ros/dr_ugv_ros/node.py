@@ -69,6 +69,7 @@ class _Member:
 
     def __init__(self, node: Node, stop):
         self.node, self.stop, self.context = node, stop, node.context
+        self.changed = False        # a service call may have changed its entities: read them again
         self.read()
 
     def read(self) -> None:
@@ -116,6 +117,9 @@ class _Member:
                 request, header = handle.service_take_request(srv.srv_type.Request)
                 if header is not None:
                     srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+                    self.changed = True     # a lifecycle transition makes and destroys entities
+        if self.changed:        # the waitables may be gone: read again first (their work waits a wake-up)
+            return False
         ready_waitables = [w for w in self.waitables if w.is_ready(wait_set)]
         for waitable in ready_waitables:
             tasks(waitable.execute, waitable.take_data())
@@ -233,6 +237,9 @@ class LeanExecutor:
             for member in list(self.members):
                 try:
                     idle &= not member.serve(ready, wait_set, self.create_task)
+                    if member.changed:
+                        member.changed, self._changed = False, True
+                        member.read()
                     if self.tasks:
                         self._step_tasks()
                 except (_rclpy.RCLError, RuntimeError, InvalidHandle) as err:
@@ -291,11 +298,23 @@ class PublishCounts:
             Node.create_publisher = make
 
     def attach(self, node: Node) -> None:
-        """The node that reports (its name, its publisher of the report)."""
+        """The node that reports (its name, its publisher of the report); a managed node's later configures
+        have their publishers counted too (:meth:`adopt`)."""
         self.node = node
         self._pub = publisher(node, PUBLISH_COUNTS, DiagnosticArray)
+        if hasattr(node, 'publish_counts'):
+            node.publish_counts = self
+
+    def adopt(self, node: Node) -> None:
+        """Count the publications of every publisher of ``node`` not counted yet (a managed node's configure,
+        after the start-up)."""
+        for pub in node.publishers:
+            if pub is not self._pub and pub.topic_name != '/parameter_events' and \
+                    not getattr(pub, 'counted', False):
+                self._count(pub)
 
     def _count(self, pub) -> None:
+        pub.counted = True
         topic, publish = pub.topic_name, pub.publish
         self.counts.setdefault(topic, 0)
 
@@ -440,10 +459,10 @@ def stop_node(node: Node, counts: PublishCounts, report_counts: bool = True,
     """A node's stop sequence, once no executor serves it: a node with ``until_drained()`` keeps spinning
     until the predicate it returns is true (the recorder takes what is still coming); its counts are
     reported (and, with a recorder, confirmed held) unless ``report_counts`` is false; then, under the
-    teardown watchdog, its ``on_shutdown()`` runs, it is torn down and its context, if its own, shut down."""
+    teardown watchdog, its ``on_teardown()`` runs, it is torn down and its context, if its own, shut down."""
     _finish(node, counts if report_counts else None)
     watchdog = _teardown_watchdog()
-    closing = getattr(node, 'on_shutdown', None)
+    closing = getattr(node, 'on_teardown', None)
     if closing:
         closing()
     context = node.context

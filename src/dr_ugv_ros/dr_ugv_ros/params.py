@@ -10,7 +10,11 @@ from contextlib import contextmanager
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterUninitializedException,
+)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -51,7 +55,7 @@ class Params:
             descriptor.additional_constraints = ' '.join(
                 (descriptor.additional_constraints, 'may be set while the node runs')).strip()
         try:
-            return self.node.declare_parameter(name, default, descriptor).value
+            return self.declared(name, default, descriptor).value
         except InvalidParameterTypeException as err:
             raise self.error(name, f'must be {kind} ({descriptor.description}); {err}') from None
         except InvalidParameterValueException as err:
@@ -60,6 +64,16 @@ class Params:
             value = given.group(1) if given else str(err)
             raise self.error(name, f'{value} is out of range {_range_text(descriptor)} '
                                    f'({descriptor.description})') from None
+
+    def declared(self, name: str, default, descriptor: ParameterDescriptor) -> Parameter:
+        """The parameter ``name``, declared now; or, on a managed node's second configure, as declared by the
+        first (read-only: the same value; its checks are made again)."""
+        if self.node.has_parameter(name):
+            try:
+                return self.node.get_parameter(name)
+            except ParameterUninitializedException:     # declared by type, given no value
+                return Parameter(name)
+        return self.node.declare_parameter(name, default, descriptor)
 
     def double(self, name: str, default: float, description: str, low: float = -math.inf,
                high: float = math.inf, low_open: bool = False, finite: bool = True,
@@ -98,7 +112,7 @@ class Params:
         """A list of strings, empty when not given."""
         descriptor = ParameterDescriptor(name=name, description=description, read_only=True)
         try:
-            value = self.node.declare_parameter(name, Parameter.Type.STRING_ARRAY, descriptor).value
+            value = self.declared(name, Parameter.Type.STRING_ARRAY, descriptor).value
         except InvalidParameterTypeException as err:
             raise self.error(name, f'must be a list of strings ({description}); {err}') from None
         return list(value or [])

@@ -332,7 +332,7 @@ class Recorder(Node):
         self.last_arrival = time.monotonic()
         return lambda: self.drained(deadline)
 
-    def on_shutdown(self) -> None:
+    def on_teardown(self) -> None:
         for name in self.topics.keys() - self.declared:
             self._declare(name)
         self._publish_progress()

@@ -6,13 +6,13 @@ Subscribes ``/cmd_vel`` (geometry_msgs/TwistStamped; geometry_msgs/Twist with
 with diff_drive_controller's ``wheel_radius``, ``wheel_separation`` and ``cmd_vel_timeout``, the
 references stamped on the fast grid (the first period at or after the command's stamp; a zero stamp, or an
 unstamped Twist: the node clock's now). A check every T by the node clock (use_sim_time: /clock) sends zero
-references once the newest command is older than ``cmd_vel_timeout``. Run the wheel controllers with
+references once the newest command is older than ``cmd_vel_timeout``; so does a deactivation
+(dr_ugv_ros.lifecycle: a managed node). Run the wheel controllers with
 ``reference_mode: latest`` to follow it. A NaN/inf command is rejected and counted; the references held.
 """
 from __future__ import annotations
 
 from geometry_msgs.msg import Twist, TwistStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from dr_ugv_base.limits import PERIOD_S
@@ -20,6 +20,7 @@ from dr_ugv_control.cmd_vel import CmdVelFrontEnd, CmdVelParams, WheelReference
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.interfaces import WHEELS
+from dr_ugv_ros.lifecycle import ManagedNode
 from dr_ugv_ros.node import node_main
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock, stamp_seconds
@@ -27,12 +28,14 @@ from dr_ugv_ros.periods import PeriodClock, stamp_seconds
 __all__ = ['CmdVelBridgeNode', 'main']
 
 
-class CmdVelBridgeNode(Node):
+class CmdVelBridgeNode(ManagedNode):
     """The cmd_vel_bridge node (see the module doc)."""
 
     def __init__(self, **kwargs):
         super().__init__('cmd_vel_bridge', **kwargs)
-        self.params = p = Params(self)
+
+    def configure(self, p: Params) -> None:
+        self.params = p
         T = p.double('period', 0.1, 'fast period T of the wheel loops, s (the references are stamped on its '
                                     'grid)', *PERIOD_S)
         stamped = p.boolean('enable_stamped_cmd_vel', True, 'true: /cmd_vel is TwistStamped; false: Twist')
@@ -80,6 +83,9 @@ class CmdVelBridgeNode(Node):
             self.counters.inc('timeouts')
             self.get_logger().warn(f'no /cmd_vel for {self.front.params.cmd_vel_timeout} s: wheels stopped')
             self._publish(ref)
+
+    def stand_still(self) -> None:
+        self._publish(self.front.halt(self._now()))
 
     def _publish(self, ref: WheelReference) -> None:
         msg = JointState(name=self.joints, velocity=[ref.left, ref.right])

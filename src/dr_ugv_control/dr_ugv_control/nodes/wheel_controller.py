@@ -43,7 +43,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from rclpy.node import Node
 from rclpy.qos import qos_profile_system_default
 from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Float64MultiArray, Header
@@ -59,6 +58,7 @@ from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.interfaces import WHEELS
+from dr_ugv_ros.lifecycle import ManagedNode
 from dr_ugv_ros.node import follow_no_clock, node_main
 from dr_ugv_ros.params import ConfigError, Params
 from dr_ugv_ros.periods import PeriodClock
@@ -78,13 +78,14 @@ def _parameter(key: str) -> str:
 # ControllerState's strategy signals, NaN but where the strategy sets one (strategies.Strategy.signals)
 NO_SIGNALS = dict.fromkeys(('output_used', 'model_output', 'error', 'slow_output'), math.nan)
 
-class WheelControllerNode(Node):
+class WheelControllerNode(ManagedNode):
     """The wheel_controller node (see the module doc)."""
 
     def __init__(self, **kwargs):
         super().__init__('wheel_controller', **kwargs)
+
+    def configure(self, p: Params) -> None:
         follow_no_clock(self, 'the controller reads no clock: its time is the stamps of its inputs')
-        p = Params(self)
         # the wheel its name says (right_wheel_controller: right), as the installed files name no node
         named = next((w for w in WHEELS if self.get_name().startswith(f'{w}_')), 'left')
         wheel = p.string('wheel', named, 'which wheel this controller drives (default: the one its node name '
@@ -117,16 +118,40 @@ class WheelControllerNode(Node):
             self.controllers = self._load(p, controllers_file, T, N)
         else:
             self.controllers = self._synthesise(p, loop, strategy)
+        self.strategy, self.N, self.T = strategy, N, T
         try:
-            self.loop = LoopSupervisor(make_strategy(strategy, self.controllers), N, T, self.max_age)
+            self.loop = self._new_loop()
         except ValueError as err:      # a controllers file without an MBDR pair, for mbdr
             raise p.error('controllers_file', str(err)) from None
         self.clock_ = PeriodClock(T)
         self.r = 0.0
+        self.k_last: int | None = None      # the newest period computed
         self._endpoints(wheel, diag)
         self.pub_hw = self.create_publisher(Float64MultiArray, command_topic, qos_profile_system_default) \
             if command_topic else None
         self.get_logger().info(f'{strategy} controller for {self.joint}: T = {T} s, N = {N}')
+
+    def _new_loop(self) -> LoopSupervisor:
+        return LoopSupervisor(make_strategy(self.strategy, self.controllers), self.N, self.T, self.max_age)
+
+    def _new_inputs(self) -> PeriodInputs:
+        # the schedule starts the sequence of periods (a reference may come before it)
+        topics = ('schedule', 'sample', 'ref') if self.sampled_refs else ('schedule', 'sample')
+        return PeriodInputs(topics, leads=('schedule',), count=self.counters.inc)
+
+    def on_active(self) -> None:
+        """A restart (activated again) starts the loop afresh, at its next sample, from a zero reference."""
+        if self.k_last is not None:
+            self.loop, self.inputs, self.refs, self.r = self._new_loop(), self._new_inputs(), {}, 0.0
+
+    def stand_still(self) -> None:
+        """0 V, stamped the period after the newest computed (or the node clock's, if none was)."""
+        k = self.k_last + 1 if self.k_last is not None else self.clock_.floor_index(
+            self.get_clock().now().nanoseconds)
+        self.pub_cmd.publish(WheelCommand(header=Header(stamp=self.clock_.stamp(k), frame_id=self.joint),
+                                          voltage=0.0))
+        if self.pub_hw is not None:
+            self.pub_hw.publish(Float64MultiArray(data=[0.0]))
 
     def _endpoints(self, wheel: str, diagnostics_period: float) -> None:
         """The counters, the period inputs, the publishers and the subscriptions."""
@@ -134,9 +159,7 @@ class WheelControllerNode(Node):
             'periods', 'samples_used', 'samples_missing', 'incomplete', 'skipped', 'rejected_nonfinite',
             'rejected_out_of_order', 'rejected_off_grid', 'repeated', 'stale', 'stale_periods', 'restarts',
             'actuator_unmatched'])
-        # the schedule starts the sequence of periods (a reference may come before it)
-        topics = ('schedule', 'sample', 'ref') if self.sampled_refs else ('schedule', 'sample')
-        self.inputs = PeriodInputs(topics, leads=('schedule',), count=self.counters.inc)
+        self.inputs = self._new_inputs()
         self.pub_cmd = publisher(self, f'/{wheel}/voltage_cmd', WheelCommand)
         self.pub_state = publisher(self, f'/{wheel}/controller_state', ControllerState)
         subscription(self, '/sensor/schedule', TimeReference, self.on_schedule)
@@ -254,6 +277,7 @@ class WheelControllerNode(Node):
         if not math.isnan(loop.stopped_age):
             self.get_logger().warn(f'newest sample is {loop.stopped_age:.3g} s old at '
                                    f't = {self.clock_.seconds(k):.3f} s: loop stopped, 0 V')
+        self.k_last = k
         header = Header(stamp=self.clock_.stamp(k), frame_id=self.joint)
         self.pub_cmd.publish(WheelCommand(header=header, voltage=u))
         if self.pub_hw is not None:

@@ -32,19 +32,23 @@ class FollowPathServer:
     raises ValueError for a path it cannot follow, else the path is followed from the next sample."""
 
     def __init__(self, node: Node, take: Callable[[object], None]):
-        self.take = take
+        self.take, self.node = take, node
         self.active: ServerGoalHandle | None = None      # the goal whose path is followed
         self.results: dict[bytes, Future] = {}           # each goal's result, given when it ends
         self.server = ActionServer(node, FollowPath, FOLLOW_PATH.name.lstrip('/'),
                                    execute_callback=self._execute,
-                                   goal_callback=lambda _: GoalResponse.ACCEPT,
+                                   goal_callback=self._goal,
                                    handle_accepted_callback=self._accepted,
                                    cancel_callback=lambda _: CancelResponse.ACCEPT)
+
+    def _goal(self, _) -> GoalResponse:
+        """Accepted while the node is active (a managed node's inactive server rejects, as Nav2's)."""
+        return GoalResponse.ACCEPT if getattr(self.node, 'active', True) else GoalResponse.REJECT
 
     def _accepted(self, goal: ServerGoalHandle) -> None:
         self.results[bytes(goal.goal_id.uuid)] = Future()
         goal.execute()
-        self._end('abort', FollowPath.Result(error_msg='preempted by a new goal'))
+        self.abort('preempted by a new goal')
         self.active = goal
         try:
             self.take(goal.request.path)
@@ -85,4 +89,8 @@ class FollowPathServer:
 
     def replaced(self) -> None:
         """A path from /plan replaced the goal's: the goal is aborted, as by a new goal."""
-        self._end('abort', FollowPath.Result(error_msg='replaced by a path on /plan'))
+        self.abort('replaced by a path on /plan')
+
+    def abort(self, why: str) -> None:
+        """The goal being followed (if any) ends aborted, ``why`` its error message."""
+        self._end('abort', FollowPath.Result(error_msg=why))

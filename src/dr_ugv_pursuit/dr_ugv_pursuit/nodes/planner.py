@@ -36,7 +36,6 @@ from pathlib import Path as FilePath
 
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
 from nav_msgs.msg import Path
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
@@ -50,18 +49,20 @@ from dr_ugv_ros.convert import quaternion_to_yaw
 from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
+from dr_ugv_ros.lifecycle import ManagedNode
 from dr_ugv_ros.node import node_main
 from dr_ugv_ros.params import ConfigError, Params
 from dr_ugv_ros.periods import PeriodClock, stamp_ns
 
 __all__ = ['PurePursuitNode', 'main']
 
-class PurePursuitNode(Node):
+class PurePursuitNode(ManagedNode):
     """The pure_pursuit node (see the module doc)."""
 
     def __init__(self, **kwargs):
         super().__init__('pure_pursuit', **kwargs)
-        p = Params(self)
+
+    def configure(self, p: Params) -> None:
         T = p.double('period', 0.1, 'fast period T, s (stamps are on its grid)', *PERIOD_S)
         path_file = p.string('path_file', 'package://dr_ugv_pursuit/paths/h_path.yaml',
                              'path YAML (dr_ugv_pursuit.path): package://<pkg>/<file> (installed) or a path, '
@@ -85,6 +86,7 @@ class PurePursuitNode(Node):
         self.pursuit = PurePursuit(path, self.pursuit_params) if path else None      # None: stand still
         self.clock_ = PeriodClock(T)
         self.held = [0.0, 0.0]
+        self.k_last: int | None = None       # the newest sample answered
         self.counters = Counters(self, self.clock_, diag, [
             'samples', 'rejected_nonfinite', 'rejected_out_of_order', 'rejected_off_grid', 'repeated',
             'stale', 'paths', 'rejected_paths'])
@@ -206,7 +208,16 @@ class PurePursuitNode(Node):
                 mode=MODES.index(cmd.mode), goal_reached=bool(cmd.goal_reached)))
         self.counters.tick(k)
 
+    def stand_still(self) -> None:
+        """Zero references stamped the period after the newest sample answered, or the node clock's next
+        period (the wheel loops use them from there); a follow_path goal is aborted, as Nav2's
+        controller_server does when deactivated."""
+        self.action.abort('the controller was deactivated')
+        k = self.clock_.floor_index(self.get_clock().now().nanoseconds) + 1
+        self.publish_ref(k if self.k_last is None else max(k, self.k_last + 1), [0.0, 0.0])
+
     def publish_ref(self, k: int, wheels: list[float]) -> None:
+        self.k_last = k
         self.held = list(wheels)
         ref = JointState(name=self.joints, velocity=self.held)
         ref.header.stamp = self.clock_.stamp(k)

@@ -281,7 +281,7 @@ class DiffDriveSimNode(Node):
             out[f'{w}.energy_J'] = ws.energy
         return out
 
-    def on_shutdown(self) -> None:
+    def on_teardown(self) -> None:
         if len(self.wall) >= 1 and self.sim.k:
             end = self.wall[1] if len(self.wall) > 1 else time.perf_counter()
             sim_s = self.sim.k * self.sim.params.period

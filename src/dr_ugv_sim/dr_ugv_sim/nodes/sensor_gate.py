@@ -36,7 +36,6 @@ from collections import deque
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState, TimeReference
 
@@ -45,6 +44,7 @@ from dr_ugv_ros.diagnostics import Counters
 from dr_ugv_ros.endpoints import publisher, subscription
 from dr_ugv_ros.inputs import PeriodInputs
 from dr_ugv_ros.interfaces import WHEELS
+from dr_ugv_ros.lifecycle import ManagedNode
 from dr_ugv_ros.node import follow_no_clock, node_main
 from dr_ugv_ros.params import Params
 from dr_ugv_ros.periods import PeriodClock, stamp_ns
@@ -56,12 +56,13 @@ POSE_TYPES = {'PoseStamped': PoseStamped, 'Odometry': Odometry}
 KEPT = 64           # robot source: the newest messages of each input kept (several slots of a fast source)
 
 
-class SensorGateNode(Node):
+class SensorGateNode(ManagedNode):
     """The sensor_gate node (see the module doc)."""
 
     def __init__(self, **kwargs):
         super().__init__('sensor_gate', **kwargs)
-        p = Params(self)
+
+    def configure(self, p: Params) -> None:
         self.robot = p.string('source', 'sim', "sim: the simulator's /odom and /wheel_encoders, stamped t_k; "
                               'robot: a pose source and /joint_states, sampled on the N T grid by the node '
                               'clock', ('sim', 'robot')) == 'robot'
@@ -91,6 +92,16 @@ class SensorGateNode(Node):
         g = self.params
         self.get_logger().info(f'gate: T = {g.period} s, N = {g.N}, pattern {g.kind}'
                                f'{f", robot: {self.pose_topic} and /joint_states" if self.robot else ""}')
+
+    def on_active(self) -> None:
+        """Robot source: the grid is joined afresh (a period while inactive is neither missed nor late)."""
+        if self.robot:
+            self.last_k = None
+
+    def stand_still(self) -> None:
+        """Robot source: the next slot needs no sensor (a driver may power it down)."""
+        if self.robot and self.last_k is not None:
+            self._announce(self.last_k + 1, False)
 
     # -- sim source: the state stamped t_k ---------------------------------------------------------
     def on_input(self, topic: str, msg) -> None:
@@ -164,8 +175,11 @@ class SensorGateNode(Node):
                 self.counters.inc('missed_deadlines')
             self._robot_period(j, late)
         self.last_k = k
-        nxt = TimeReference(time_ref=self.clock_.stamp(k + 1),
-                            source='sample' if self.gate.scheduled(self.clock_.seconds(k + 1)) else 'none')
+        self._announce(k + 1, self.gate.scheduled(self.clock_.seconds(k + 1)))
+
+    def _announce(self, k: int, sample: bool) -> None:
+        """On /sensor/slots: whether slot k needs the sensor."""
+        nxt = TimeReference(time_ref=self.clock_.stamp(k), source='sample' if sample else 'none')
         nxt.header.stamp = nxt.time_ref
         self.pub_slots.publish(nxt)
 
