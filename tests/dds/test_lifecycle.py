@@ -282,3 +282,29 @@ def test_a_bad_parameter_fails_configure_with_the_line_that_names_it_and_the_nod
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def test_a_wheel_controller_stopped_by_a_signal_leaves_its_wheel_a_zero_command():
+    """forward_command_controller holds the newest command: the controller's last word is 0."""
+    proc = start('dr_ugv_control', 'wheel_controller', ros_env(), '-r', '__node:=left_wheel_controller',
+                 '-p', 'strategy:=fast', '-p', 'N:=1', '-p', 'command_topic:=/wheel_effort/commands')
+    try:
+        with Manager('left_wheel_controller') as m:
+            feed, _ = wheel_controller(m)
+            m.listen('/wheel_effort/commands', Float64MultiArray, qos_profile_system_default, 'out')
+            feeder = Feeder(feed)
+            try:
+                deadline = time.monotonic() + 20
+                while len(m.get('out')) < 5 and time.monotonic() < deadline:
+                    time.sleep(0.05)
+                assert all(msg.data[0] != 0.0 for msg in m.get('out')[-3:])    # driving
+                proc.send_signal(signal.SIGINT)
+                assert proc.wait(timeout=20) == 0
+                time.sleep(0.2)
+                assert list(m.get('out')[-1].data) == [0.0]
+            finally:
+                feeder.close()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from rclpy.duration import Duration
 from rclpy.qos import qos_profile_system_default
 from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Float64MultiArray, Header
@@ -152,6 +153,13 @@ class WheelControllerNode(ManagedNode):
                                           voltage=0.0))
         if self.pub_hw is not None:
             self.pub_hw.publish(Float64MultiArray(data=[0.0]))
+
+    def on_teardown(self) -> None:
+        """Stopped (SIGINT, SIGTERM) while it drives a robot's wheel: a last 0 on the forward controller's
+        topic, which would otherwise hold the newest command for ever (waited for, at most 0.5 s)."""
+        if self.active and getattr(self, 'pub_hw', None) is not None:
+            self.pub_hw.publish(Float64MultiArray(data=[0.0]))
+            self.pub_hw.wait_for_all_acked(Duration(nanoseconds=500_000_000))
 
     def _endpoints(self, wheel: str, diagnostics_period: float) -> None:
         """The counters, the period inputs, the publishers and the subscriptions."""
