@@ -308,3 +308,13 @@ def test_a_wheel_controller_stopped_by_a_signal_leaves_its_wheel_a_zero_command(
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def test_the_stack_names_as_managed_exactly_the_executables_whose_nodes_are():
+    """The launch file hands dr_ugv_bringup.stack's managed nodes to nav2_lifecycle_manager: each must have
+    the lifecycle services, and each that has them must be handed over (else it would never start)."""
+    from dr_ugv_bringup.stack import MANAGED_EXECUTABLES, NODE_TABLE
+    from dr_ugv_experiments.nodes.graph_host import node_class
+    from dr_ugv_ros.lifecycle import ManagedNode
+    managed = {exe for _, pkg, exe, _ in NODE_TABLE if issubclass(node_class(pkg, exe)[0], ManagedNode)}
+    assert managed == MANAGED_EXECUTABLES

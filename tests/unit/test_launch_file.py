@@ -54,3 +54,19 @@ def test_colcon_installs_the_launch_file_and_the_data():
     for package, folder in data:
         source = sorted(p.name for p in (ROOT / 'src' / package / folder).iterdir())
         assert sorted(p.name for p in (share(package) / folder).iterdir()) == source, (package, folder)
+
+
+def test_the_launch_file_hands_the_managed_nodes_to_nav2_lifecycle_manager_with_its_own_parameter_names():
+    """nav2_lifecycle_manager (navigation2 jazzy, lifecycle_manager.cpp) declares node_names, autostart and
+    bond_timeout (0 disables the bond, which these nodes do not hold); its executable is lifecycle_manager."""
+    tree = ast.parse(LAUNCH.read_text())
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, 'id', '') == 'Node'
+             and any(k.arg == 'package' and getattr(k.value, 'value', '') == 'nav2_lifecycle_manager'
+                     for k in n.keywords)]
+    assert len(calls) == 1
+    kw = {k.arg: k.value for k in calls[0].keywords}
+    assert kw['executable'].value == 'lifecycle_manager'
+    params = kw['parameters'].elts[0]
+    keys = {k.value: v for k, v in zip(params.keys, params.values, strict=True)}
+    assert set(keys) >= {'node_names', 'autostart', 'bond_timeout'}
+    assert keys['bond_timeout'].value == 0.0 and keys['autostart'].value is True

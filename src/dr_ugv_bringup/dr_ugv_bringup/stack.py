@@ -32,6 +32,9 @@ NODE_TABLE = (
 )
 # The scenario graph; the velocity front end is for robots driven by another planner.
 FRONT_ENDS = ('cmd_vel_bridge',)
+# The executables whose nodes are managed lifecycle nodes (dr_ugv_ros.lifecycle), which a lifecycle manager
+# brings up in NODE_TABLE's order (the wheel controllers last) and down in the reverse one
+MANAGED_EXECUTABLES = frozenset({'sensor_gate', 'pure_pursuit', 'wheel_controller', 'cmd_vel_bridge'})
 NODES = tuple(name for name, *_ in NODE_TABLE if name not in FRONT_ENDS)
 # On a robot: no simulator; config/robot.yaml after each node's own file; topics its drivers publish
 ROBOT_NODES = tuple(name for name in NODES if name != 'diff_drive_sim')

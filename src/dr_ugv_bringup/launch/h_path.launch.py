@@ -6,7 +6,11 @@ optional: strategy (fast | ic | ic-realign | mbdr), N, path_file (package://<pkg
 use_sim_time, lockstep, record (true: the dr-ugv recorder records the stack's topics into bag, with the
 simulator in its lockstep loop), cmd_vel (true: cmd_vel_bridge instead of the planner, so that another
 planner's /cmd_vel drives the wheel loops), sim (false: a robot, no simulator: config/robot.yaml after
-each node's file, the wheel odometry's ~/odom on ``odom``; set the names in robot.yaml to your robot's).
+each node's file, the wheel odometry's ~/odom on ``odom``; set the names in robot.yaml to your robot's),
+autostart (false, with sim:=false or lockstep:=false: the managed nodes wait unconfigured, and
+nav2_lifecycle_manager, which must be installed, brings them up in order: configure all, activate all;
+``ros2 service call /lifecycle_manager_dr_ugv/manage_nodes nav2_msgs/srv/ManageLifecycleNodes`` pauses,
+resumes, resets them).
 For lockstep speed, start it as `dr-ugv scenario run` starts its nodes (docs/architecture.md); the node
 processes inherit both: `FASTRTPS_DEFAULT_PROFILES_FILE=<the prefix of
 dr_ugv_bringup>/share/dr_ugv_bringup/dds/fastdds_lockstep.xml chrt -b 0 ros2 launch dr_ugv_bringup
@@ -20,7 +24,7 @@ from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
-from dr_ugv_bringup.stack import DEFAULT_PATH, FRONT_ENDS, NODE_TABLE, ROBOT_INPUTS
+from dr_ugv_bringup.stack import DEFAULT_PATH, FRONT_ENDS, MANAGED_EXECUTABLES, NODE_TABLE, ROBOT_INPUTS
 from dr_ugv_ros.interfaces import graph_qos_overrides
 
 RECORDER_WINDOW = 100   # as dr_ugv_experiments.runner: the simulator stays this close to the recorder
@@ -41,6 +45,9 @@ def generate_launch_description() -> LaunchDescription:
                                           'planner'),
         DeclareLaunchArgument('sim', default_value='true',
                               description='false: a robot (ros2_control, a position source), no simulator'),
+        DeclareLaunchArgument('autostart', default_value='true',
+                              description='false: nav2_lifecycle_manager configures and activates the '
+                                          'managed nodes'),
         DeclareLaunchArgument('namespace', default_value='',
                               description='every node and topic (but /clock) under this namespace'),
         OpaqueFunction(function=_graph),
@@ -60,12 +67,19 @@ def _graph(context) -> list[Node]:
                  'N': ParameterValue(arg('N'), value_type=int)}
     if robot:       # the robot's clock, and its drivers' topics read as a foreign publisher offers them
         overrides['use_sim_time'] = False
+    autostart = arg('autostart').perform(context) != 'false'
+    if not autostart and not robot and arg('lockstep').perform(context) != 'false':
+        raise RuntimeError('autostart:=false needs sim:=false or lockstep:=false: a lockstep simulator waits '
+                           'for the answers to its period 0, which a node not yet active drops')
+    managed = {n for n, _, executable, _ in NODE_TABLE if executable in MANAGED_EXECUTABLES}
     nodes = []
     for name, package, executable, params_file in NODE_TABLE:
         if robot and executable == 'diff_drive_sim':
             continue
         foreign = ROBOT_INPUTS if robot else frozenset()
         extra, condition = {**graph_qos_overrides(name, namespace, foreign), **overrides}, None
+        if name in managed:
+            extra['autostart'] = autostart
         if executable == 'wheel_controller':
             extra['wheel'] = name.split('_')[0]
             extra['strategy'] = arg('strategy')
@@ -95,4 +109,13 @@ def _graph(context) -> list[Node]:
                     condition=IfCondition(record),
                     parameters=[{'output': arg('bag'), 'use_sim_time': ParameterValue(arg('use_sim_time'),
                                                                                        value_type=bool)}])
+    if not autostart:       # nav2_lifecycle_manager's parameters (lifecycle_manager.cpp); ours hold no bond
+        names = [[n for n in started if n in managed] for started in (with_bridge, with_planner)]
+        nodes.append(Node(
+            package='nav2_lifecycle_manager', executable='lifecycle_manager', name='lifecycle_manager_dr_ugv',
+            namespace=namespace, output='screen',
+            parameters=[{'autostart': True, 'bond_timeout': 0.0, 'use_sim_time': overrides['use_sim_time'],
+                         'node_names': ParameterValue(PythonExpression(
+                             [repr(names[0]), ' if "', cmd_vel, '" == "true" else ', repr(names[1])]),
+                             value_type=list[str])}]))
     return [*nodes, recorder]
