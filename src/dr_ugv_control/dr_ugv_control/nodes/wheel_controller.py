@@ -34,6 +34,10 @@ and restarts on the next slow-grid period with a fresh sample (dr_ugv_control.su
 offline run). The sample age is counted in stamps; the node reads no clock, so it sets its
 ``use_sim_time`` false (it would only wake it on every /clock).
 
+A managed node (dr_ugv_ros.lifecycle): configure builds the loop, deactivate sends 0 V (on both command
+topics) and stops, a reactivated loop starts afresh at its next sample; stopped by a signal while active,
+it leaves the forward controller a last 0 (which that controller would otherwise hold).
+
 The loop: either a controllers file (``controllers_file``, written by ``dr-ugv design --controllers-out``
 or by the scenario runner: the discrete controllers as coefficients, run on numpy alone), or the plant,
 model and PID parameters, from which the node synthesises them with python-control at start-up.

@@ -28,6 +28,9 @@ Every sample gets an answer stamped t_k, because the controllers wait for it: a 
 rejected and counted and the last references are repeated; a pose older than ``max_pose_age`` by the
 node clock (use_sim_time: /clock) is counted as stale and answered with zero references (stop). After
 the goal the references are zero.
+
+A managed node (dr_ugv_ros.lifecycle): deactivated, it sends zero references, aborts a follow_path goal and
+rejects new ones until it is active again.
 """
 from __future__ import annotations
 

@@ -27,6 +27,9 @@ a schedule (``none``) so that the controllers can go on.
 
 In the simulation graph the gate reads no clock, so it sets its ``use_sim_time`` false (it would only wake
 it on every /clock); on a robot it reads the node clock.
+
+A managed node (dr_ugv_ros.lifecycle): deactivated on a robot, it says on /sensor/slots that the next slot
+needs no sensor; activated again, it joins the grid afresh.
 """
 from __future__ import annotations
 
