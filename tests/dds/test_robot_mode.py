@@ -84,12 +84,13 @@ def test_the_wheel_loops_reach_on_the_robot_what_they_reach_in_the_simulator(str
         graph.stop()
     speeds = np.array(robot.speeds)
     t = speeds[:, 0] - t0
-    started = t[np.argmax(np.abs(speeds[:, 1]) > 0.05)]
     for j in (1, 2):
+        # from when this wheel moves: each controller starts once its own forward controller is matched
+        started = t[np.argmax(np.abs(speeds[:, j]) > 0.05)]
         steady = speeds[t > t[-1] - 2.0, j].mean()
         assert steady == pytest.approx(want[-20:].mean(), abs=0.02), (strategy, j, speeds[::25, j].round(2))
         reached = t[np.argmax(np.abs(speeds[:, j] - REF) < 0.1 * REF)] - started
-        assert reached <= rise + 0.5, (strategy, j, reached, rise)
+        assert reached <= rise + 0.5, (strategy, j, reached, rise, started)
     assert robot.refused == 0
 
 
