@@ -84,7 +84,8 @@ class _Member:
     def stopped(self) -> bool:
         return bool(self.stop and self.stop.requested)
 
-    def add_to(self, wait_set) -> None:
+    def add_to(self, wait_set, services: bool) -> None:
+        """Its entities into the wait set; its services (parameters, lifecycle) only if ``services``."""
         if any(t.is_canceled() for t in self.timers):
             self.timers = [t for t in self.timers if not t.is_canceled()]
         for handle, *_ in self.subs:
@@ -93,26 +94,31 @@ class _Member:
             wait_set.add_guard_condition(handle)
         for tmr in self.timers:
             wait_set.add_timer(tmr.handle)
-        for handle, *_ in self.services:
-            wait_set.add_service(handle)
+        if services:
+            for handle, *_ in self.services:
+                wait_set.add_service(handle)
         for waitable in self.waitables:
             waitable.add_to_wait_set(wait_set)
 
     def serve(self, ready: dict[str, list], wait_set, tasks) -> bool:
         """Every callback the wake-up made ready: each subscription drained, in arrival order; a ready
         waitable's work handed to ``tasks`` (rclpy runs it as a task too). Whether a waitable was ready."""
-        for tmr in self.timers:
-            if tmr.handle.pointer in ready['timer'] and tmr.handle.is_timer_ready():
-                tmr.handle.call_timer()
-                tmr.callback()
-        for handle, pointer, msg_type, raw, callback in self.subs:
-            if pointer in ready['subscription']:
-                while (taken := handle.take_message(msg_type, raw)) is not None:
-                    callback(taken[0])
-        for _, pointer, callback in self.guards:
-            if pointer in ready['guard_condition'] and callback:
-                callback()
-        for handle, pointer, srv in self.services:
+        # each kind looked at only when some entity of it is ready (most wake-ups: one subscription)
+        if timers := ready['timer']:
+            for tmr in self.timers:
+                if tmr.handle.pointer in timers and tmr.handle.is_timer_ready():
+                    tmr.handle.call_timer()
+                    tmr.callback()
+        if subs := ready['subscription']:
+            for handle, pointer, msg_type, raw, callback in self.subs:
+                if pointer in subs:
+                    while (taken := handle.take_message(msg_type, raw)) is not None:
+                        callback(taken[0])
+        if guards := ready['guard_condition']:
+            for _, pointer, callback in self.guards:
+                if pointer in guards and callback:
+                    callback()
+        for handle, pointer, srv in self.services if ready['service'] else ():
             if pointer in ready['service']:
                 request, header = handle.service_take_request(srv.srv_type.Request)
                 if header is not None:
@@ -148,6 +154,9 @@ class LeanExecutor:
 
     WAKE_NS = 200_000_000   # re-check the contexts and stops at least this often
     REFRESH = 100           # wake-ups between re-reads of the nodes' entity lists
+    # The services (parameters, lifecycle: eleven a managed node) are waited on at most this often: adding
+    # them to every wait of a lockstep hop was a tenth of a host's CPU; a request waits at most twice this.
+    SERVICE_NS = 50_000_000
 
     def __init__(self, node: Node | None = None, stop: StopRequest | None = None):
         self.members: list[_Member] = []
@@ -201,7 +210,7 @@ class LeanExecutor:
     def spin(self, until: Callable[[], bool] | None = None) -> None:
         """Run until no node is left to serve or ``until()`` is true (checked at every wake-up); then
         ExternalShutdownException."""
-        wait_set, age, idle = None, 0, True
+        wait_set, age, idle, services_at = None, 0, True, 0
         while True:
             age += 1
             refresh = age >= self.REFRESH     # nodes make their entities at start; re-read now and then
@@ -226,9 +235,13 @@ class LeanExecutor:
                     self._wake = _rclpy.GuardCondition(context)
             wait_set.clear_entities()
             wait_set.add_guard_condition(self._wake)
+            now = time.monotonic_ns()
+            services = now - services_at >= self.SERVICE_NS
+            if services:
+                services_at = now
             for member in self.members:
-                member.add_to(wait_set)
-            wait_set.wait(self.WAKE_NS)
+                member.add_to(wait_set, services)
+            wait_set.wait(self.WAKE_NS if services else self.SERVICE_NS)
             ready = {kind: wait_set.get_ready_entities(kind)
                      for kind in ('timer', 'subscription', 'guard_condition', 'service')}
             idle = not any(ready.values())

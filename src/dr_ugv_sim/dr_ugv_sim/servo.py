@@ -20,6 +20,7 @@ extra pole is not in it: the energy is that of the held terminal voltage and the
 """
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -106,21 +107,39 @@ class ServoSegment:
 
     def speed(self, t: float | np.ndarray) -> float | np.ndarray:
         """w(t), rad/s."""
-        t = np.asarray(t, dtype=float)
+        t = _time(t)
         return servo_speed(self.start, self.target, self.part, decays(t, self.tau)[0], decays(t, self.lag)[0])
 
     def integral(self, t: float | np.ndarray) -> float | np.ndarray:
         """The angle travelled, integral of w over [0, t] (rad)."""
-        t = np.asarray(t, dtype=float)
+        t = _time(t)
         return servo_angle(self.start, self.target, self.part, self.tau, self.lag, t, decays(t, self.tau)[1],
                            decays(t, self.lag)[1])
+
+
+def _time(t):
+    """A float stays one (its decays are cached), anything else is an array of floats."""
+    return t if isinstance(t, float) else np.asarray(t, dtype=float)
 
 
 # The segment's formulas, on scalars or arrays, so that the batched runner, which computes the decays once
 # per run, uses the same rule. Without the extra pole (lag = 0, part = 0) they reduce, bit for bit, to the
 # first-order target + (start - target) exp(-t/tau) and its integral.
 def decays(t, time_constant):
-    """exp(-t/tc) and expm1(-t/tc); 0 and -1 where tc = 0 (no such pole)."""
+    """exp(-t/tc) and expm1(-t/tc); 0 and -1 where tc = 0 (no such pole). The same numpy rule on scalars
+    and arrays (the batched runner's and the single run's figures are equal bit for bit); a scalar pair,
+    mostly (T, tau) period after period, is computed once."""
+    if isinstance(t, float) and isinstance(time_constant, float):
+        return _scalar_decays(t, time_constant)
+    return _decays(t, time_constant)
+
+
+@functools.lru_cache(maxsize=1024)
+def _scalar_decays(t: float, time_constant: float):
+    return _decays(t, time_constant)
+
+
+def _decays(t, time_constant):
     t, tc = np.asarray(t, dtype=float), np.asarray(time_constant, dtype=float)
     x = np.where(tc > 0, -t / np.where(tc > 0, tc, 1.0), -np.inf)
     return np.exp(x), np.expm1(x)
