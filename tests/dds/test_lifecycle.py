@@ -65,6 +65,18 @@ class Manager(ForeignNode):
         assert future.done(), f'{client.srv_name}: no answer in {timeout} s'
         return future.result()
 
+    def connect(self) -> None:
+        """get_state until it is answered: a request sent just as the client discovers the service can go
+        unanswered (the server has not matched the client's reader yet: rmw_fastrtps's service discovery
+        race); nav2's client, waiting on get_state at construction, meets the same."""
+        for _ in range(5):
+            try:
+                self._call(self.state, GetState.Request(), timeout=2.0)
+                return
+            except AssertionError:
+                continue
+        raise AssertionError(f'{self.state.srv_name}: never answered')
+
     def get_state(self) -> int:
         return self._call(self.state, GetState.Request()).current_state.id
 
@@ -220,6 +232,7 @@ def test_every_transition_through_the_lifecycle_services_and_what_the_output_car
             quiet()
 
         try:
+            m.connect()
             assert m.get_state() == State.PRIMARY_STATE_UNCONFIGURED
             assert m.node.count_publishers(topic) == 0       # nothing made before configure
             quiet()
@@ -269,6 +282,7 @@ def test_a_bad_parameter_fails_configure_with_the_line_that_names_it_and_the_nod
                  '-p', 'autostart:=false', '-p', 'strategy:=pid2')
     try:
         with Manager('left_wheel_controller') as m:
+            m.connect()
             assert m.get_state() == State.PRIMARY_STATE_UNCONFIGURED
             assert not m.change_state(Transition.TRANSITION_CONFIGURE)
             assert m.get_state() == State.PRIMARY_STATE_UNCONFIGURED
