@@ -188,7 +188,9 @@ def test_the_wheel_loops_driven_only_through_cmd_vel_reach_the_commanded_wheel_s
         trace = last(50)
         time.sleep(2.0)                                  # 0.5 s timeout, then the loops settle
         stopped = last(5)
-        graph.stop()
+        results = graph.stop()
+    failed = {n: r.stderr[-2000:] for n, r in results.items() if r.returncode != 0}
+    assert not failed, failed                            # every node ran to the end and stopped cleanly
     r, b = 0.035, 0.15                                   # config/common.yaml
     expected = [(v - omega * b / 2) / r, (v + omega * b / 2) / r]
     assert driven.mean(axis=0) == pytest.approx(expected, rel=0.03), trace
