@@ -80,7 +80,6 @@ class ManagedNode(LifecycleNode):
         try:
             self.configure(Params(self))
         except Exception as err:       # rclpy would swallow it: said here, or raised by the start-up
-            self._building = False
             self._release()
             self._config_error = err
             if not self.autostart:
