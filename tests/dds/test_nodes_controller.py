@@ -1,6 +1,7 @@
 """wheel_controller over DDS: closed around the real sim, against the core's offline simulator; NaN and stale
 samples with the probe playing sensor and planner."""
 import math
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -164,3 +165,53 @@ def test_nan_sample_is_a_lost_sample_and_a_stale_sensor_stops_the_loop(strategy)
     assert running[dead + 11 - 1] == 1.0 and running[dead + 11] == 0.0 and running[back] == 1.0
     assert diag['rejected_nonfinite'] == '1' and diag['stale'] == '1' and diag['restarts'] == '1'
     assert diag['samples_missing'] == '1'
+
+
+def test_a_period_waits_for_its_actuator_and_a_later_one_closes_it_unactuated():
+    """No subscriber on /left/voltage_cmd: periods 0-2 (fed in real time, each closed by the next) get 0 V,
+    the loop not stepped, counted; period 3 is held, not computed, until an actuator subscribes (as a
+    lockstep period would be); then it is computed, and its command is a fresh loop's first one: the
+    unactuated periods wound nothing up. The actuator has forward_command_controller's QoS
+    (rclcpp::SystemDefaultsQoS, forward_command_controller/src/forward_controllers_base.cpp)."""
+    from neighbours import ForeignNode
+    from rclpy.qos import qos_profile_system_default
+
+    y = {0: 0.0, 3: 0.2}
+    topics = ['/left/controller_state', '/diagnostics']
+    overrides = {'left_wheel_controller': {'strategy': 'mbdr', 'diagnostics_period': 0.1}}
+    with Probe(topics, announce=False) as probe, ForeignNode('forward_controller') as actuator, \
+            Graph(stack(overrides=overrides, nodes=('left_wheel_controller',), probe=None)) as graph:
+        inputs = ('/sensor/schedule', '/sensor/wheel_speeds', '/wheel_speed_ref')
+        pubs = {t: probe.publisher(t) for t in inputs}
+
+        def send(k: int) -> None:
+            stamp = CLOCK.stamp(k)
+            if k in y:
+                for topic, value in (('/sensor/wheel_speeds', y[k]), ('/wheel_speed_ref', 1.0)):
+                    msg = JointState(name=['left_wheel_joint'], velocity=[value])
+                    msg.header.stamp = stamp
+                    pubs[topic].publish(msg)
+            sched = TimeReference(time_ref=stamp, source='sample' if k in y else 'none')
+            sched.header.stamp = stamp
+            pubs['/sensor/schedule'].publish(sched)
+        graph.start(probe)
+        probe.wait_for(lambda: all(p.get_subscription_count() for p in pubs.values()), 30, graph,
+                       'controller')
+        for k in range(4):
+            send(k)
+        probe.wait_periods(['/left/controller_state'], 3, 10, graph)
+        time.sleep(1.0)
+        held = dict(probe.by_period('/left/controller_state'))
+        actuator.listen('/left/voltage_cmd', WheelCommand, qos_profile_system_default)
+        probe.wait_periods(['/left/controller_state'], 4, 10, graph)
+        probe.wait_for(lambda: any(CLOCK.index(m.header.stamp) == 3 for m in probe.get('/diagnostics')), 10,
+                       graph, 'the diagnostics of period 3')
+        states = probe.by_period('/left/controller_state')
+        diag = counters(probe, 'left_wheel_controller')
+        assert {n: r.returncode for n, r in graph.stop().items()} == {'left_wheel_controller': 0}
+    assert sorted(held) == [0, 1, 2]                          # period 3 waited for the actuator
+    assert all(held[k].command == 0.0 and not held[k].running for k in range(3))
+    assert diag['actuator_unmatched'] == '3'
+    fresh = make_strategy('mbdr', design(UGV).controllers)
+    assert states[3].running and states[3].command == pytest.approx(fresh.update(1.0, y[3]), abs=1e-12)
+    assert states[3].command != 0.0

@@ -178,12 +178,21 @@ def test_the_wheel_loops_driven_only_through_cmd_vel_reach_the_commanded_wheel_s
         def last(n: int) -> np.ndarray:
             return np.array([m.velocity[:2] for m in teleop.get('joint_states')[-n:]])
 
-        start = time.monotonic()
-        while time.monotonic() - start < 4.0:           # a planner at 10 Hz, unstamped (stamp 0: now)
+        def acting() -> bool:                           # both wheels get a voltage from their loops
+            states = teleop.get('joint_states')
+            return bool(states) and all(e != 0.0 for e in states[-1].effort[:2])
+
+        # a planner at 10 Hz, unstamped (stamp 0: now); timed from when both loops act on their wheels
+        # (each endpoint pair matches on its own: under load a topic's first commands may reach nobody)
+        start = None
+        while start is None or time.monotonic() - start < 4.0:
             twist = Twist()
             twist.linear.x, twist.angular.z = v, omega
             cmd_pub.publish(TwistStamped(twist=twist) if stamped else twist)
             time.sleep(0.1)
+            if start is None and acting():
+                start = time.monotonic()
+            assert start is not None or time.monotonic() < deadline + 30, 'the loops never acted'
         driven = last(10)                                # the last second
         trace = last(50)
         time.sleep(2.0)                                  # 0.5 s timeout, then the loops settle

@@ -75,7 +75,7 @@ class _Member:
     def read(self) -> None:
         node = self.node
         self.subs = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback) for s in node.subscriptions]
-        self.timers = [t for t in node.timers if not t.is_canceled()]
+        self.timers = list(node.timers)      # a cancelled one too, as rclpy's: rcl skips it, a reset wakes it
         self.guards = [(g.handle, g.handle.pointer, g.callback) for g in node.guards]
         self.services = [(s.handle, s.handle.pointer, s) for s in node.services]
         # action servers and clients; not the QoS event handlers of every endpoint (warnings only)
@@ -86,8 +86,6 @@ class _Member:
 
     def add_to(self, wait_set, services: bool) -> None:
         """Its entities into the wait set; its services (parameters, lifecycle) only if ``services``."""
-        if any(t.is_canceled() for t in self.timers):
-            self.timers = [t for t in self.timers if not t.is_canceled()]
         for handle, *_ in self.subs:
             wait_set.add_subscription(handle)
         for handle, *_ in self.guards:

@@ -19,9 +19,13 @@ translates messages.
 On a robot, ``command_topic`` (``{wheel}`` is this controller's wheel) names a ros2_control
 forward_command_controller's ``~/commands``: each u(k) goes there too, as std_msgs/Float64MultiArray
 ``[command_scale * u]`` (1: the effort interface in volts; 1/battery: a duty cycle), with that controller's
-QoS (``rclcpp::SystemDefaultsQoS``, forward_command_controller/src/forward_controllers_base.cpp). Until
-that controller subscribes, the loop does not run (0 V, counted ``actuator_unmatched``): its integrators
-would wind up against a wheel that gets no command (the topic is volatile: what it missed is gone).
+QoS (``rclcpp::SystemDefaultsQoS``, forward_command_controller/src/forward_controllers_base.cpp).
+
+The topic that moves the wheel (that one on a robot, else ``<wheel>/voltage_cmd``) must have a subscriber:
+until it has, a period is held, not computed, as if its actuator were one more input (its integrators would
+wind up against a wheel that gets no command). In real time the next period's inputs close a held period:
+0 V, the loop not stepped, counted ``actuator_unmatched``; in lockstep nothing else comes, and the period
+is computed once the actuator is there (a steady-clock poll), exactly as it would have been.
 
 Outputs: ``<wheel>/voltage_cmd`` (dr_ugv_msgs/WheelCommand: u(k), V) and ``<wheel>/controller_state``
 (dr_ugv_msgs/ControllerState: r, y (NaN when no sample), u, running and the strategy's own signals, NaN
@@ -47,6 +51,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.qos import qos_profile_system_default
 from sensor_msgs.msg import JointState, TimeReference
@@ -69,6 +74,8 @@ from dr_ugv_ros.params import ConfigError, Params
 from dr_ugv_ros.periods import PeriodClock
 
 __all__ = ['WheelControllerNode', 'main']
+
+ACTUATOR_POLL_S = 0.02      # how often a held period looks for its actuator (steady clock)
 
 # loop-file keys -> the parameters that carry them
 _KEY_TO_PARAM = {'T': 'period', 'N': 'N', 'controller': 'pid'}
@@ -134,6 +141,11 @@ class WheelControllerNode(ManagedNode):
         self._endpoints(wheel, diag)
         self.pub_hw = self.create_publisher(Float64MultiArray, command_topic, qos_profile_system_default) \
             if command_topic else None
+        self.drive = self.pub_cmd if self.pub_hw is None else self.pub_hw     # the topic that moves the wheel
+        self.held: list[tuple] = []                          # complete periods waiting for the actuator
+        self.actuator_poll = self.create_timer(ACTUATOR_POLL_S, self._run_periods,
+                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.actuator_poll.cancel()
         self.get_logger().info(f'{strategy} controller for {self.joint}: T = {T} s, N = {N}')
 
     def _new_loop(self) -> LoopSupervisor:
@@ -148,6 +160,7 @@ class WheelControllerNode(ManagedNode):
         """A restart (activated again) starts the loop afresh, at its next sample, from a zero reference."""
         if self.k_last is not None:
             self.loop, self.inputs, self.refs, self.r = self._new_loop(), self._new_inputs(), {}, 0.0
+        self.held = []
 
     def stand_still(self) -> None:
         """0 V, stamped the period after the newest computed (or the node clock's, if none was)."""
@@ -263,14 +276,32 @@ class WheelControllerNode(ManagedNode):
 
     def _offer(self, topic: str, msg, value) -> None:
         if self.inputs.offer(topic, self.clock_.index(msg.header.stamp), value) == 'new':
-            needs = _needs if self.sampled_refs else _needs_no_ref
-            while (period := self.inputs.take(needs)) is not None:
-                self.compute(*period)
+            self._run_periods()
+
+    def _run_periods(self) -> None:
+        """Compute the complete periods, in order, once the actuator listens; until then hold the newest
+        (a later one closes it: see the module doc)."""
+        needs = _needs if self.sampled_refs else _needs_no_ref
+        while (period := self.inputs.take(needs)) is not None:
+            self.held.append(period)
+        if not self.held:
+            return
+        if not self.drive.get_subscription_count():
+            for k, have, complete in self.held[:-1]:
+                self.compute(k, have, complete, actuated=False)
+            self.held = self.held[-1:]
+            if self.actuator_poll.is_canceled():
+                self.actuator_poll.reset()
+            return
+        self.actuator_poll.cancel()
+        held, self.held = self.held, []
+        for period in held:
+            self.compute(*period)
 
     # -- periods -----------------------------------------------------------------------------------
-    def compute(self, k: int, have: dict, complete: bool) -> None:
+    def compute(self, k: int, have: dict, complete: bool, actuated: bool = True) -> None:
         """Period k from its inputs; one that was lost (real time only) is computed with what it has: a
-        missing sample is a lost sample, a missing reference is held."""
+        missing sample is a lost sample, a missing reference is held; one that had no actuator gets 0 V."""
         if not complete:
             self.counters.inc('incomplete' if 'schedule' in have else 'skipped')
         sampled = have.get('schedule', False)
@@ -281,11 +312,11 @@ class WheelControllerNode(ManagedNode):
         if have.get('ref') is not None:
             self.r = have['ref']
         loop = self.loop
-        if self.pub_hw is not None and not self.pub_hw.get_subscription_count():
-            self.counters.inc('actuator_unmatched')      # no forward controller yet: the loop waits, 0 V
-            u = 0.0
-        else:
+        if actuated:
             u = loop.step(k, self.r, y, sampled)
+        else:
+            self.counters.inc('actuator_unmatched')      # nothing moved the wheel: the loop waits, 0 V
+            u = 0.0
         if not math.isnan(loop.stopped_age):
             self.get_logger().warn(f'newest sample is {loop.stopped_age:.3g} s old at '
                                    f't = {self.clock_.seconds(k):.3f} s: loop stopped, 0 V')
