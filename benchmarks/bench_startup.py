@@ -28,7 +28,8 @@ from dr_ugv_experiments.scenario import load_scenario
 
 # The line each node logs once it is built (tests/test_installed_nodes.py uses the same ones).
 UP = {'diff_drive_sim': 'simulation, T =', 'sensor_gate': 'gate: T =', 'pure_pursuit': 'following ',
-      'wheel_controller': 'controller for', 'cmd_vel_bridge': '/cmd_vel (', 'recorder': 'recording'}
+      'wheel_controller': 'controller for', 'cmd_vel_bridge': '/cmd_vel (', 'wheel_odometry': 'odometry of',
+      'recorder': 'recording'}
 
 
 def wall(cmd: list[str]) -> float:
