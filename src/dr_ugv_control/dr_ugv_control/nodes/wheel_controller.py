@@ -160,7 +160,8 @@ class WheelControllerNode(ManagedNode):
         """A restart (activated again) starts the loop afresh, at its next sample, from a zero reference."""
         if self.k_last is not None:
             self.loop, self.inputs, self.refs, self.r = self._new_loop(), self._new_inputs(), {}, 0.0
-        self.held = []
+        self.held = []                      # what was held when deactivated is gone, and its poll with it
+        self.actuator_poll.cancel()
 
     def stand_still(self) -> None:
         """0 V, stamped the period after the newest computed (or the node clock's, if none was)."""
