@@ -98,6 +98,30 @@ def test_a_node_process_dies_with_its_runner():
     assert not alive(child)
 
 
+HOSTING = textwrap.dedent('''
+    import time
+    from dr_ugv_bringup.stack import stack
+    from dr_ugv_experiments.graph import Graph
+    graph = Graph(stack('ic', 3, probe=None), hosted=True).start()
+    print(graph.pid('diff_drive_sim'), flush=True)
+    time.sleep(120)
+''')
+
+
+def test_a_hosted_graph_dies_with_its_runner():
+    """Its host is a child of the runner's fork server, not of the runner: the server ends with the
+    runner, and the host with the server (its parent-death signal)."""
+    parent = subprocess.Popen([sys.executable, '-c', HOSTING], stdout=subprocess.PIPE, text=True)
+    host = int(parent.stdout.readline())
+    assert alive(host)
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 15
+    while alive(host) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not alive(host)
+
+
 HUNG = textwrap.dedent('''
     import faulthandler, signal, sys, time
     faulthandler.enable()                       # as run_node does

@@ -32,7 +32,10 @@ WORKER_CONFIG = {'distributed.worker.profile.enabled': False,
                  'distributed.worker.memory.monitor-interval': '1s',
                  'distributed.scheduler.work-stealing': False,
                  # a cluster whose workers are all gone fails its tasks after this instead of waiting forever
-                 'distributed.scheduler.no-workers-timeout': '120s'}
+                 'distributed.scheduler.no-workers-timeout': '120s',
+                 # a daemonic process may not start processes, and a run's graph host is a child of the
+                 # worker's fork server (hosted.py); the nanny still ends its worker when the cluster closes
+                 'distributed.worker.daemon': False}
 
 
 def local_cluster(workers: int, log: Path | None = None):

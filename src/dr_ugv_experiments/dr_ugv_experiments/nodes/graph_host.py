@@ -44,15 +44,20 @@ from dr_ugv_ros.node import (
     stop_node,
 )
 
-__all__ = ['main', 'node_class']
+__all__ = ['main', 'node_class', 'console_script']
 
 def node_class(package: str, executable: str):
     """The node class that ``package``'s console script ``executable`` runs (its main is made by
     dr_ugv_ros.node.node_main), and whether it reports its counts: read from the installed entry points."""
+    main = console_script(package, executable).load()
+    return main.node_class, main.report_counts
+
+
+def console_script(package: str, executable: str):
+    """The installed entry point of ``package``'s console script ``executable``."""
     for entry in _console_scripts().get(executable, []):
         if entry.dist is not None and entry.dist.name.replace('-', '_') == package:
-            main = entry.load()
-            return main.node_class, main.report_counts
+            return entry
     raise LookupError(f'{package} installs no console script {executable!r}')
 
 
