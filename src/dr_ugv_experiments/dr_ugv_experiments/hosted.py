@@ -82,8 +82,8 @@ class ForkedHost:
     file) as its standard error and the descriptors ``held``: the part of ``subprocess.Popen`` (text mode,
     standard input and output piped) that :class:`Host` uses."""
 
-    def __init__(self, nodes: Path, executables: list[tuple[str, str]], env: dict[str, str], setup: Callable[[], None],
-                 stderr, held: tuple[int, ...]):
+    def __init__(self, nodes: Path, executables: list[tuple[str, str]], env: dict[str, str],
+                 setup: Callable[[], None], stderr, held: tuple[int, ...]):
         into_r, into_w = os.pipe()
         out_r, out_w = os.pipe()
         # the host's lifeline: its write end is this process's only (the fork server's children keep the
