@@ -113,13 +113,17 @@ def test_a_hosted_graph_dies_with_its_runner():
     runner, and the host with the server (its parent-death signal)."""
     parent = subprocess.Popen([sys.executable, '-c', HOSTING], stdout=subprocess.PIPE, text=True)
     host = int(parent.stdout.readline())
-    assert alive(host)
-    os.kill(parent.pid, signal.SIGKILL)
-    parent.wait()
-    deadline = time.monotonic() + 15
-    while alive(host) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not alive(host)
+    try:
+        assert alive(host)
+        os.kill(parent.pid, signal.SIGKILL)         # while the host builds its nodes, most often
+        parent.wait()
+        deadline = time.monotonic() + 15
+        while alive(host) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not alive(host)
+    finally:
+        if alive(host):
+            os.kill(host, signal.SIGKILL)
 
 
 HUNG = textwrap.dedent('''

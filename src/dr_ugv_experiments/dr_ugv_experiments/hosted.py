@@ -89,6 +89,7 @@ class ForkedHost:
         # the host's lifeline: its write end is this process's only (the fork server's children keep the
         # server alive, so the server's end is no sign of this process's), and the host stops at its EOF
         life_r, self.lifeline = os.pipe()
+        self.lock = threading.Lock()
         self.process = _fork_server(executables).Process(
             target=_host_main, name='graph_host', daemon=False,
             args=(str(nodes), env, setup, [_Passed(fd) for fd in (into_r, out_w, stderr.fileno())],
@@ -116,9 +117,10 @@ class ForkedHost:
         self.process.join(timeout)
         if self.process.exitcode is None:
             raise subprocess.TimeoutExpired('graph_host', timeout)
-        if self.lifeline is not None:
-            os.close(self.lifeline)
-            self.lifeline = None
+        with self.lock:         # waited on by the host's reader and by the graph's stop
+            if self.lifeline is not None:
+                os.close(self.lifeline)
+                self.lifeline = None
         return self.process.exitcode
 
     def send_signal(self, sig: int) -> None:

@@ -80,6 +80,7 @@ class Host(LeanExecutor):
         self.context = rclpy.Context()      # the nodes' one participant; no arguments of its own
         rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.stops, self.nodes = {}, {}
+        self.all_stopped = False        # SIGINT/SIGTERM came: a node built after it stops at once too
         self.lock = threading.Lock()
         self.stopping: list[threading.Thread] = []
 
@@ -98,6 +99,7 @@ class Host(LeanExecutor):
             return
         node, counts = built
         self.stops[name] = stop = StopRequest()
+        stop.requested = self.all_stopped
         self.nodes[node] = name, counts, report
         self.add(node, stop)
 
@@ -131,6 +133,7 @@ class Host(LeanExecutor):
                 self.wake()
 
     def stop_all(self, *_) -> None:
+        self.all_stopped = True
         for stop in self.stops.values():
             stop.requested = True
         self.wake()
