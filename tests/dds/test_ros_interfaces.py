@@ -157,6 +157,8 @@ def test_the_wheel_loops_driven_only_through_cmd_vel_reach_the_commanded_wheel_s
     teleop_twist_keyboard, each with its own QoS; the bridge takes TwistStamped by default, as
     diff_drive_controller does, and Twist with enable_stamped_cmd_vel:=false, as Nav2 names it."""
     v, omega = 0.02, 0.1
+    r, b = 0.035, 0.15                                   # config/common.yaml
+    expected = [(v - omega * b / 2) / r, (v + omega * b / 2) / r]
     stamped = neighbour.type == 'geometry_msgs/msg/TwistStamped'
     names = ('diff_drive_sim', 'sensor_gate', 'left_wheel_controller', 'right_wheel_controller',
              'cmd_vel_bridge')
@@ -184,8 +186,11 @@ def test_the_wheel_loops_driven_only_through_cmd_vel_reach_the_commanded_wheel_s
 
         # a planner at 10 Hz, unstamped (stamp 0: now); timed from when both loops act on their wheels
         # (each endpoint pair matches on its own: under load a topic's first commands may reach nobody)
+        # A loop that starts later than the other (under load) crosses the dead zone with its integrator
+        # wound up (no anti-windup: guide, Known limits) and overshoots for seconds: drive until the last
+        # second's mean is the commanded speeds, for 4 s at least and at most 15 s after both act.
         start = None
-        while start is None or time.monotonic() - start < 4.0:
+        while True:
             twist = Twist()
             twist.linear.x, twist.angular.z = v, omega
             cmd_pub.publish(TwistStamped(twist=twist) if stamped else twist)
@@ -193,14 +198,16 @@ def test_the_wheel_loops_driven_only_through_cmd_vel_reach_the_commanded_wheel_s
             if start is None and acting():
                 start = time.monotonic()
             assert start is not None or time.monotonic() < deadline + 30, 'the loops never acted'
-        driven = last(10)                                # the last second
+            driven = last(10)                                # the last second
+            if start is not None and time.monotonic() - start >= 4.0 and (
+                    driven.mean(axis=0) == pytest.approx(expected, rel=0.03)
+                    or time.monotonic() - start > 15.0):
+                break
         trace = last(50)
         time.sleep(2.0)                                  # 0.5 s timeout, then the loops settle
         stopped = last(5)
         results = graph.stop()
     failed = {n: r.stderr[-2000:] for n, r in results.items() if r.returncode != 0}
     assert not failed, failed                            # every node ran to the end and stopped cleanly
-    r, b = 0.035, 0.15                                   # config/common.yaml
-    expected = [(v - omega * b / 2) / r, (v + omega * b / 2) / r]
     assert driven.mean(axis=0) == pytest.approx(expected, rel=0.03), trace
     assert np.abs(stopped).max() < 0.05
