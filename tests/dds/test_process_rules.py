@@ -109,13 +109,14 @@ HOSTING = textwrap.dedent('''
 
 
 def test_a_hosted_graph_dies_with_its_runner():
-    """Its host is a child of the runner's fork server, not of the runner: the server ends with the
-    runner, and the host with the server (its parent-death signal)."""
+    """Its host is a child of the runner's fork server, not of the runner, and the server outlives the
+    runner while a host lives: the host stops at EOF on its lifeline, whose write end only the runner held.
+    Killed at once, the runner most often dies while the host still builds its nodes."""
     parent = subprocess.Popen([sys.executable, '-c', HOSTING], stdout=subprocess.PIPE, text=True)
     host = int(parent.stdout.readline())
     try:
         assert alive(host)
-        os.kill(parent.pid, signal.SIGKILL)         # while the host builds its nodes, most often
+        os.kill(parent.pid, signal.SIGKILL)
         parent.wait()
         deadline = time.monotonic() + 15
         while alive(host) and time.monotonic() < deadline:
